@@ -1,0 +1,95 @@
+"""Path Finder (the paper's Table I): greedy descent of diffusion distance to a goal.
+
+From the start index, repeatedly move to the neighbour (a point within ``radius`` of the current
+one) with the smallest ``||row_g(H) - row_j(H)||^2`` until the goal is reached. Table I as written
+can cycle or stall; here a point is never revisited, the walk stops after at most ``n`` steps, and a
+failure is reported explicitly with the partial path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DEFAULT_RADIUS = 2.0  # m, the paper's neighbour circle
+
+
+class PathNotFoundError(RuntimeError):
+    """The greedy walk could not reach the goal; ``path`` is the partial path walked."""
+
+    def __init__(self, reason: str, path: list[int]):
+        super().__init__(f"no path to the goal: {reason} (after {len(path)} points)")
+        self.reason = reason
+        self.path = path
+
+
+@dataclass(frozen=True)
+class PathResult:
+    path: list[int]  # indices into the points, start first
+    success: bool
+    reason: str  # "" on success
+    uphill_steps: int  # moves that increased the diffusion distance to the goal
+
+
+def _check_index(name: str, value, n: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} index must be an integer, got {value!r}")
+    if not 0 <= int(value) < n:
+        raise ValueError(f"{name} index {value} out of range for {n} points")
+    return int(value)
+
+
+def find_path(
+    points: np.ndarray,
+    H: np.ndarray,
+    start: int,
+    goal: int,
+    radius: float = DEFAULT_RADIUS,
+    *,
+    tree: cKDTree | None = None,
+) -> PathResult:
+    """Greedy diffusion-distance descent from ``start`` to ``goal``; never raises on failure."""
+    pts = np.asarray(points, dtype=float)
+    H = np.asarray(H, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
+    n = pts.shape[0]
+    if H.ndim != 2 or H.shape[0] != n:
+        raise ValueError(f"H must have one row per point ({n}), got shape {H.shape}")
+    s = _check_index("start", start, n)
+    g = _check_index("goal", goal, n)
+    if not np.isfinite(radius) or radius <= 0:
+        raise ValueError(f"neighbour radius must be > 0, got {radius!r}")
+    dist = np.sum((H - H[g]) ** 2, axis=1)  # eq. (10) to the goal, for every point
+    tree = cKDTree(pts) if tree is None else tree
+    visited = np.zeros(n, dtype=bool)
+    visited[s] = True
+    path = [s]
+    uphill = 0
+    i = s
+    while i != g:
+        if len(path) > n:  # cannot happen without revisits; kept as a hard bound
+            return PathResult(path, False, "step limit reached", uphill)
+        nb = np.asarray(tree.query_ball_point(pts[i], radius), dtype=np.intp)
+        nb = nb[~visited[nb]]
+        if nb.size == 0:
+            return PathResult(path, False, "dead end: every neighbour already visited", uphill)
+        j = int(nb[np.argmin(dist[nb])])
+        if dist[j] > dist[i]:
+            uphill += 1
+        visited[j] = True
+        path.append(j)
+        i = j
+    return PathResult(path, True, "", uphill)
+
+
+def greedy_path(
+    points: np.ndarray, H: np.ndarray, start: int, goal: int, radius: float = DEFAULT_RADIUS
+) -> list[int]:
+    """The local path as point indices; raises :class:`PathNotFoundError` with the partial path."""
+    res = find_path(points, H, start, goal, radius)
+    if not res.success:
+        raise PathNotFoundError(res.reason, res.path)
+    return res.path

@@ -1,0 +1,104 @@
+"""Planner-core benchmark: diffusion_coordinates, fast vs the plain dense method, side by side.
+
+Disc grids of perception radius 10 m with two circular obstacles at resolutions 1, 0.5, 0.25 and
+0.1 m. Prints a table and writes JSON (default ``bench_planner.json``). Dense is skipped where it
+would take minutes (n > --dense-max).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from ddm_mujoco.demo import disc_grid
+from ddm_mujoco.diffusion import diffusion_map
+
+TARGETS_MS = {1.0: 2.0, 0.25: 50.0, 0.1: 500.0}
+TARGET_SPEEDUP = {1.0: 3.0, 0.25: 100.0}
+
+
+def best_of(fn, repeats: int) -> tuple[float, object]:
+    best, out = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--resolutions", default="1,0.5,0.25,0.1")
+    ap.add_argument("--dense-max", type=int, default=6000, help="largest n timed with dense")
+    ap.add_argument("--out", default="bench_planner.json")
+    args = ap.parse_args()
+    obstacles = [((4.0, 0.0), 2.5), ((-2.0, 5.0), 1.5)]
+    rows = []
+    for res in [float(x) for x in args.resolutions.split(",")]:
+        pts = disc_grid(10.0, res, obstacles)
+        n = len(pts)
+        reps = 20 if n < 1000 else (5 if n < 10000 else 2)
+        tf, fast = best_of(lambda p=pts, s=res**2: diffusion_map(p, sigma=s), reps)
+        row = {
+            "resolution_m": res,
+            "n": n,
+            "r": fast.r,
+            "r_eff": fast.H.shape[1],
+            "fast_ms": 1e3 * tf,
+            "dense_ms": None,
+            "speedup": None,
+            "max_rel_err": None,
+            "target_ms": TARGETS_MS.get(res),
+            "target_speedup": TARGET_SPEEDUP.get(res),
+        }
+        if n <= args.dense_max:
+            td, dense = best_of(
+                lambda p=pts, s=res**2: diffusion_map(p, sigma=s, method="dense"),
+                max(1, reps // 4),
+            )
+            Df = cdist(fast.H, fast.H, "sqeuclidean")
+            Dd = cdist(dense.H, dense.H, "sqeuclidean")
+            row.update(
+                dense_ms=1e3 * td,
+                speedup=td / tf,
+                max_rel_err=float(np.abs(Df - Dd).max() / Dd.max()),
+            )
+        rows.append(row)
+        print(f"  measured resolution {res} m (n={n})", flush=True)
+    hdr = (
+        f"{'res m':>6} {'n':>6} {'r':>5} {'r_eff':>5} {'fast ms':>9} {'dense ms':>10} "
+        f"{'speedup':>8} {'rel err':>8} {'target ms':>9} {'target x':>8}"
+    )
+    print(hdr)
+    for r in rows:
+        dense = f"{r['dense_ms']:10.1f}" if r["dense_ms"] is not None else f"{'-':>10}"
+        sp = f"{r['speedup']:7.1f}x" if r["speedup"] is not None else f"{'-':>8}"
+        err = f"{r['max_rel_err']:8.1e}" if r["max_rel_err"] is not None else f"{'-':>8}"
+        tm = f"{r['target_ms']:9.0f}" if r["target_ms"] else f"{'-':>9}"
+        tx = f"{r['target_speedup']:7.0f}x" if r["target_speedup"] else f"{'-':>8}"
+        print(
+            f"{r['resolution_m']:6.2f} {r['n']:6d} {r['r']:5d} {r['r_eff']:5d} "
+            f"{r['fast_ms']:9.2f} {dense} {sp} {err} {tm} {tx}"
+        )
+    meta = {
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+    }
+    with open(args.out, "w") as f:
+        json.dump({"meta": meta, "rows": rows}, f, indent=2)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

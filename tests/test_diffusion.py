@@ -1,0 +1,149 @@
+"""Identities of the diffusion maps and agreement of the fast path with the plain dense method."""
+
+import numpy as np
+import pytest
+from helpers import disc_with_obstacle, lattice, u_shape
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.distance import cdist
+
+from ddm_mujoco import diffusion
+from ddm_mujoco.diffusion import diffusion_coordinates, diffusion_map
+from ddm_mujoco.kernel import dense_kernel, sparse_kernel
+
+
+def matrix_power_distances(points, sigma, t):
+    """sum_k (P^t_ik - P^t_jk)^2 / d_k straight from matrix powers (no eigenvectors)."""
+    K = dense_kernel(points, sigma)
+    d = K.sum(axis=1)
+    P = K / d[:, None]
+    Pt = np.linalg.matrix_power(P, t)
+    return cdist(Pt / np.sqrt(d)[None, :], Pt / np.sqrt(d)[None, :], "sqeuclidean")
+
+
+@pytest.mark.parametrize("t", [1, 2, 7, 30])
+def test_row_distances_equal_diffusion_distance_with_full_rank(t):
+    pts = disc_with_obstacle(radius=4.0)
+    H = diffusion_coordinates(pts, sigma=1.0, t=t, r=len(pts), method="dense")
+    assert H.shape == (len(pts), len(pts))
+    got = cdist(H, H, "sqeuclidean")
+    want = matrix_power_distances(pts, 1.0, t)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * want.max())
+
+
+def test_identity_on_a_u_shaped_grid_with_odd_power():
+    pts = u_shape()[::2]
+    t = 9  # odd: negative eigenvalues must keep their sign
+    H = diffusion_coordinates(pts, sigma=2.0, t=t, r=len(pts), method="dense")
+    got = cdist(H, H, "sqeuclidean")
+    want = matrix_power_distances(pts, 2.0, t)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * want.max())
+
+
+def test_right_eigenvectors_of_p():
+    pts = disc_with_obstacle(radius=4.0)
+    m = diffusion_map(pts, sigma=1.0, t=1, method="dense")
+    K = dense_kernel(pts, 1.0)
+    P = K / K.sum(axis=1)[:, None]
+    V = m.H / m.eigenvalues[None, :]
+    np.testing.assert_allclose(P @ V, V * m.eigenvalues[None, :], atol=1e-12)
+    assert m.eigenvalues[0] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diff(m.eigenvalues) <= 1e-15)
+
+
+def test_defaults_follow_the_paper():
+    pts = disc_with_obstacle(radius=6.0)
+    n = len(pts)
+    m = diffusion_map(pts, sigma=1.0, method="dense")
+    assert m.t == n // 2
+    assert m.r == int(0.1 * n)
+    assert m.H.shape == (n, int(0.1 * n))
+
+
+@pytest.mark.parametrize(
+    "points,sigma",
+    [
+        (disc_with_obstacle(radius=10.0, res=1.0), 1.0),  # the paper's setting, n ~ 300
+        (disc_with_obstacle(radius=6.0, res=0.5), 0.25),  # dense Cholesky path
+        (disc_with_obstacle(radius=9.0, res=0.5), 0.25),  # sparse LU path (n > DENSE_LIMIT)
+        (u_shape(0.5), 0.25),
+        (lattice(0, 30, 0, 2, 1.0), 1.0),  # a thin corridor
+    ],
+)
+def test_fast_matches_dense_to_1e_9(points, sigma):
+    fast = diffusion_map(points, sigma=sigma)
+    dense = diffusion_map(points, sigma=sigma, method="dense")
+    assert fast.H.shape[1] <= dense.H.shape[1]
+    Df = cdist(fast.H, fast.H, "sqeuclidean")
+    Dd = cdist(dense.H, dense.H, "sqeuclidean")
+    assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
+
+
+def test_both_fast_solvers_are_exercised():
+    assert len(disc_with_obstacle(radius=6.0, res=0.5)) <= diffusion.DENSE_LIMIT
+    assert len(disc_with_obstacle(radius=9.0, res=0.5)) > diffusion.DENSE_LIMIT
+
+
+def test_disconnected_grid_keeps_components_apart():
+    a = lattice(0, 4, 0, 4)
+    b = lattice(20, 24, 0, 4)
+    pts = np.vstack([a, b])
+    for method in ("fast", "dense"):
+        H = diffusion_coordinates(pts, sigma=1.0, method=method)
+        D = cdist(H, H, "sqeuclidean")
+        within = D[: len(a), : len(a)].max()
+        across = D[: len(a), len(a) :].min()
+        assert across > 10 * within
+
+
+def test_sparse_kernel_matches_dense_where_kept():
+    pts = disc_with_obstacle(radius=5.0)
+    Kd = dense_kernel(pts, 1.0)
+    Ks = sparse_kernel(pts, 1.0).toarray()
+    kept = Ks > 0
+    np.testing.assert_allclose(Ks[kept], Kd[kept], rtol=1e-14)
+    assert Kd[~kept].max() < 1e-13
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"points": np.zeros((1, 2)), "sigma": 1.0}, "at least 2"),
+        ({"points": np.array([[0, 0], [np.nan, 1.0]]), "sigma": 1.0}, "non-finite"),
+        ({"points": np.array([[0, 0], [np.inf, 1.0]]), "sigma": 1.0}, "non-finite"),
+        ({"points": np.zeros((3, 3)), "sigma": 1.0}, "shape"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": 0.0}, "sigma"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": -1.0}, "sigma"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": 1.0, "t": 0}, "t must be"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": 1.0, "t": 2.5}, "integer"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": 1.0, "r": 0}, "r must be"),
+        ({"points": lattice(0, 2, 0, 2), "sigma": 1.0, "method": "magic"}, "unknown method"),
+        ({"points": lattice(0, 9, 0, 9), "sigma": 1.0, "max_points": 50}, "max_points"),
+    ],
+)
+def test_bad_input_is_a_clear_value_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        diffusion_coordinates(**kwargs)
+
+
+def test_two_points_and_duplicates():
+    H = diffusion_coordinates(np.array([[0.0, 0.0], [1.0, 0.0]]), sigma=1.0)
+    assert H.shape[0] == 2 and np.all(np.isfinite(H))
+    dup = np.vstack([lattice(0, 3, 0, 3), lattice(0, 3, 0, 3)])
+    H = diffusion_coordinates(dup, sigma=1.0)
+    assert np.all(np.isfinite(H))
+    n = len(dup) // 2
+    np.testing.assert_allclose(H[:n], H[n:], atol=1e-9 * np.abs(H).max())
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-20, 20), st.floats(-20, 20)), min_size=2, max_size=80),
+    st.floats(0.05, 50.0),
+)
+def test_random_point_sets_give_finite_coordinates(raw, sigma):
+    pts = np.array(raw, dtype=float)
+    H = diffusion_coordinates(pts, sigma=sigma)
+    assert H.shape[0] == len(pts)
+    assert 1 <= H.shape[1] <= max(2, int(0.1 * len(pts)))
+    assert np.all(np.isfinite(H))
