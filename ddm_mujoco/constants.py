@@ -1,0 +1,47 @@
+"""Names of MJCF elements and paths of model files: the one place they are spelled out."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+# Bodies, joints, geoms, sites, actuators of models/robot.xml
+ROBOT_BODY = "robot"
+ROBOT_ROOT_JOINT = "robot_root"
+CHASSIS_GEOM = "chassis"
+WHEEL_LEFT_BODY = "wheel_left"
+WHEEL_RIGHT_BODY = "wheel_right"
+WHEEL_LEFT_JOINT = "wheel_left_joint"
+WHEEL_RIGHT_JOINT = "wheel_right_joint"
+WHEEL_LEFT_GEOM = "wheel_left_geom"
+WHEEL_LEFT_MOTOR = "wheel_left_motor"
+WHEEL_RIGHT_MOTOR = "wheel_right_motor"
+LIDAR_ORIGIN_SITE = "lidar_origin"
+LIDAR_SITE_PREFIX = "lidar_"  # replicated ring sites: lidar_000 ... lidar_359
+LIDAR_SENSOR_PREFIX = "rf_"  # rangefinder sensors added by the world builder: rf_000 ...
+
+# Elements added by the world builder
+FLOOR_GEOM = "floor"
+WALL_PREFIX = "wall_"  # wall_0, wall_1, ... (merged occupied cells of the map)
+STATIC_OBSTACLE_PREFIX = "static_"  # static_<name>
+MOVING_OBSTACLE_PREFIX = "mover_"  # mocap bodies mover_<name>, geom mover_<name>_geom
+TOP_CAMERA = "top"
+CHASE_CAMERA = "chase"
+
+# Files
+ROBOT_XML = "robot.xml"
+MAPS_DIR = "maps"
+
+
+def models_dir() -> Path:
+    """The folder of MJCF files and maps, installed as the package ``ddm_mujoco.models``."""
+    return Path(str(resources.files("ddm_mujoco.models")))
+
+
+def robot_xml_path() -> Path:
+    return models_dir() / ROBOT_XML
+
+
+def map_path(name: str) -> Path:
+    """Path of a built-in map by name (``hall`` -> models/maps/hall.txt)."""
+    return models_dir() / MAPS_DIR / f"{name}.txt"

@@ -1,0 +1,98 @@
+"""Contact monitor: robot-vs-(wall | static obstacle | moving obstacle) collisions, every physics
+step, from MuJoCo's own contacts; plus the minimum geometric clearance over the run.
+
+Floor contacts (wheels, casters) are not collisions. A collision event starts when a robot geom
+first touches an obstacle geom and ends when no robot geom touches it any more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+
+from .maps import clearance_to_boxes
+from .world import WorldInfo
+
+
+@dataclass
+class Collision:
+    onset: float  # s
+    obstacle: str  # "wall", "static:<name>", "mover:<name>"
+    geom: str  # the obstacle geom's name
+    end: float | None = None  # s; None while in contact
+    max_penetration: float = 0.0  # m
+    peak_force: float = 0.0  # N, normal force (mj_contactForce)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class ContactMonitor:
+    def __init__(self, model: mujoco.MjModel, info: WorldInfo):
+        self.model = model
+        self.info = info
+        self.is_robot = np.zeros(model.ngeom, dtype=bool)
+        self.is_robot[info.robot_geoms] = True
+        self.obstacle_of = np.full(model.ngeom, -1, dtype=int)  # geom -> event key (the geom)
+        for g in info.geom_label:
+            self.obstacle_of[g] = g
+        # Only the robot can touch an obstacle geom (static geoms, mocap bodies and walls never
+        # collide with each other), so "an obstacle geom in contact" is the cheap first test.
+        self.is_obstacle = self.obstacle_of >= 0
+        self.events: list[Collision] = []
+        self._active: dict[int, Collision] = {}
+        self._force = np.zeros(6)
+        self.min_clearance = np.inf
+        self.min_clearance_time = 0.0
+
+    def update(self, data: mujoco.MjData) -> None:
+        """Record this step's contacts (call after every mj_step)."""
+        ncon = data.ncon
+        touching: set[int] = set()
+        g = data.contact.geom[:ncon] if ncon else None
+        if g is not None and self.is_obstacle[g].any():
+            r0, r1 = self.is_robot[g[:, 0]], self.is_robot[g[:, 1]]
+            o0, o1 = self.obstacle_of[g[:, 0]], self.obstacle_of[g[:, 1]]
+            hits = np.flatnonzero((r0 & (o1 >= 0)) | (r1 & (o0 >= 0)))
+            for c in hits:
+                key = int(o1[c] if r0[c] else o0[c])
+                touching.add(key)
+                ev = self._active.get(key)
+                if ev is None:
+                    name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, key) or str(key)
+                    ev = Collision(onset=float(data.time), obstacle=self.info.geom_label[key], geom=name)
+                    self._active[key] = ev
+                    self.events.append(ev)
+                mujoco.mj_contactForce(self.model, data, int(c), self._force)
+                ev.max_penetration = max(ev.max_penetration, float(-data.contact.dist[c]))
+                ev.peak_force = max(ev.peak_force, float(abs(self._force[0])))
+        for key in list(self._active):
+            if key not in touching:
+                self._active.pop(key).end = float(data.time)
+
+    def clearance(self, robot_xy, mover_xy) -> float:
+        """Footprint-to-surface distance (m) to walls, static and moving obstacles."""
+        info = self.info
+        xy = np.asarray(robot_xy, dtype=float).reshape(1, 2)
+        d = clearance_to_boxes(xy, info.wall_boxes)[0] if info.wall_boxes.size else np.inf
+        if info.static_discs.size:
+            d = min(d, float(np.min(np.hypot(*(info.static_discs[:, :2] - xy).T)
+                                    - info.static_discs[:, 2])))
+        if len(mover_xy):
+            radii = np.array([o.radius for o in info.moving])
+            d = min(d, float(np.min(np.hypot(*(np.asarray(mover_xy) - xy).T) - radii)))
+        return d - info.robot_radius
+
+    def update_clearance(self, robot_xy, mover_xy, time: float) -> float:
+        """Compute the clearance and keep its minimum over the run."""
+        d = self.clearance(robot_xy, mover_xy)
+        if d < self.min_clearance:
+            self.min_clearance = d
+            self.min_clearance_time = time
+        return d
+
+    @property
+    def count(self) -> int:
+        return len(self.events)

@@ -1,0 +1,186 @@
+"""Scripted obstacle motion: ``static``, ``random``, ``patrol``, ``linear``.
+
+Moving obstacles are MuJoCo mocap bodies (vertical cylinders). Mocap bodies do not collide with
+static geoms, so the scripts keep them inside the free space themselves: a ``random`` obstacle
+bounces off walls (exact distance to the map's wall boxes and static obstacles) and off its region
+bounds. Every script is deterministic given the seeded ``numpy.random.Generator`` it is built with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .maps import clearance_to_boxes
+
+MOTIONS = ("static", "random", "patrol", "linear")
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    """One obstacle of a scenario."""
+
+    name: str
+    position: tuple[float, float]  # m, initial centre
+    radius: float = 2.5  # m (the paper's)
+    height: float = 1.5  # m
+    motion: str = "static"  # one of MOTIONS
+    speed: float = 1.0  # m/s (the paper's)
+    heading: float | None = None  # rad, initial direction for random/linear (None: random)
+    waypoints: tuple[tuple[float, float], ...] = ()  # patrol: visited in order, then back
+    region: tuple[float, float, float, float] | None = None  # random: (xmin, ymin, xmax, ymax)
+    turn_interval: float = 5.0  # s, random: mean time between direction changes
+
+    def __post_init__(self):
+        if self.motion not in MOTIONS:
+            raise ValueError(f"obstacle {self.name!r}: unknown motion {self.motion!r}; valid: {MOTIONS}")
+        if not self.radius > 0:
+            raise ValueError(f"obstacle {self.name!r}: radius must be > 0, got {self.radius}")
+        if not self.height > 0:
+            raise ValueError(f"obstacle {self.name!r}: height must be > 0, got {self.height}")
+        if not self.speed >= 0:
+            raise ValueError(f"obstacle {self.name!r}: speed must be >= 0, got {self.speed}")
+        if not self.turn_interval > 0:
+            raise ValueError(f"obstacle {self.name!r}: turn_interval must be > 0")
+        if self.motion == "patrol" and len(self.waypoints) < 1:
+            raise ValueError(f"obstacle {self.name!r}: patrol needs at least one waypoint")
+        if self.region is not None:
+            x0, y0, x1, y1 = self.region
+            if not (x1 > x0 and y1 > y0):
+                raise ValueError(f"obstacle {self.name!r}: region must be (xmin, ymin, xmax, ymax)")
+
+    @property
+    def moving(self) -> bool:
+        return self.motion != "static" and self.speed > 0
+
+
+@dataclass
+class MotionScripts:
+    """Positions of all moving obstacles, advanced together every physics step."""
+
+    specs: list[ObstacleSpec]
+    wall_boxes: np.ndarray  # (B, 4) boxes the obstacles must stay out of
+    bounds: tuple[float, float, float, float]  # the map's outer rectangle
+    rng: np.random.Generator
+    static_discs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (S, 3) x, y, r
+    pos: np.ndarray = field(init=False)
+    vel: np.ndarray = field(init=False)
+    t: float = field(init=False, default=0.0)
+
+    def __post_init__(self):
+        k = len(self.specs)
+        self.pos = np.array([s.position for s in self.specs], dtype=float).reshape(k, 2)
+        self.vel = np.zeros((k, 2))
+        self.radius = np.array([s.radius for s in self.specs], dtype=float)
+        self._next_turn = np.full(k, np.inf)
+        self._random = np.array([s.motion == "random" for s in self.specs], dtype=bool)
+        self._linear = np.array([s.motion == "linear" for s in self.specs], dtype=bool)
+        self._patrol = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.speed > 0]
+        self._leg = np.zeros(k, dtype=int)
+        self._budget = np.zeros(k)  # m each obstacle can still travel before a wall check
+        self._regions = np.array(
+            [s.region if s.region is not None else self.bounds for s in self.specs], dtype=float
+        ).reshape(k, 4)
+        for i, s in enumerate(self.specs):
+            if s.motion in ("random", "linear"):
+                h = s.heading if s.heading is not None else self.rng.uniform(-np.pi, np.pi)
+                self.vel[i] = s.speed * np.array([np.cos(h), np.sin(h)])
+            if s.motion == "random":
+                self._next_turn[i] = self.rng.exponential(s.turn_interval)
+            if s.motion == "patrol" and s.speed > 0:
+                self._route_for_patrol(i)
+
+    def _route_for_patrol(self, i: int) -> None:
+        s = self.specs[i]
+        pts = [tuple(s.position), *[tuple(w) for w in s.waypoints]]
+        loop = pts + pts[-2:0:-1]  # there and back again
+        self._patrol_pts = getattr(self, "_patrol_pts", {})
+        self._patrol_pts[i] = np.array(loop, dtype=float)
+
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """Distance from centres to walls and static obstacles (surface to centre)."""
+        d = clearance_to_boxes(xy, self.wall_boxes, self.bounds)
+        if self.static_discs.size:
+            dd = np.hypot(xy[:, None, 0] - self.static_discs[None, :, 0],
+                          xy[:, None, 1] - self.static_discs[None, :, 1]) - self.static_discs[None, :, 2]
+            d = np.minimum(d, np.maximum(dd.min(axis=1), 0.0))
+        return d
+
+    def _ok(self, idx: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        reg = self._regions[idx]
+        r = self.radius[idx]
+        inside = ((xy[:, 0] - r >= reg[:, 0]) & (xy[:, 0] + r <= reg[:, 2])
+                  & (xy[:, 1] - r >= reg[:, 1]) & (xy[:, 1] + r <= reg[:, 3]))
+        return inside & (self.clearance(xy) >= r)
+
+    def _room(self, idx: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        reg = self._regions[idx]
+        r = self.radius[idx]
+        edge = np.minimum.reduce([xy[:, 0] - reg[:, 0], reg[:, 2] - xy[:, 0],
+                                  xy[:, 1] - reg[:, 1], reg[:, 3] - xy[:, 1]]) - r
+        return np.maximum(np.minimum(edge, self.clearance(xy) - r), 0.0)
+
+    def step(self, dt: float) -> None:
+        """Advance every obstacle by ``dt`` seconds."""
+        self.t += dt
+        if self._random.any():
+            self._step_random(dt)
+        if self._linear.any():
+            self.pos[self._linear] += self.vel[self._linear] * dt
+        for i in self._patrol:
+            self._step_patrol(i, dt)
+
+    def _step_random(self, dt: float) -> None:
+        idx = np.flatnonzero(self._random)
+        turn = idx[self._next_turn[idx] <= self.t]
+        for i in turn:
+            s = self.specs[i]
+            h = self.rng.uniform(-np.pi, np.pi)
+            self.vel[i] = s.speed * np.array([np.cos(h), np.sin(h)])
+            self._next_turn[i] = self.t + self.rng.exponential(s.turn_interval)
+        nxt = self.pos[idx] + self.vel[idx] * dt
+        step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
+        self._budget[idx] -= step
+        need = self._budget[idx] < step
+        if not need.any():
+            self.pos[idx] = nxt
+            return
+        ok = np.ones(idx.size, dtype=bool)
+        chk = idx[need]
+        ok[need] = self._ok(chk, nxt[need])
+        # Distance each checked obstacle may travel before it could touch a wall or region edge.
+        self._budget[chk] = self._room(chk, nxt[need])
+        for j in np.flatnonzero(~ok):
+            i = idx[j]
+            v = self.vel[i]
+            # Bounce: reflect x, then y, then both; stay put if even that is blocked.
+            for cand in (np.array([-v[0], v[1]]), np.array([v[0], -v[1]]), -v):
+                p = self.pos[i] + cand * dt
+                if self._ok(np.array([i]), p[None, :])[0]:
+                    self.vel[i] = cand
+                    self.pos[i] = p
+                    break
+            else:
+                self.vel[i] = -v
+        self.pos[idx[ok]] = nxt[ok]
+
+    def _step_patrol(self, i: int, dt: float) -> None:
+        pts = self._patrol_pts[i]
+        if len(pts) < 2:
+            return
+        left = self.specs[i].speed * dt
+        while left > 0:
+            target = pts[(self._leg[i] + 1) % len(pts)]
+            delta = target - self.pos[i]
+            dist = float(np.hypot(*delta))
+            if dist <= left:
+                self.pos[i] = target
+                self._leg[i] = (self._leg[i] + 1) % len(pts)
+                left -= dist
+                if dist == 0 and left > 0 and len(pts) == 1:
+                    break
+            else:
+                self.pos[i] = self.pos[i] + delta / dist * left
+                self.vel[i] = delta / dist * self.specs[i].speed
+                left = 0

@@ -1,0 +1,97 @@
+"""One physics step of the world: obstacle scripts move the mocap bodies, ``mj_step`` integrates,
+the contact monitor records. The robot moves only through its wheel actuators."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .contacts import ContactMonitor
+from .lidar import Scan, disable_sensors_between_scans, take_scan
+from .obstacles import MotionScripts
+from .world import WorldInfo
+
+CLEARANCE_TOL = 0.02  # m: the reported minimum clearance is exact to this
+
+
+class Physics:
+    def __init__(self, model: mujoco.MjModel, info: WorldInfo, rng: np.random.Generator,
+                 *, lidar_every_step: bool = False):
+        self.model = model
+        self.info = info
+        self.data = mujoco.MjData(model)
+        if not lidar_every_step:
+            disable_sensors_between_scans(model)
+        self.scripts = MotionScripts(
+            list(info.moving), info.wall_boxes, info.bounds, rng, static_discs=info.static_discs
+        )
+        self.monitor = ContactMonitor(model, info)
+        self._mocap = info.mover_mocap
+        self._qadr = model.jnt_qposadr[model.body_jntadr[info.robot_body]]
+        self._dadr = model.jnt_dofadr[model.body_jntadr[info.robot_body]]
+        # Clearance is exact but need not be recomputed while nothing can have come closer than
+        # the minimum so far: robot and obstacles close in at most `_closing` m/s.
+        speeds = [o.speed for o in info.moving]
+        wheel_top = info.max_wheel_speed * info.wheel_radius
+        self._closing = 1.05 * (wheel_top + (max(speeds) if speeds else 0.0))
+        self._clear_last = -np.inf
+        self._clear_at = -np.inf
+        mujoco.mj_forward(model, self.data)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def pose(self) -> tuple[float, float, float]:
+        """Robot base x (m), y (m), yaw (rad)."""
+        q = self.data.qpos[self._qadr : self._qadr + 7]
+        w, x, y, z = q[3:7]
+        yaw = float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+        return float(q[0]), float(q[1]), yaw
+
+    def body_velocity(self) -> tuple[float, float, float]:
+        """Forward speed (m/s), lateral speed (m/s) and yaw rate (rad/s) in the robot frame."""
+        v = self.data.qvel[self._dadr : self._dadr + 6]
+        _, _, yaw = self.pose()
+        c, s = np.cos(yaw), np.sin(yaw)
+        return float(c * v[0] + s * v[1]), float(-s * v[0] + c * v[1]), float(v[5])
+
+    def tilt(self) -> float:
+        """Angle (rad) between the robot's up axis and the world's."""
+        q = self.data.qpos[self._qadr + 3 : self._qadr + 7]
+        x, y = q[1], q[2]
+        up_z = 1 - 2 * (x * x + y * y)
+        return float(np.arccos(np.clip(up_z, -1, 1)))
+
+    def set_wheels(self, left: float, right: float) -> None:
+        """Wheel angular velocity commands, rad/s (clipped to the actuators' range)."""
+        lim = self.info.max_wheel_speed
+        self.data.ctrl[self.info.left_motor] = float(np.clip(left, -lim, lim))
+        self.data.ctrl[self.info.right_motor] = float(np.clip(right, -lim, lim))
+
+    def set_unicycle(self, v: float, omega: float) -> None:
+        """(v m/s, omega rad/s) -> wheel speeds from the model's wheel radius and track width."""
+        r, b = self.info.wheel_radius, self.info.track_width
+        self.set_wheels((v - omega * b / 2) / r, (v + omega * b / 2) / r)
+
+    def mover_positions(self) -> np.ndarray:
+        return self.scripts.pos
+
+    def step(self, n: int = 1) -> None:
+        m, d = self.model, self.data
+        dt = m.opt.timestep
+        for _ in range(n):
+            if self._mocap.size:
+                self.scripts.step(dt)
+                d.mocap_pos[self._mocap, :2] = self.scripts.pos
+            mujoco.mj_step(m, d)
+            self.monitor.update(d)
+            t = d.time
+            if (self._clear_last - self._closing * (t - self._clear_at)
+                    < self.monitor.min_clearance - CLEARANCE_TOL):
+                x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
+                self._clear_last = self.monitor.update_clearance((x, y), self.scripts.pos, t)
+                self._clear_at = t
+
+    def scan(self) -> Scan:
+        return take_scan(self.model, self.data, self.info)

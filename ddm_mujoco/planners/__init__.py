@@ -1,0 +1,1 @@
+"""Local planners behind one interface: scan + pose + route in, velocity command out."""

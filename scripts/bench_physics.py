@@ -1,0 +1,70 @@
+"""Physics steps per second on the paper's hall map: rangefinders evaluated inside every mj_step
+versus only on scan steps (sensor stage disabled, a scan every planning period).
+
+Prints a table and writes JSON (default ``bench_physics.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import mujoco
+import numpy as np
+
+from ddm_mujoco.constants import map_path
+from ddm_mujoco.maps import load_map
+from ddm_mujoco.obstacles import ObstacleSpec
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.world import WorldSpec, build_world
+
+
+def world(timestep: float) -> WorldSpec:
+    movers = tuple(ObstacleSpec(f"m{i}", p, motion="random")
+                   for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0), (70.0, 90.0)]))
+    return WorldSpec(map=load_map(map_path("hall")), start=(23.5, 38.5, 0.0), obstacles=movers,
+                     timestep=timestep)
+
+
+def measure(every_step: bool, seconds: float, period: float, timestep: float) -> dict:
+    model, info = build_world(world(timestep))
+    ph = Physics(model, info, np.random.default_rng(0), lidar_every_step=every_step)
+    ph.set_unicycle(1.0, 0.05)
+    steps = int(seconds / timestep)
+    per_scan = max(1, round(period / timestep))
+    t0 = time.perf_counter()
+    for k in range(steps):
+        ph.step()
+        if k % per_scan == 0:
+            ph.scan()
+    wall = time.perf_counter() - t0
+    # The bare mj_step cost for reference (no Python around it).
+    d = mujoco.MjData(model)
+    t1 = time.perf_counter()
+    mujoco.mj_step(model, d, nstep=steps)
+    bare = time.perf_counter() - t1
+    return {"lidar": "every step" if every_step else "scan steps only", "steps": steps,
+            "steps_per_s": steps / wall, "us_per_step": 1e6 * wall / steps,
+            "bare_mj_step_us": 1e6 * bare / steps, "real_time_factor": seconds / wall}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated time per case, s")
+    ap.add_argument("--period", type=float, default=1.0, help="scan period, s")
+    ap.add_argument("--timestep", type=float, default=0.005, help="physics step, s")
+    ap.add_argument("--out", default="bench_physics.json")
+    a = ap.parse_args()
+    rows = [measure(e, a.seconds, a.period, a.timestep) for e in (True, False)]
+    print(f"{'lidar':>16} {'steps/s':>9} {'us/step':>8} {'bare mj_step us':>16} {'RTF':>7}")
+    for r in rows:
+        print(f"{r['lidar']:>16} {r['steps_per_s']:9.0f} {r['us_per_step']:8.1f} "
+              f"{r['bare_mj_step_us']:16.1f} {r['real_time_factor']:7.1f}")
+    with open(a.out, "w") as f:
+        json.dump({"timestep": a.timestep, "scan_period": a.period, "rows": rows}, f, indent=2)
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()

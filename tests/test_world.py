@@ -1,0 +1,205 @@
+"""Physics-level tests of the world: drive, lidar, contacts, obstacle scripts, determinism."""
+
+import numpy as np
+import pytest
+
+from ddm_mujoco.constants import map_path
+from ddm_mujoco.lidar import raw_to_scan
+from ddm_mujoco.maps import MapError, load_map, parse_map
+from ddm_mujoco.obstacles import MotionScripts, ObstacleSpec
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.world import LidarConfig, WorldSpec, build_world
+
+WALL_MAP = """resolution: 1.0
+origin: -10 -10
+---
+####################
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+#..................#
+####################
+"""
+
+
+def make(world: WorldSpec, seed=0) -> Physics:
+    model, info = build_world(world, seed)
+    return Physics(model, info, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("v,omega", [(1.0, 0.0), (1.5, 0.0), (0.6, 0.5), (1.0, -0.8), (0.0, 1.0)])
+def test_wheel_commands_give_commanded_speed_and_turn_rate(v, omega):
+    ph = make(WorldSpec(floor_size=(60, 60)))
+    ph.step(100)  # settle on the floor
+    ph.set_unicycle(v, omega)
+    ph.step(int(3.0 / ph.model.opt.timestep))
+    fwd, lat, yaw_rate = np.mean([ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0)
+    assert fwd == pytest.approx(v, abs=0.05 * max(abs(v), 0.2))
+    assert yaw_rate == pytest.approx(omega, abs=0.05 * max(abs(omega), 0.2))
+    assert abs(lat) < 0.02  # no sideways drift
+    assert ph.tilt() < np.deg2rad(3)  # upright
+    assert ph.monitor.count == 0
+
+
+def test_beam_reads_a_wall_at_a_known_distance():
+    m = parse_map(WALL_MAP)  # inner faces at x = +-9, y = +-9
+    for x0, yaw in [(0.0, 0.0), (3.3, 0.0), (-2.0, np.pi / 2)]:
+        ph = make(WorldSpec(map=m, start=(x0, 0.0, yaw), lidar=LidarConfig(range=30.0)))
+        ph.step(50)
+        scan = ph.scan()
+        x, y, heading = ph.pose()
+        fwd = 9.0 - x if yaw == 0.0 else 9.0 - y
+        assert scan.ranges[0] == pytest.approx(fwd, abs=0.01)
+        back = 9.0 + x if yaw == 0.0 else 9.0 + y
+        assert scan.ranges[180] == pytest.approx(back, abs=0.01)
+        # Every beam of a square room: distance to the square's boundary along the beam.
+        a = heading + scan.angles
+        tx = np.where(np.cos(a) > 1e-9, (9 - x) / np.maximum(np.cos(a), 1e-9), np.inf)
+        tx = np.minimum(tx, np.where(np.cos(a) < -1e-9, (-9 - x) / np.minimum(np.cos(a), -1e-9), np.inf))
+        ty = np.where(np.sin(a) > 1e-9, (9 - y) / np.maximum(np.sin(a), 1e-9), np.inf)
+        ty = np.minimum(ty, np.where(np.sin(a) < -1e-9, (-9 - y) / np.minimum(np.sin(a), -1e-9), np.inf))
+        np.testing.assert_allclose(scan.ranges, np.minimum(tx, ty), atol=0.01)
+
+
+def test_empty_world_no_self_hits_and_no_hit_reads_range():
+    ph = make(WorldSpec(floor_size=(60, 60)))
+    ph.step(50)
+    scan = ph.scan()
+    assert not scan.hit.any()
+    assert np.all(scan.ranges == scan.max_range)
+    assert np.all(scan.ranges >= ph.info.robot_radius)
+
+
+def test_no_hit_reading_becomes_range_in_one_place():
+    s = raw_to_scan(np.array([-1.0, 3.0, 10.0, np.nan]), np.zeros(4), 10.0, 0.0, (0, 0, 0))
+    assert list(s.ranges[:3]) == [10.0, 3.0, 10.0]
+    assert list(s.hit) == [False, True, False, False]
+    assert list(s.valid) == [True, True, True, False] and np.isnan(s.ranges[3])
+
+
+def test_lidar_every_step_and_on_demand_agree():
+    m = parse_map(WALL_MAP)
+    a = make(WorldSpec(map=m, start=(1.0, 2.0, 0.3)))
+    model, info = build_world(WorldSpec(map=m, start=(1.0, 2.0, 0.3)))
+    b = Physics(model, info, np.random.default_rng(0), lidar_every_step=True)
+    a.step(30)
+    b.step(30)
+    np.testing.assert_allclose(a.scan().ranges, b.scan().ranges, atol=1e-9)
+
+
+def test_driving_into_a_wall_is_a_collision_with_that_wall():
+    ph = make(WorldSpec(map=parse_map(WALL_MAP), start=(5.0, 0.0, 0.0)))
+    ph.set_unicycle(1.0, 0.0)
+    ph.step(int(6.0 / ph.model.opt.timestep))
+    ev = ph.monitor.events
+    assert len(ev) >= 1 and ev[0].obstacle == "wall"
+    assert 3.0 < ev[0].onset < 4.5  # 3.75 m to go at 1 m/s after spin-up
+    assert ev[0].peak_force > 0
+    assert ph.monitor.min_clearance <= 0.0
+
+
+def test_mocap_obstacle_rams_a_standing_robot_and_pushes_it():
+    ob = ObstacleSpec("ram", (-4.0, 0.0), radius=0.5, motion="linear", speed=1.0, heading=0.0)
+    ph = make(WorldSpec(floor_size=(30, 30), obstacles=(ob,)))
+    x0 = ph.pose()[0]
+    ph.step(int(6.0 / ph.model.opt.timestep))
+    assert ph.monitor.count >= 1
+    assert ph.monitor.events[0].obstacle == "mover:ram"
+    assert ph.pose()[0] - x0 > 1.0  # pushed along
+
+
+def test_obstacle_passing_half_a_metre_away_is_no_collision():
+    # Centre line at y = 1.25: the obstacle's surface passes 1.25 - 0.5 - 0.25 = 0.5 m from the robot.
+    ob = ObstacleSpec("pass", (-5.0, 1.25), radius=0.5, motion="linear", speed=1.0, heading=0.0)
+    ph = make(WorldSpec(floor_size=(30, 30), obstacles=(ob,)))
+    ph.step(int(10.0 / ph.model.opt.timestep))
+    assert ph.monitor.count == 0
+    assert ph.monitor.min_clearance == pytest.approx(0.5, abs=0.03)
+
+
+def test_random_obstacle_stays_in_free_space_for_ten_minutes():
+    hall = load_map(map_path("hall"))
+    specs = [
+        ObstacleSpec(f"r{i}", p, radius=2.5, motion="random", speed=1.0, turn_interval=3.0)
+        for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])
+    ]
+    statics = np.array([[70.0, 30.0, 2.5]])
+    ms = MotionScripts(specs, hall.box_array(), hall.bounds, np.random.default_rng(3),
+                       static_discs=statics)
+    dt = 0.005
+    worst = np.inf
+    travelled = np.zeros(len(specs))
+    prev = ms.pos.copy()
+    for k in range(int(600 / dt)):
+        ms.step(dt)
+        if k % 10 == 0:  # exact check every 5 cm of travel
+            c = ms.clearance(ms.pos) - ms.radius
+            worst = min(worst, float(c.min()))
+        travelled += np.hypot(*(ms.pos - prev).T)
+        prev = ms.pos.copy()
+    assert worst >= -1e-9
+    assert np.all(travelled > 400)  # they kept moving (1 m/s for 600 s, minus bounces)
+
+
+def test_same_seed_gives_bit_identical_trajectories():
+    def run(seed):
+        obs = (ObstacleSpec("r", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
+               ObstacleSpec("p", (-3.0, -3.0), radius=0.5, motion="patrol", waypoints=((3, -3),)))
+        ph = make(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), seed)
+        ph.set_unicycle(0.8, 0.3)
+        out = []
+        for _ in range(300):
+            ph.step(5)
+            out.append(np.concatenate([ph.data.qpos, ph.scripts.pos.ravel()]))
+        return np.array(out)
+
+    a, b, c = run(1), run(1), run(2)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_map_boxes_are_few_and_cover_exactly_the_occupied_cells():
+    hall = load_map(map_path("hall"))
+    assert len(hall.boxes) < 30
+    assert hall.size == (105.0, 120.0)
+    cover = np.zeros_like(hall.occupied, dtype=int)
+    for b in hall.boxes:
+        x0, x1 = round(b.cx - b.hx), round(b.cx + b.hx)
+        y0, y1 = round(b.cy - b.hy), round(b.cy + b.hy)
+        cover[y0:y1, x0:x1] += 1
+    assert np.array_equal(cover, hall.occupied.astype(int))
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("resolution: 1\n---\n#.x\n", "unexpected characters"),
+        ("resolution: 1\n---\n##\n#\n", "cells"),
+        ("origin: 0 0\n---\n##\n", "resolution"),
+        ("resolution: 1\nsize: 3\n---\n##\n", "unknown key 'size'"),
+        ("resolution: 1\n", "no grid"),
+        ("resolution: -1\n---\n#\n", "resolution must be > 0"),
+    ],
+)
+def test_bad_map_files_name_the_problem(text, match):
+    with pytest.raises(MapError, match=match):
+        parse_map(text, source="bad.txt")
+
+
+def test_missing_map_file():
+    with pytest.raises(MapError, match="not found"):
+        load_map("/nonexistent/map.txt")
