@@ -19,6 +19,76 @@ def _cmd_plan_demo(args: argparse.Namespace) -> int:
     return 0 if run_demo(resolution=args.resolution) else 1
 
 
+def _parse_set(items) -> dict:
+    import tomllib
+
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise SystemExit(f"ddm-mujoco: --set expects key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = tomllib.loads(f"v = {v}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[k.strip()] = v
+    return out
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .scenario import builtin_names, builtin_path, load_scenario
+
+    for name in builtin_names():
+        print(f"{name:18s} {load_scenario(builtin_path(name)).description}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .outputs import plot_trajectory, write_json_atomic, write_trajectory
+    from .planners import PLANNERS
+    from .scenario import ScenarioError, builtin_path, load_scenario
+    from .sim import run_episode
+
+    try:
+        path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
+        sc = load_scenario(path, _parse_set(args.set))
+        if args.planner and args.planner not in PLANNERS:
+            raise ScenarioError(f"unknown planner {args.planner!r}; valid: {', '.join(PLANNERS)}")
+    except ScenarioError as e:
+        if args.debug:
+            raise
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"videos/{sc.name}")
+    out.mkdir(parents=True, exist_ok=True)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=sc.time_limit, unit="sim s", desc=sc.name, file=sys.stderr,
+                   bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]")
+
+    def progress(t):
+        if bar is not None:
+            bar.n = t
+            if int(t * 20) % 20 == 0:
+                bar.refresh()
+
+    ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress)
+    if bar is not None:
+        bar.close()
+    write_json_atomic(out / "metrics.json", ep.metrics)
+    write_trajectory(out / "trajectory.csv", ep.trajectory)
+    plot_trajectory(out / "trajectory.png", sc, ep)
+    m = ep.metrics
+    print(f"{m['scenario']} / {m['planner']} / seed {m['seed']}: {m['outcome']}, "
+          f"{m['collisions']} collisions, time to goal {m['time_to_goal']}, "
+          f"path {m['path_length']:.1f} m (route {m['route_length']:.1f} m), "
+          f"min clearance {m['min_clearance']} m, RTF {m['real_time_factor']:.0f} -> {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ddm-mujoco",
@@ -28,6 +98,20 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("plan-demo", help="plan on a disc grid with obstacles (planner core only)")
     d.add_argument("--resolution", type=float, default=1.0, help="grid resolution, m")
     d.set_defaults(func=_cmd_plan_demo)
+    ls = sub.add_parser("list", help="list the built-in scenarios")
+    ls.set_defaults(func=_cmd_list)
+    r = sub.add_parser("run", help="run a scenario (default: paper-dynamic)")
+    r.add_argument("scenario", nargs="?", default="paper-dynamic")
+    r.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
+    r.add_argument("--seed", type=int, default=None)
+    r.add_argument("--planner", default=None, help="ddm, ddm-paper or straight")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
+    r.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")
+    r.add_argument("--no-video", action="store_true", help="(video rendering is not built yet)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--debug", action="store_true", help="tracebacks instead of short errors")
+    r.set_defaults(func=_cmd_run)
     return p
 
 

@@ -1,1 +1,34 @@
-"""Local planners behind one interface: scan + pose + route in, velocity command out."""
+"""Local planners behind one interface: ``plan(Observation) -> Plan``.
+
+``ddm-paper``: the paper to the letter (T = 1 s, 1 m grid, t = n/2, r = 0.1 n, R = 2 m, a margin
+of 0.25 m around hits). ``ddm``: the product default (see the README for what it changes).
+``straight``: follows the global path blindly.
+"""
+
+from __future__ import annotations
+
+from .base import Observation, Plan, heading_to_unicycle
+from .ddm import DDMConfig, DDMPlanner
+from .straight import StraightConfig, StraightPlanner
+
+PLANNERS = ("ddm", "ddm-paper", "straight")
+
+# Planning period (s) each planner runs at unless the scenario says otherwise.
+DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "straight": 0.25}
+# What `ddm` changes relative to the paper (keys of DDMConfig).
+DDM_PRODUCT = {"margin": 0.6}
+
+
+def make_planner(name: str, params: dict, robot_radius: float, speed: float):
+    if name not in PLANNERS:
+        raise ValueError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}")
+    if name == "straight":
+        keep = {k: v for k, v in params.items() if k in ("lookahead",)}
+        return StraightPlanner(StraightConfig(speed=speed, **keep))
+    base = dict(DDM_PRODUCT) if name == "ddm" else {}
+    base.update({k: v for k, v in params.items() if k != "period"})
+    return DDMPlanner(DDMConfig(speed=speed, **base), robot_radius, name=name)
+
+
+__all__ = ["DEFAULT_PERIOD", "PLANNERS", "Observation", "Plan", "heading_to_unicycle",
+           "make_planner"]

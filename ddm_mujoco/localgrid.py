@@ -1,0 +1,145 @@
+"""Grid & Goal (the paper's III.A, Fig. 2): the local grid from one lidar scan, and the local goal.
+
+Grid points lie on a world-aligned lattice (successive cycles share points) within the perception
+range, in line of sight (closer than the beam in their direction, the two nearest beams taken), and
+farther than ``inflation`` from every beam hit. Beams with invalid readings make their direction
+unknown: no point is taken there. The robot's own position is point 0 (the start), and only the
+component connected to it is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .lidar import Scan
+
+GOAL_ROUTE_WEIGHT = 1.0  # m of progress along the route worth 1 m of distance from it
+
+
+@dataclass(frozen=True)
+class LocalGrid:
+    points: np.ndarray  # (n, 2) world coordinates, m; row 0 is the robot
+    goal: int  # index of the local goal (0 when the grid has only the robot)
+    goal_is_destination: bool
+
+
+@dataclass(frozen=True)
+class RouteTrack:
+    """The global path with cumulative arc length, for projections."""
+
+    points: np.ndarray  # (m, 2)
+    s: np.ndarray  # (m,) arc length at each point, m
+
+    @staticmethod
+    def of(points: np.ndarray) -> RouteTrack:
+        p = np.asarray(points, dtype=float)
+        seg = np.hypot(*np.diff(p, axis=0).T) if len(p) > 1 else np.zeros(0)
+        return RouteTrack(p, np.concatenate([[0.0], np.cumsum(seg)]))
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def project(self, xy: np.ndarray, s_min: float = -np.inf, s_max: float = np.inf):
+        """Distance to the route and arc length of the closest point, for each of ``xy`` (N, 2),
+        using only the part of the route with s in [s_min, s_max]."""
+        xy = np.atleast_2d(xy)
+        a, b = self.points[:-1], self.points[1:]
+        keep = (self.s[1:] >= s_min) & (self.s[:-1] <= s_max)
+        if not keep.any():
+            keep[:] = True
+        a, b, s0 = a[keep], b[keep], self.s[:-1][keep]
+        ab = b - a
+        L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+        u = np.clip(((xy[:, None, :] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
+        proj = a[None] + u[..., None] * ab[None]
+        d = np.hypot(*(xy[:, None, :] - proj).transpose(2, 0, 1))
+        k = np.argmin(d, axis=1)
+        rows = np.arange(xy.shape[0])
+        return d[rows, k], s0[k] + u[rows, k] * np.sqrt(L2[k])
+
+
+def scan_points(scan: Scan) -> np.ndarray:
+    """World coordinates of the beam hits."""
+    x, y, yaw = scan.origin
+    a = yaw + scan.angles[scan.hit]
+    r = scan.ranges[scan.hit]
+    return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+
+
+def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
+               resolution: float, perception: float, inflation: float) -> LocalGrid:
+    x, y, _ = pose
+    ox, oy, oyaw = scan.origin
+    res = resolution
+    # World-aligned lattice points within the perception range (offset by half a cell).
+    i0, i1 = np.floor((x - perception) / res), np.ceil((x + perception) / res)
+    j0, j1 = np.floor((y - perception) / res), np.ceil((y + perception) / res)
+    gx = (np.arange(i0, i1 + 1) + 0.5) * res
+    gy = (np.arange(j0, j1 + 1) + 0.5) * res
+    X, Y = np.meshgrid(gx, gy)
+    P = np.column_stack([X.ravel(), Y.ravel()])
+    dx, dy = P[:, 0] - ox, P[:, 1] - oy
+    dist = np.hypot(dx, dy)
+    P, dx, dy, dist = (v[dist <= perception] for v in (P, dx, dy, dist))
+    # Line of sight: closer than the beams on both sides of the point's bearing.
+    ang = scan.angles
+    bearing = np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi)
+    full = (ang[-1] - ang[0]) + (ang[1] - ang[0]) >= 2 * np.pi - 1e-9
+    step = ang[1] - ang[0]
+    f = bearing / step
+    lo = np.floor(f).astype(int)
+    nb = len(ang)
+    hi = lo + 1
+    if full:
+        lo %= nb
+        hi %= nb
+        inside = np.ones(len(P), dtype=bool)
+    else:
+        inside = (lo >= 0) & (hi < nb)
+        lo, hi = np.clip(lo, 0, nb - 1), np.clip(hi, 0, nb - 1)
+    ranges = np.where(scan.valid, scan.ranges, -np.inf)  # unknown: nothing is visible there
+    visible = inside & (dist < np.minimum(ranges[lo], ranges[hi]))
+    P = P[visible]
+    hits = scan_points(scan)
+    if len(hits) and len(P):
+        dmin, _ = cKDTree(hits).query(P, k=1)
+        P = P[dmin > inflation]
+    pts = np.vstack([[x, y], P])
+    hits = hits if len(hits) else np.zeros((0, 2))
+    # Keep the component connected to the robot (8-neighbour lattice links).
+    if len(pts) > 1:
+        tree = cKDTree(pts)
+        A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix")
+        _, label = connected_components(A, directed=False)
+        pts = pts[label == label[0]]
+    dest = np.asarray(destination, dtype=float)
+    if np.hypot(x - dest[0], y - dest[1]) <= perception and _sees(scan, dest, hits, inflation):
+        dd = np.hypot(*(pts - dest).T)
+        if dd[1:].min() <= 1.5 * res if len(pts) > 1 else True:
+            return LocalGrid(np.vstack([pts, dest]), len(pts), True)
+    if len(pts) == 1:
+        return LocalGrid(pts, 0, False)
+    # Toward the destination: closest to the route and farthest along it (paper III.A), traded
+    # off one metre of progress for one metre of distance from the route, so that a route point
+    # hidden behind an obstacle gives way to the free points beside it.
+    d_route, s = route.project(pts[1:], s_min=s_robot - 1.0, s_max=s_robot + 2 * perception)
+    best = int(np.argmax(s - GOAL_ROUTE_WEIGHT * d_route))
+    return LocalGrid(pts, 1 + best, False)
+
+
+def _sees(scan: Scan, xy, hits: np.ndarray, inflation: float) -> bool:
+    """The point is in line of sight of the lidar and clear of every hit."""
+    ox, oy, oyaw = scan.origin
+    d = float(np.hypot(xy[0] - ox, xy[1] - oy))
+    a = np.mod(np.arctan2(xy[1] - oy, xy[0] - ox) - oyaw - scan.angles[0], 2 * np.pi)
+    step = scan.angles[1] - scan.angles[0]
+    lo = int(np.floor(a / step)) % len(scan.angles)
+    hi = (lo + 1) % len(scan.angles)
+    if not (scan.valid[lo] and scan.valid[hi]) or d >= min(scan.ranges[lo], scan.ranges[hi]):
+        return False
+    return not len(hits) or float(np.min(np.hypot(*(hits - np.asarray(xy)).T))) > inflation

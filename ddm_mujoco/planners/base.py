@@ -1,0 +1,47 @@
+"""The planner interface: scan + pose + route in, velocity command out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..lidar import Scan
+from ..localgrid import RouteTrack
+
+
+@dataclass(frozen=True)
+class Observation:
+    scan: Scan
+    pose: tuple[float, float, float]  # x m, y m, yaw rad
+    route: RouteTrack
+    s_robot: float  # m, progress along the route
+    destination: tuple[float, float]  # m
+    time: float  # s
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a planner decided, with what it looked at (for metrics, plots and video overlays)."""
+
+    heading: float | None  # rad, world frame; None: no direction (rotate/stop)
+    speed: float  # m/s
+    grid: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # local grid points
+    goal: tuple[float, float] | None = None  # local goal, m
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # local path, m
+    failed: bool = False  # the planner could not plan this cycle (counted in the metrics)
+    note: str = ""
+
+
+def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = 2.0,
+                        max_omega: float = 2.0, fallback_heading: float | None = None):
+    """Move (III.C): turn toward the heading while driving at ``speed`` scaled by how well the
+    robot is aligned (cos of the error, never backwards). With no heading, rotate in place toward
+    ``fallback_heading`` (or stop)."""
+    target = heading if heading is not None else fallback_heading
+    if target is None:
+        return 0.0, 0.0
+    err = float(np.arctan2(np.sin(target - yaw), np.cos(target - yaw)))
+    omega = float(np.clip(k_turn * err, -max_omega, max_omega))
+    v = speed * max(0.0, float(np.cos(err))) ** 2 if heading is not None else 0.0
+    return v, omega

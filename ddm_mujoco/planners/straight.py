@@ -1,0 +1,38 @@
+"""``straight``: follows the global path blindly (pure pursuit). It exists to show that the contact
+monitor sees collisions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import Observation, Plan
+
+
+@dataclass(frozen=True)
+class StraightConfig:
+    speed: float = 1.0  # m/s
+    lookahead: float = 2.0  # m
+
+    def __post_init__(self):
+        if not self.speed > 0 or not self.lookahead > 0:
+            raise ValueError("planner.speed and planner.lookahead must be > 0")
+
+
+class StraightPlanner:
+    name = "straight"
+
+    def __init__(self, config: StraightConfig):
+        self.config = config
+
+    def plan(self, obs: Observation) -> Plan:
+        r = obs.route
+        s = min(obs.s_robot + self.config.lookahead, r.length)
+        k = int(np.searchsorted(r.s, s))
+        k = min(max(k, 1), len(r.points) - 1)
+        u = (s - r.s[k - 1]) / max(r.s[k] - r.s[k - 1], 1e-9)
+        target = r.points[k - 1] + u * (r.points[k] - r.points[k - 1])
+        x, y, _ = obs.pose
+        return Plan(heading=float(np.arctan2(target[1] - y, target[0] - x)),
+                    speed=self.config.speed, goal=(float(target[0]), float(target[1])))

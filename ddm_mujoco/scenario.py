@@ -1,0 +1,196 @@
+"""Scenario files (TOML, read with ``tomllib``): map, start, destination, robot speed, planner and
+its parameters, obstacles with shapes and motion scripts, time limit, physics step, seed.
+
+Unknown keys and bad values are :class:`ScenarioError` naming the file, the key and the problem
+(with the closest valid key suggested). Built-in scenarios ship in ``ddm_mujoco/scenarios``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from . import constants as C
+from .maps import MapError, OccupancyMap, load_map
+from .obstacles import MOTIONS, ObstacleSpec
+
+TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
+            "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles"}
+ROBOT_KEYS = {"speed"}
+LIDAR_KEYS = {"beams", "range", "fov"}
+PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
+                "t_factor", "r_factor", "lookahead"}
+OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
+                 "waypoints", "region", "turn_interval"}
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    map: OccupancyMap | None
+    start: tuple[float, float, float]  # x m, y m, yaw rad
+    destination: tuple[float, float]  # m
+    description: str = ""
+    time_limit: float = 300.0  # s of simulated time
+    timestep: float = 0.005  # s, physics step
+    seed: int = 0
+    goal_tolerance: float = 0.5  # m
+    stuck_time: float = 30.0  # s without 0.5 m of progress ends the run as "stuck"
+    speed: float = 1.0  # m/s, robot speed V
+    lidar_beams: int = 360
+    lidar_range: float = 10.0  # m
+    lidar_fov: float = 360.0  # degrees
+    planner: str = "ddm"
+    planner_params: dict = field(default_factory=dict)
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    source: str = "<scenario>"
+
+
+def _suggest(key: str, valid) -> str:
+    m = difflib.get_close_matches(key, sorted(valid), n=1)
+    return f" (did you mean {m[0]!r}?)" if m else f" (valid: {', '.join(sorted(valid))})"
+
+
+def _check_keys(table: dict, valid: set, where: str, src: str) -> None:
+    for k in table:
+        if k not in valid:
+            raise ScenarioError(f"{src}: unknown key {where}{k!r}{_suggest(k, valid)}")
+
+
+def _num(v, key, src, *, positive=False, nonneg=False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{src}: {key} must be a number, got {v!r}")
+    v = float(v)
+    if positive and not v > 0:
+        raise ScenarioError(f"{src}: {key} must be > 0, got {v!r}")
+    if nonneg and not v >= 0:
+        raise ScenarioError(f"{src}: {key} must be >= 0, got {v!r}")
+    return v
+
+
+def _vec(v, n, key, src) -> tuple[float, ...]:
+    if not isinstance(v, list) or len(v) != n:
+        raise ScenarioError(f"{src}: {key} must be a list of {n} numbers, got {v!r}")
+    return tuple(_num(x, key, src) for x in v)
+
+
+def builtin_names() -> list[str]:
+    d = resources.files("ddm_mujoco.scenarios")
+    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_path(name: str) -> Path:
+    if name not in builtin_names():
+        raise ScenarioError(f"unknown scenario {name!r}; valid: {', '.join(builtin_names())}")
+    return Path(str(resources.files("ddm_mujoco.scenarios") / f"{name}.toml"))
+
+
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"scenario file not found: {p}")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{p}: malformed TOML: {e}") from None
+    for dotted, value in (overrides or {}).items():
+        _apply_override(data, dotted, value, str(p))
+    return parse_scenario(data, str(p), base_dir=p.parent)
+
+
+def _apply_override(data: dict, dotted: str, value, src: str) -> None:
+    parts = dotted.split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{src}: --set {dotted}: {part!r} is not a table")
+    node[parts[-1]] = value
+
+
+def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
+    _check_keys(data, TOP_KEYS, "", src)
+    for k in ("name", "start", "destination"):
+        if k not in data:
+            raise ScenarioError(f"{src}: missing key {k!r}")
+    mp = None
+    if "map" in data:
+        mname = data["map"]
+        if not isinstance(mname, str):
+            raise ScenarioError(f"{src}: map must be a map name or a path, got {mname!r}")
+        cand = C.map_path(mname)
+        if not cand.is_file():
+            cand = (base_dir or Path(".")) / mname
+        try:
+            mp = load_map(cand)
+        except MapError as e:
+            raise ScenarioError(f"{src}: map {mname!r}: {e}") from None
+    start = _vec(data["start"], 3, "start", src)
+    dest = _vec(data["destination"], 2, "destination", src)
+    robot = data.get("robot", {})
+    lidar = data.get("lidar", {})
+    planner = dict(data.get("planner", {}))
+    _check_keys(robot, ROBOT_KEYS, "robot.", src)
+    _check_keys(lidar, LIDAR_KEYS, "lidar.", src)
+    _check_keys(planner, PLANNER_KEYS, "planner.", src)
+    pname = planner.pop("name", "ddm")
+    params = {k: _num(v, f"planner.{k}", src, nonneg=True) for k, v in planner.items()}
+    for k in ("period", "resolution", "perception", "neighbour_radius", "t_factor", "r_factor"):
+        if k in params and not params[k] > 0:
+            raise ScenarioError(f"{src}: planner.{k} must be > 0, got {params[k]!r}")
+    if params.get("period", 1.0) < 0.05 - 1e-12:
+        raise ScenarioError(f"{src}: planner.period must be >= 0.05 s, got {params['period']}")
+    if params.get("perception", 10.0) < params.get("neighbour_radius", 2.0):
+        raise ScenarioError(f"{src}: planner.perception must be >= planner.neighbour_radius")
+    obstacles = []
+    for i, o in enumerate(data.get("obstacles", [])):
+        where = f"obstacles[{i}]."
+        if not isinstance(o, dict):
+            raise ScenarioError(f"{src}: obstacles[{i}] must be a table")
+        _check_keys(o, OBSTACLE_KEYS, where, src)
+        if "position" not in o:
+            raise ScenarioError(f"{src}: missing key {where}position")
+        motion = o.get("motion", "static")
+        if motion not in MOTIONS:
+            raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
+        kw = dict(name=str(o.get("name", f"o{i}")), position=_vec(o["position"], 2, where + "position", src),
+                  motion=motion)
+        for k in ("radius", "height", "turn_interval"):
+            if k in o:
+                kw[k] = _num(o[k], where + k, src, positive=True)
+        if "speed" in o:
+            kw["speed"] = _num(o["speed"], where + "speed", src, nonneg=True)
+        if "heading" in o:
+            kw["heading"] = _num(o["heading"], where + "heading", src)
+        if "waypoints" in o:
+            kw["waypoints"] = tuple(_vec(w, 2, where + "waypoints", src) for w in o["waypoints"])
+        if "region" in o:
+            kw["region"] = _vec(o["region"], 4, where + "region", src)
+        try:
+            obstacles.append(ObstacleSpec(**kw))
+        except ValueError as e:
+            raise ScenarioError(f"{src}: {where[:-1]}: {e}") from None
+    try:
+        return Scenario(
+            name=str(data["name"]), map=mp, start=start, destination=dest,
+            description=str(data.get("description", "")),
+            time_limit=_num(data.get("time_limit", 300.0), "time_limit", src, positive=True),
+            timestep=_num(data.get("timestep", 0.005), "timestep", src, positive=True),
+            seed=int(_num(data.get("seed", 0), "seed", src, nonneg=True)),
+            goal_tolerance=_num(data.get("goal_tolerance", 0.5), "goal_tolerance", src, positive=True),
+            stuck_time=_num(data.get("stuck_time", 30.0), "stuck_time", src, positive=True),
+            speed=_num(robot.get("speed", 1.0), "robot.speed", src, positive=True),
+            lidar_beams=int(_num(lidar.get("beams", 360), "lidar.beams", src, positive=True)),
+            lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
+            lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
+            planner=str(pname), planner_params=params, obstacles=tuple(obstacles), source=src,
+        )
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {e}") from None

@@ -1,0 +1,136 @@
+"""The closed loop (the paper's Fig. 1): Route once; then every sample time T: Sensors -> Grid &
+Goal -> Diffusion Maps -> Path Finder -> Move, the robot driven by its wheel motors for T of
+physics time."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .localgrid import RouteTrack
+from .physics import Physics
+from .planners import DEFAULT_PERIOD, Observation, Plan, heading_to_unicycle, make_planner
+from .route import path_length, plan_route
+from .scenario import Scenario
+from .world import LidarConfig, WorldSpec, build_world
+
+ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path
+
+
+@dataclass
+class Episode:
+    metrics: dict
+    trajectory: np.ndarray  # (N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms
+    route: np.ndarray
+    obstacle_tracks: np.ndarray  # (N, K, 2) moving obstacle centres at trajectory times
+    plans: list = field(default_factory=list)  # (time, Plan) per cycle when keep_plans
+
+
+def world_of(sc: Scenario) -> WorldSpec:
+    return WorldSpec(map=sc.map, start=sc.start, obstacles=sc.obstacles, timestep=sc.timestep,
+                     lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range))
+
+
+def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = None,
+                keep_plans: bool = False, on_cycle=None, progress=None) -> Episode:
+    seed = sc.seed if seed is None else seed
+    pname = planner or sc.planner
+    model, info = build_world(world_of(sc), seed)
+    ph = Physics(model, info, np.random.default_rng(seed))
+    start_xy = np.array(sc.start[:2])
+    dest = np.array(sc.destination, dtype=float)
+    if sc.map is not None:
+        route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + ROUTE_MARGIN)
+    else:
+        route_pts = np.array([start_xy, dest])
+    route = RouteTrack.of(route_pts)
+    pl = make_planner(pname, sc.planner_params, info.robot_radius, sc.speed)
+    period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
+    dt = model.opt.timestep
+    steps = max(1, round(period / dt))
+    sub = max(1, round(0.05 / dt))  # pose checks and trajectory samples every 50 ms
+    traj, tracks, plan_ms, grid_n, plans = [], [], [], [], []
+    failures = 0
+    s_robot = 0.0
+    outcome = None
+    best_s, best_at = 0.0, 0.0
+    t_wall = time.perf_counter()
+    goal = (np.nan, np.nan)
+    wl = wr = 0.0
+    while outcome is None:
+        pose = ph.pose()
+        _, s_robot = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
+        s_robot = float(s_robot[0])
+        obs = Observation(ph.scan(), pose, route, s_robot, tuple(dest), ph.time)
+        t0 = time.perf_counter()
+        p: Plan = pl.plan(obs)
+        plan_ms.append(1e3 * (time.perf_counter() - t0))
+        grid_n.append(len(p.grid))
+        failures += int(p.failed)
+        if keep_plans:
+            plans.append((ph.time, p))
+        if on_cycle is not None:
+            on_cycle(ph, p)
+        goal = p.goal if p.goal is not None else (np.nan, np.nan)
+        # Fallback direction when the planner has none: toward the route a little ahead.
+        ahead = route.points[min(int(np.searchsorted(route.s, s_robot + 2.0)), len(route.points) - 1)]
+        fb = float(np.arctan2(ahead[1] - pose[1], ahead[0] - pose[0]))
+        v, w = heading_to_unicycle(p.heading, pose[2], p.speed, fallback_heading=fb)
+        ph.set_unicycle(v, w)
+        wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
+        for k in range(0, steps, sub):
+            ph.step(min(sub, steps - k))
+            x, y, yaw = ph.pose()
+            traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], plan_ms[-1]))
+            tracks.append(ph.mover_positions().copy())
+            if progress is not None:
+                progress(ph.time)
+            if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
+                outcome = "success"
+                break
+            if ph.time >= sc.time_limit:
+                outcome = "timeout"
+                break
+        if outcome is None:
+            _, s_now = route.project(np.array(ph.pose()[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
+            if s_now[0] > best_s + 0.5:
+                best_s, best_at = float(s_now[0]), ph.time
+            elif ph.time - best_at > sc.stuck_time:
+                outcome = "stuck"
+    wall = time.perf_counter() - t_wall
+    traj_a = np.array(traj, dtype=float)
+    mon = ph.monitor
+    if mon.count and outcome == "success":
+        outcome = "collision"
+    elif mon.count:
+        outcome = "collision"
+    d_route, _ = route.project(traj_a[:, 1:3])
+    pm = np.array(plan_ms)
+    metrics = {
+        "scenario": sc.name,
+        "planner": pname,
+        "seed": seed,
+        "outcome": outcome,
+        "success": outcome == "success",
+        "collisions": mon.count,
+        "collision_events": [e.to_dict() for e in mon.events],
+        "time_to_goal": float(ph.time) if outcome in ("success", "collision")
+        and np.hypot(*(traj_a[-1, 1:3] - dest)) <= sc.goal_tolerance else None,
+        "path_length": path_length(traj_a[:, 1:3]),
+        "route_length": route.length,
+        "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
+        "max_route_deviation": float(d_route.max()),
+        "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
+                         "max": float(pm.max())},
+        "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},
+        "planner_failures": failures,
+        "cycles": len(plan_ms),
+        "planning_period": period,
+        "sim_time": float(ph.time),
+        "wall_time": wall,
+        "real_time_factor": float(ph.time) / wall if wall > 0 else None,
+        "complete": True,
+    }
+    return Episode(metrics, traj_a, route_pts, np.array(tracks).reshape(len(tracks), -1, 2), plans)
