@@ -7,7 +7,6 @@ import os
 # One BLAS thread: the planner's matrices are small, and on 2 cores OpenBLAS's thread pool makes
 # eigensolves 10x slower at random (measured). Must be set before numpy is imported.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import sys
@@ -32,6 +31,19 @@ def _parse_set(items) -> dict:
         except tomllib.TOMLDecodeError:
             out[k.strip()] = v
     return out
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    rc = 0
+    for d in args.dirs:
+        try:
+            print(write_report(d))
+        except FileNotFoundError as e:
+            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+            rc = 2
+    return rc
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -61,6 +73,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2
     out = Path(args.out or f"videos/{sc.name}")
+    if args.out and (out / "metrics.json").exists() and not args.force:
+        print(f"ddm-mujoco: error: {out} already holds a run (metrics.json); "
+              "use --force to overwrite it or choose another --out", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     bar = None
     if not args.quiet:
@@ -75,13 +91,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if int(t * 20) % 20 == 0:
                 bar.refresh()
 
-    ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress)
-    if bar is not None:
-        bar.close()
+    video = None
+    video_path = None
+    if not args.no_video:
+        from .render import RenderError, VideoConfig
+
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+            video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
+                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf)
+        except ValueError as e:
+            print(f"ddm-mujoco: error: video: {e}", file=sys.stderr)
+            return 2
+        video_path = Path(args.video) if args.video else out / "episode.mp4"
+    try:
+        ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
+                         video=video, video_path=video_path)
+    except RenderError as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if bar is not None:
+            bar.close()
     write_json_atomic(out / "metrics.json", ep.metrics)
     write_trajectory(out / "trajectory.csv", ep.trajectory)
     plot_trajectory(out / "trajectory.png", sc, ep)
+    if args.report:
+        from .report import write_report
+
+        write_report(out)
     m = ep.metrics
+    if not m["complete"]:
+        print(f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
+              file=sys.stderr)
+        return 130
     print(f"{m['scenario']} / {m['planner']} / seed {m['seed']}: {m['outcome']}, "
           f"{m['collisions']} collisions, time to goal {m['time_to_goal']}, "
           f"path {m['path_length']:.1f} m (route {m['route_length']:.1f} m), "
@@ -98,6 +141,9 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("plan-demo", help="plan on a disc grid with obstacles (planner core only)")
     d.add_argument("--resolution", type=float, default=1.0, help="grid resolution, m")
     d.set_defaults(func=_cmd_plan_demo)
+    rp = sub.add_parser("report", help="write report.html in run folders")
+    rp.add_argument("dirs", nargs="+")
+    rp.set_defaults(func=_cmd_report)
     ls = sub.add_parser("list", help="list the built-in scenarios")
     ls.set_defaults(func=_cmd_list)
     r = sub.add_parser("run", help="run a scenario (default: paper-dynamic)")
@@ -108,16 +154,45 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
     r.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")
-    r.add_argument("--no-video", action="store_true", help="(video rendering is not built yet)")
+    r.add_argument("--video", default=None, help="mp4 path (default OUT/episode.mp4)")
+    r.add_argument("--no-video", action="store_true", help="no rendering at all (no GL context)")
+    r.add_argument("--camera", default="follow", help="follow (top-down on the robot), map, chase")
+    r.add_argument("--fps", type=float, default=20.0, help="video frames per second of sim time")
+    r.add_argument("--size", default="640x480", help="video WIDTHxHEIGHT, even, up to 1920x1080")
+    r.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
+    r.add_argument("--lidar-hits", action="store_true", help="draw the lidar hits")
+    r.add_argument("--crf", type=int, default=28, help="H.264 quality, 18 (best) .. 35 (smallest)")
+    r.add_argument("--report", action="store_true", help="also write OUT/report.html")
+    r.add_argument("--force", action="store_true", help="overwrite an existing --out run")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--debug", action="store_true", help="tracebacks instead of short errors")
     r.set_defaults(func=_cmd_run)
     return p
 
 
+def _choose_gl(args: argparse.Namespace) -> None:
+    """MUJOCO_GL must be set before mujoco is imported: EGL (unless the user chose another
+    backend) for runs that render, and rendering switched off entirely for everything else, so
+    that --no-video never touches OpenGL whatever MUJOCO_GL says."""
+    if getattr(args, "command", None) == "run" and not args.no_video:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    else:
+        os.environ["MUJOCO_GL"] = "disable"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    _choose_gl(args)
+    try:
+        return args.func(args)
+    except RuntimeError as e:
+        if "MUJOCO_GL" not in str(e) or getattr(args, "debug", False):
+            raise
+        from .constants import GL_HELP
+
+        print("ddm-mujoco: error: " + GL_HELP.format(gl=os.environ.get("MUJOCO_GL"), err=e),
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

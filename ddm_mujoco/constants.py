@@ -28,6 +28,13 @@ MOVING_OBSTACLE_PREFIX = "mover_"  # mocap bodies mover_<name>, geom mover_<name
 TOP_CAMERA = "top"
 CHASE_CAMERA = "chase"
 
+# What to tell a user whose machine cannot start an offscreen OpenGL context.
+GL_HELP = (
+    "could not start an OpenGL context for offscreen rendering (MUJOCO_GL={gl}): {err}\n"
+    "Install Mesa's EGL (Debian/Ubuntu: apt-get install libegl1 libgl1-mesa-dri libgles2), or try "
+    "MUJOCO_GL=osmesa (apt-get install libosmesa6); or run without video (--no-video)."
+)
+
 # Files
 ROBOT_XML = "robot.xml"
 MAPS_DIR = "maps"

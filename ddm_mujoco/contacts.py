@@ -2,7 +2,8 @@
 step, from MuJoCo's own contacts; plus the minimum geometric clearance over the run.
 
 Floor contacts (wheels, casters) are not collisions. A collision event starts when a robot geom
-first touches an obstacle geom and ends when no robot geom touches it any more.
+first touches an obstacle geom and ends when no robot geom has touched it for ``REARM_TIME``: a
+robot grazing a wall makes and breaks contact every few milliseconds, which is one collision.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import numpy as np
 
 from .maps import clearance_to_boxes
 from .world import WorldInfo
+
+REARM_TIME = 0.1  # s without contact before the same obstacle can start a new collision event
 
 
 @dataclass
@@ -43,6 +46,7 @@ class ContactMonitor:
         self.is_obstacle = self.obstacle_of >= 0
         self.events: list[Collision] = []
         self._active: dict[int, Collision] = {}
+        self._last_touch: dict[int, float] = {}
         self._force = np.zeros(6)
         self.min_clearance = np.inf
         self.min_clearance_time = 0.0
@@ -59,6 +63,7 @@ class ContactMonitor:
             for c in hits:
                 key = int(o1[c] if r0[c] else o0[c])
                 touching.add(key)
+                self._last_touch[key] = float(data.time)
                 ev = self._active.get(key)
                 if ev is None:
                     name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, key) or str(key)
@@ -69,8 +74,8 @@ class ContactMonitor:
                 ev.max_penetration = max(ev.max_penetration, float(-data.contact.dist[c]))
                 ev.peak_force = max(ev.peak_force, float(abs(self._force[0])))
         for key in list(self._active):
-            if key not in touching:
-                self._active.pop(key).end = float(data.time)
+            if key not in touching and data.time - self._last_touch[key] >= REARM_TIME:
+                self._active.pop(key).end = self._last_touch[key]
 
     def clearance(self, robot_xy, mover_xy) -> float:
         """Footprint-to-surface distance (m) to walls, static and moving obstacles."""

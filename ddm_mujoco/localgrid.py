@@ -71,8 +71,37 @@ def scan_points(scan: Scan) -> np.ndarray:
     return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
 
 
+def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarray:
+    """Which hits lie where an earlier scan saw free space (in its line of sight, ``tol`` m short
+    of its beam's reading): something moved there. Walls and static obstacles stay occupied and
+    newly revealed surfaces were hidden before, so neither is flagged."""
+    if not len(hits):
+        return np.zeros(0, dtype=bool)
+    ox, oy, oyaw = before.origin
+    dx, dy = hits[:, 0] - ox, hits[:, 1] - oy
+    dist = np.hypot(dx, dy)
+    ang = before.angles
+    step = ang[1] - ang[0]
+    lo = np.floor(np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi) / step).astype(int)
+    n = len(ang)
+    full = (ang[-1] - ang[0]) + step >= 2 * np.pi - 1e-9
+    hi = lo + 1
+    if full:
+        lo, hi = lo % n, hi % n
+        inside = np.ones(len(hits), dtype=bool)
+    else:
+        inside = (lo >= 0) & (hi < n)
+        lo, hi = np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1)
+    r = np.where(before.valid, before.ranges, -np.inf)
+    seen_free = np.minimum(r[lo], r[hi])
+    return inside & (dist < seen_free - tol) & (dist < before.max_range)
+
+
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
-               resolution: float, perception: float, inflation: float) -> LocalGrid:
+               resolution: float, perception: float, inflation: float,
+               moving_margin: float = 0.0, before: Scan | None = None) -> LocalGrid:
+    """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
+    where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away."""
     x, y, _ = pose
     ox, oy, oyaw = scan.origin
     res = resolution
@@ -109,6 +138,11 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if len(hits) and len(P):
         dmin, _ = cKDTree(hits).query(P, k=1)
         P = P[dmin > inflation]
+    if moving_margin > 0 and before is not None and len(hits) and len(P):
+        movers = hits[newly_occupied(hits, before)]
+        if len(movers):
+            dmin, _ = cKDTree(movers).query(P, k=1)
+            P = P[dmin > inflation + moving_margin]
     pts = np.vstack([[x, y], P])
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).

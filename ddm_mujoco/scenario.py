@@ -22,7 +22,9 @@ TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", 
 ROBOT_KEYS = {"speed"}
 LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
-                "t_factor", "r_factor", "lookahead"}
+                "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
+                "escape_radius"}
+PLANNER_BOOL_KEYS = {"escape"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval"}
 
@@ -141,7 +143,14 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     _check_keys(lidar, LIDAR_KEYS, "lidar.", src)
     _check_keys(planner, PLANNER_KEYS, "planner.", src)
     pname = planner.pop("name", "ddm")
-    params = {k: _num(v, f"planner.{k}", src, nonneg=True) for k, v in planner.items()}
+    params = {}
+    for k, v in planner.items():
+        if k in PLANNER_BOOL_KEYS:
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{src}: planner.{k} must be true or false, got {v!r}")
+            params[k] = v
+        else:
+            params[k] = _num(v, f"planner.{k}", src, nonneg=True)
     for k in ("period", "resolution", "perception", "neighbour_radius", "t_factor", "r_factor"):
         if k in params and not params[k] > 0:
             raise ScenarioError(f"{src}: planner.{k} must be > 0, got {params[k]!r}")

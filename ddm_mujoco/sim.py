@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .localgrid import RouteTrack
+from .localgrid import RouteTrack, scan_points
 from .physics import Physics
 from .planners import DEFAULT_PERIOD, Observation, Plan, heading_to_unicycle, make_planner
 from .route import path_length, plan_route
@@ -17,6 +17,8 @@ from .scenario import Scenario
 from .world import LidarConfig, WorldSpec, build_world
 
 ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path
+SAMPLE = 0.05  # s between trajectory samples and goal checks
+PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
 
 
 @dataclass
@@ -34,7 +36,10 @@ def world_of(sc: Scenario) -> WorldSpec:
 
 
 def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = None,
-                keep_plans: bool = False, on_cycle=None, progress=None) -> Episode:
+                keep_plans: bool = False, on_cycle=None, progress=None, video=None,
+                video_path=None) -> Episode:
+    """Run one episode. ``video`` (a ``render.VideoConfig``) with ``video_path`` records an mp4;
+    without them nothing touches OpenGL. An exception or Ctrl-C still closes the video file."""
     seed = sc.seed if seed is None else seed
     pname = planner or sc.planner
     model, info = build_world(world_of(sc), seed)
@@ -50,61 +55,88 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
     dt = model.opt.timestep
     steps = max(1, round(period / dt))
-    sub = max(1, round(0.05 / dt))  # pose checks and trajectory samples every 50 ms
+    sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)
+    sub = max(1, round(sample / dt))
+    rec = None
+    if video is not None:
+        from .render import VideoRecorder
+
+        rec = VideoRecorder(model, video_path, video, route=route_pts,
+                            bounds=sc.map.bounds if sc.map is not None else None,
+                            title=f"{sc.name} / {pname} / seed {seed}")
     traj, tracks, plan_ms, grid_n, plans = [], [], [], [], []
     failures = 0
     s_robot = 0.0
     outcome = None
     best_s, best_at = 0.0, 0.0
     t_wall = time.perf_counter()
-    goal = (np.nan, np.nan)
-    wl = wr = 0.0
-    while outcome is None:
-        pose = ph.pose()
-        _, s_robot = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
-        s_robot = float(s_robot[0])
-        obs = Observation(ph.scan(), pose, route, s_robot, tuple(dest), ph.time)
-        t0 = time.perf_counter()
-        p: Plan = pl.plan(obs)
-        plan_ms.append(1e3 * (time.perf_counter() - t0))
-        grid_n.append(len(p.grid))
-        failures += int(p.failed)
-        if keep_plans:
-            plans.append((ph.time, p))
-        if on_cycle is not None:
-            on_cycle(ph, p)
-        goal = p.goal if p.goal is not None else (np.nan, np.nan)
-        # Fallback direction when the planner has none: toward the route a little ahead.
-        ahead = route.points[min(int(np.searchsorted(route.s, s_robot + 2.0)), len(route.points) - 1)]
-        fb = float(np.arctan2(ahead[1] - pose[1], ahead[0] - pose[0]))
-        v, w = heading_to_unicycle(p.heading, pose[2], p.speed, fallback_heading=fb)
-        ph.set_unicycle(v, w)
-        wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
-        for k in range(0, steps, sub):
-            ph.step(min(sub, steps - k))
-            x, y, yaw = ph.pose()
-            traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], plan_ms[-1]))
-            tracks.append(ph.mover_positions().copy())
-            if progress is not None:
-                progress(ph.time)
-            if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
-                outcome = "success"
-                break
-            if ph.time >= sc.time_limit:
-                outcome = "timeout"
-                break
-        if outcome is None:
-            _, s_now = route.project(np.array(ph.pose()[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
-            if s_now[0] > best_s + 0.5:
-                best_s, best_at = float(s_now[0]), ph.time
-            elif ph.time - best_at > sc.stuck_time:
-                outcome = "stuck"
+    interrupted = False
+    try:
+        while outcome is None:
+            pose = ph.pose()
+            _, s_robot = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
+            s_robot = float(s_robot[0])
+            scan = ph.scan()
+            obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time)
+            t0 = time.perf_counter()
+            p: Plan = pl.plan(obs)
+            plan_ms.append(1e3 * (time.perf_counter() - t0))
+            grid_n.append(len(p.grid))
+            failures += int(p.failed)
+            if keep_plans:
+                plans.append((ph.time, p))
+            if on_cycle is not None:
+                on_cycle(ph, p)
+            goal = p.goal if p.goal is not None else (np.nan, np.nan)
+            # With no heading the robot turns in place toward the route a little ahead.
+            k_ahead = min(int(np.searchsorted(route.s, s_robot + 2.0)), len(route.points) - 1)
+            ahead = route.points[k_ahead]
+            fb = float(np.arctan2(ahead[1] - pose[1], ahead[0] - pose[0]))
+            v, w = heading_to_unicycle(p.heading, pose[2], p.speed, fallback_heading=fb)
+            ph.set_unicycle(v, w)
+            wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
+            hits = scan_points(scan) if rec is not None and rec.config.lidar_hits else None
+            for k in range(0, steps, sub):
+                ph.step(min(sub, steps - k))
+                x, y, yaw = ph.pose()
+                traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], plan_ms[-1]))
+                tracks.append(ph.mover_positions().copy())
+                if rec is not None:
+                    status = f"{pname}: {ph.monitor.count} collisions"
+                    rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status)
+                if progress is not None:
+                    progress(ph.time)
+                if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
+                    outcome = "success"
+                    break
+                if ph.time >= sc.time_limit - 1e-9:
+                    outcome = "timeout"
+                    break
+            if outcome is None:
+                _, s_now = route.project(np.array(ph.pose()[:2]), s_min=s_robot - 2.0,
+                                         s_max=s_robot + 5.0)
+                if s_now[0] > best_s + PROGRESS_STEP:
+                    best_s, best_at = float(s_now[0]), ph.time
+                elif ph.time - best_at > sc.stuck_time:
+                    outcome = "stuck"
+    except KeyboardInterrupt:
+        # Ctrl-C: stop here and report what was simulated, marked incomplete.
+        interrupted = True
+        outcome = "incomplete"
+    finally:
+        if rec is not None:
+            rec.close()
     wall = time.perf_counter() - t_wall
+    if not traj:  # interrupted before the first sample
+        x, y, yaw = ph.pose()
+        traj.append((ph.time, x, y, yaw, 0.0, 0.0, np.nan, np.nan, 0.0))
+        tracks.append(ph.mover_positions().copy())
+        plan_ms = plan_ms or [0.0]
+        grid_n = grid_n or [0]
     traj_a = np.array(traj, dtype=float)
     mon = ph.monitor
-    if mon.count and outcome == "success":
-        outcome = "collision"
-    elif mon.count:
+    reached = outcome == "success"
+    if mon.count and not interrupted:
         outcome = "collision"
     d_route, _ = route.project(traj_a[:, 1:3])
     pm = np.array(plan_ms)
@@ -114,10 +146,10 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "seed": seed,
         "outcome": outcome,
         "success": outcome == "success",
+        "reached_goal": reached,
         "collisions": mon.count,
         "collision_events": [e.to_dict() for e in mon.events],
-        "time_to_goal": float(ph.time) if outcome in ("success", "collision")
-        and np.hypot(*(traj_a[-1, 1:3] - dest)) <= sc.goal_tolerance else None,
+        "time_to_goal": float(ph.time) if reached else None,
         "path_length": path_length(traj_a[:, 1:3]),
         "route_length": route.length,
         "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
@@ -131,6 +163,8 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "sim_time": float(ph.time),
         "wall_time": wall,
         "real_time_factor": float(ph.time) / wall if wall > 0 else None,
-        "complete": True,
+        "video_frames": rec.frames if rec is not None else 0,
+        "complete": not interrupted,
     }
-    return Episode(metrics, traj_a, route_pts, np.array(tracks).reshape(len(tracks), -1, 2), plans)
+    tr = np.array(tracks).reshape(len(tracks), -1, 2)
+    return Episode(metrics, traj_a, route_pts, tr, plans)

@@ -10,7 +10,7 @@ from ddm_mujoco.scenario import ScenarioError, builtin_names, builtin_path, load
 
 def run_cli(tmp_path, *args):
     out = tmp_path / "out"
-    rc = main(["run", *args, "--out", str(out), "--quiet"])
+    rc = main(["run", *args, "--out", str(out), "--quiet", "--no-video"])
     return rc, out
 
 
@@ -58,7 +58,7 @@ def test_unknown_key_suggests_the_closest(tmp_path):
     f.write_text('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\ntime_limt = 3\n')
     with pytest.raises(ScenarioError, match=r"time_limt.*did you mean 'time_limit'"):
         load_scenario(f)
-    rc = main(["run", "--scenario-file", str(f), "--quiet", "--out", str(tmp_path / "o")])
+    rc = main(["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")])
     assert rc == 2
 
 

@@ -16,7 +16,7 @@ PLANNERS = ("ddm", "ddm-paper", "straight")
 # Planning period (s) each planner runs at unless the scenario says otherwise.
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
-DDM_PRODUCT = {"margin": 0.6}
+DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True}
 
 
 def make_planner(name: str, params: dict, robot_radius: float, speed: float):

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..diffusion import diffusion_coordinates
-from ..localgrid import build_grid
+from ..localgrid import build_grid, scan_points
 from ..pathfinder import find_path
 from .base import Observation, Plan
 
@@ -22,13 +23,18 @@ class DDMConfig:
     speed: float = 1.0  # m/s, V (the paper's)
     t_factor: float = 0.5  # t = t_factor * n (the paper's n/2)
     r_factor: float = 0.1  # r = r_factor * n (the paper's 0.1 n)
+    moving_margin: float = 0.0  # m, extra room kept around hits of moving obstacles (paper: 0)
+    motion_window: float = 0.75  # s, age of the earlier scan that tells moving hits apart
+    escape: bool = False  # with no grid or path: drive away from the nearest hits (paper: stop)
+    escape_radius: float = 4.0  # m, hits closer than this push the escape direction
 
     def __post_init__(self):
         for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        if self.margin < 0:
-            raise ValueError(f"planner.margin must be >= 0, got {self.margin!r}")
+        for k in ("margin", "moving_margin", "motion_window"):
+            if getattr(self, k) < 0:
+                raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
 
@@ -38,16 +44,26 @@ class DDMPlanner:
         self.config = config
         self.robot_radius = robot_radius
         self.name = name
-        self._last: Plan | None = None
+        self._history: deque = deque()  # earlier scans, oldest first
+
+    def _before(self, scan):
+        """The newest scan at least ``motion_window`` old (None until there is one)."""
+        h = self._history
+        h.append(scan)
+        while len(h) > 1 and scan.time - h[1].time >= self.config.motion_window:
+            h.popleft()
+        return h[0] if scan.time - h[0].time >= self.config.motion_window else None
 
     def plan(self, obs: Observation) -> Plan:
         c = self.config
+        before = self._before(obs.scan) if c.moving_margin > 0 else None
         grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
-                          inflation=self.robot_radius + c.margin)
+                          inflation=self.robot_radius + c.margin,
+                          moving_margin=c.moving_margin, before=before)
         pts = grid.points
         if len(pts) < 2 or grid.goal == 0:
-            return self._fallback(pts, "empty local grid")
+            return self._fallback(obs, pts, "empty local grid")
         n = len(pts)
         H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
                                   r=min(n, max(2, int(c.r_factor * n))))
@@ -55,14 +71,28 @@ class DDMPlanner:
         path = pts[res.path]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         if len(res.path) < 2:
-            return self._fallback(pts, "path finder: " + res.reason)
+            return self._fallback(obs, pts, "path finder: " + res.reason)
         d = path[1] - path[0]
-        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=c.speed, grid=pts, goal=goal,
+        return Plan(heading=float(np.arctan2(d[1], d[0])), speed=c.speed, grid=pts, goal=goal,
                     path=path, failed=not res.success, note=res.reason)
-        self._last = plan
-        return plan
 
-    def _fallback(self, pts, why: str) -> Plan:
-        """Stop and rotate in place toward the route (the loop supplies the direction);
-        counted as a planner failure."""
+    def _fallback(self, obs: Observation, pts, why: str) -> Plan:
+        """No grid or no path (counted as a planner failure). The paper's behaviour: stop and turn
+        toward the route (the loop supplies that direction). With ``escape``: drive away from the
+        hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
+        c = self.config
+        if c.escape:
+            hits = scan_points(obs.scan)
+            xy = np.asarray(obs.pose[:2])
+            d = np.hypot(*(hits - xy).T) if len(hits) else np.zeros(0)
+            near = (d < c.escape_radius) & (d > 1e-6)
+            if near.any():
+                push = ((xy - hits[near]) / d[near, None] ** 3).sum(axis=0)
+                if np.hypot(*push) > 1e-9:
+                    heading = float(np.arctan2(push[1], push[0]))
+                    rel = np.mod(heading - obs.scan.origin[2] - obs.scan.angles + np.pi, 2 * np.pi) - np.pi
+                    k = int(np.argmin(np.abs(rel)))
+                    if obs.scan.valid[k] and obs.scan.ranges[k] > self.robot_radius + 0.5:
+                        return Plan(heading=heading, speed=c.speed, grid=pts, failed=True,
+                                    note=why + "; escaping")
         return Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why)

@@ -1,0 +1,195 @@
+"""Offscreen rendering to mp4 through MuJoCo (EGL by default, OSMesa as a fallback), with the
+planner drawn into the scene in the paper's colours.
+
+Set ``MUJOCO_GL`` before ``mujoco`` is imported (the CLI sets ``egl`` unless told otherwise).
+Nothing here is imported when a run has no video, so ``--no-video`` never creates a GL context.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .constants import GL_HELP
+
+CAMERAS = ("follow", "map", "chase")
+# The paper's colours.
+CYAN = np.array([0.0, 0.85, 0.95, 1.0], dtype=np.float32)  # local grid
+GREEN = np.array([0.1, 0.85, 0.1, 1.0], dtype=np.float32)  # local goal
+RED = np.array([0.95, 0.05, 0.05, 1.0], dtype=np.float32)  # local path
+ORANGE = np.array([1.0, 0.55, 0.0, 1.0], dtype=np.float32)  # global path
+BLUE = np.array([0.1, 0.2, 1.0, 1.0], dtype=np.float32)  # robot trail
+YELLOW = np.array([1.0, 0.9, 0.1, 1.0], dtype=np.float32)  # lidar hits
+EYE = np.eye(3).ravel()
+
+
+
+class RenderError(RuntimeError):
+    pass
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    fps: float = 20.0  # frames per second of simulated time
+    width: int = 640  # px (even)
+    height: int = 480  # px (even)
+    camera: str = "follow"  # follow | map | chase
+    shadows: bool = False
+    lidar_hits: bool = False
+    follow_distance: float = 30.0  # m, height of the follow camera's view
+    crf: int = 28  # H.264 constant rate factor: 18 near-lossless .. 35 small files
+
+    def __post_init__(self):
+        if self.camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
+        if not (16 <= self.width <= 1920 and 16 <= self.height <= 1080):
+            raise ValueError(f"video size must be within 16x16 .. 1920x1080, got {self.width}x{self.height}")
+        if self.width % 2 or self.height % 2:
+            raise ValueError(f"video width and height must be even (yuv420p), got {self.width}x{self.height}")
+        if not 0 <= self.crf <= 51:
+            raise ValueError(f"crf must be in 0..51, got {self.crf}")
+        if not self.fps > 0:
+            raise ValueError(f"fps must be > 0, got {self.fps}")
+
+
+class Overlay:
+    """Adds planner geoms to a scene, never beyond its ``maxgeom``."""
+
+    def __init__(self, scene: mujoco.MjvScene):
+        self.scene = scene
+        self.dropped = 0
+
+    def _next(self):
+        if self.scene.ngeom >= self.scene.maxgeom:
+            self.dropped += 1
+            return None
+        g = self.scene.geoms[self.scene.ngeom]
+        self.scene.ngeom += 1
+        return g
+
+    def sphere(self, xy, z: float, r: float, rgba) -> None:
+        g = self._next()
+        if g is not None:
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([r, r, r]),
+                                np.array([xy[0], xy[1], z]), EYE, rgba)
+
+    def polyline(self, pts, z: float, width: float, rgba) -> None:
+        pts = np.asarray(pts, dtype=float)
+        for a, b in itertools.pairwise(pts):
+            if np.allclose(a, b):
+                continue
+            g = self._next()
+            if g is None:
+                return
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), EYE, rgba)
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width,
+                                 np.array([a[0], a[1], z]), np.array([b[0], b[1], z]))
+
+
+def _legend(img: np.ndarray, lines: list[str]) -> np.ndarray:
+    """Text in the top-left corner, drawn with Pillow's built-in bitmap font (no GUI toolkit)."""
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(img)
+    d = ImageDraw.Draw(im)
+    h = 14 * len(lines) + 8
+    w = 8 + 7 * max(len(s) for s in lines)
+    d.rectangle([4, 4, 4 + w, 4 + h], fill=(255, 255, 255))
+    for k, s in enumerate(lines):
+        d.text((9, 8 + 14 * k), s, fill=(0, 0, 0))
+    return np.asarray(im)
+
+
+class VideoRecorder:
+    """Renders frames at ``fps`` of simulated time and streams them to an mp4 (H.264, yuv420p)."""
+
+    def __init__(self, model: mujoco.MjModel, path: str | Path, config: VideoConfig, *,
+                 route: np.ndarray | None = None, title: str = "", bounds=None):
+        import imageio.v2 as imageio
+
+        self.config = config
+        self.model = model
+        self.path = Path(path)
+        self.route = route
+        self.title = title
+        self.bounds = bounds
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, config.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, config.height)
+        try:
+            self.renderer = mujoco.Renderer(model, height=config.height, width=config.width,
+                                            max_geom=4000)
+        except Exception as e:  # no GL backend
+            raise RenderError(GL_HELP.format(gl=os.environ.get("MUJOCO_GL", "(unset)"), err=e)) from e
+        self.opt = mujoco.MjvOption()
+        self.opt.sitegroup[:] = 0  # hide the lidar sites
+        self.opt.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False  # 360 rays would hide the floor
+        self.cam = mujoco.MjvCamera()
+        if config.camera == "chase":
+            self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self.cam.fixedcamid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "chase")
+        else:
+            self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            self.cam.elevation = -90.0
+            self.cam.azimuth = 90.0
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = imageio.get_writer(str(self.path), fps=config.fps, codec="libx264",
+                                         pixelformat="yuv420p", macro_block_size=2, quality=None,
+                                         output_params=["-crf", str(config.crf), "-preset", "veryfast"],
+                                         ffmpeg_log_level="error")
+        self.frames = 0
+        self.next_time = 1.0 / config.fps  # frame k shows simulated time k / fps, k = 1, 2, ...
+        self.trail: list[tuple[float, float]] = []
+
+    def maybe_frame(self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "") -> None:
+        t = float(data.time)
+        self.trail.append(pose[:2])
+        if t + 1e-9 < self.next_time:
+            return
+        self.frame(data, pose, plan, scan_hits, status)
+        self.next_time = (self.frames + 1) / self.config.fps
+
+    def frame(self, data, pose, plan=None, scan_hits=None, status: str = "") -> None:
+        c = self.config
+        if c.camera == "follow":
+            self.cam.lookat[:] = [pose[0], pose[1], 0.0]
+            self.cam.distance = c.follow_distance
+        elif c.camera == "map" and self.bounds is not None:
+            x0, y0, x1, y1 = self.bounds
+            self.cam.lookat[:] = [(x0 + x1) / 2, (y0 + y1) / 2, 0.0]
+            self.cam.distance = 1.0 * max(x1 - x0, (y1 - y0) * c.width / c.height)
+        r = self.renderer
+        r.update_scene(data, camera=self.cam, scene_option=self.opt)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = c.shadows
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = c.shadows
+        ov = Overlay(r.scene)
+        z = 1.6  # above the obstacles (1.5 m) so the planner stays visible from the top
+        if self.route is not None:
+            ov.polyline(self.route, z, 0.15, ORANGE)
+        trail = np.asarray([*self.trail[::max(1, len(self.trail) // 400)], pose[:2]])
+        ov.polyline(trail, z + 0.01, 0.1, BLUE)
+        if plan is not None:
+            for p in plan.grid[1:]:
+                ov.sphere(p, z + 0.02, 0.15, CYAN)
+            if len(plan.path) > 1:
+                ov.polyline(plan.path, z + 0.03, 0.18, RED)
+            if plan.goal is not None:
+                ov.sphere(plan.goal, z + 0.05, 0.35, GREEN)
+        ov.sphere(pose[:2], z + 0.06, 0.3, BLUE)  # the robot, as the paper's blue dot
+        if c.lidar_hits and scan_hits is not None:
+            for h in scan_hits:
+                ov.sphere(h, 0.3, 0.06, YELLOW)
+        img = r.render()
+        lines = [self.title, f"t = {data.time:6.1f} s"] + ([status] if status else [])
+        self.writer.append_data(_legend(img, [s for s in lines if s]))
+        self.frames += 1
+
+    def close(self) -> None:
+        try:
+            self.writer.close()
+        finally:
+            self.renderer.close()

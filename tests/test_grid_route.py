@@ -1,0 +1,130 @@
+"""Grid & Goal from a scan, the A* route, and the loop's defined behaviours."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from ddm_mujoco.constants import map_path
+from ddm_mujoco.lidar import raw_to_scan
+from ddm_mujoco.localgrid import RouteTrack, build_grid, newly_occupied
+from ddm_mujoco.maps import load_map, parse_map
+from ddm_mujoco.route import RouteError, astar, path_length, plan_route
+from ddm_mujoco.scenario import builtin_path, load_scenario
+from ddm_mujoco.sim import run_episode
+
+ANG = np.deg2rad(np.arange(360.0))
+
+
+def disc_scan(origin, centre, radius, max_range=10.0, t=0.0):
+    """Exact ranges of a ring of beams against one disc obstacle."""
+    ox, oy, yaw = origin
+    a = yaw + ANG
+    d = np.array([np.cos(a), np.sin(a)]).T
+    f = np.array([ox - centre[0], oy - centre[1]])
+    b = d @ f
+    disc = b**2 - (f @ f - radius**2)
+    r = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), -1.0)
+    r = np.where((r > 0) & (r < max_range), r, -1.0)
+    return raw_to_scan(r, ANG, max_range, t, origin)
+
+
+def test_grid_excludes_the_obstacle_and_its_margin_and_keeps_line_of_sight():
+    scan = disc_scan((0.0, 0.0, 0.0), (4.0, 0.0), 1.5)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
+    g = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), resolution=1.0, perception=10.0,
+                   inflation=0.5)
+    p = g.points
+    assert np.allclose(p[0], [0, 0])
+    assert np.all(np.hypot(*p[1:].T) <= 10.0)
+    assert np.all(np.hypot(p[:, 0] - 4, p[:, 1]) > 1.5 + 0.5 - 1e-9)
+    # Nothing in the shadow straight behind the obstacle.
+    assert not np.any((p[:, 0] > 6) & (np.abs(p[:, 1]) < 0.5))
+    # Lattice aligned to the world: coordinates are k + 0.5.
+    assert np.allclose(np.mod(p[1:], 1.0), 0.5)
+    # The goal is toward the destination, beside the obstacle rather than in front of it.
+    gx, gy = p[g.goal]
+    assert gx > 5 and abs(gy) > 1.0
+
+
+def test_visible_destination_becomes_the_goal():
+    scan = disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.2, 1.3]]))
+    g = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (5.2, 1.3), resolution=1.0, perception=10.0,
+                   inflation=0.5)
+    assert g.goal_is_destination and np.allclose(g.points[g.goal], [5.2, 1.3])
+
+
+def test_invalid_beams_are_unknown_not_free():
+    raw = np.full(360, -1.0)
+    raw[80:100] = np.nan  # a dead sector to the left
+    scan = raw_to_scan(raw, ANG, 10.0, 0.0, (0.0, 0.0, 0.0))
+    route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
+    g = build_grid(scan, (0, 0, 0), route, 0.0, (20, 0), resolution=1.0, perception=10.0,
+                   inflation=0.5)
+    bearing = np.degrees(np.arctan2(g.points[1:, 1], g.points[1:, 0]))
+    assert not np.any((bearing > 81) & (bearing < 98))
+
+
+def test_moving_hits_are_told_apart_from_static_ones():
+    before = disc_scan((0.0, 0.0, 0.0), (5.0, 3.0), 1.0)
+    now = disc_scan((0.5, 0.0, 0.0), (5.0, 1.5), 1.0)  # the robot and the obstacle both moved
+    from ddm_mujoco.localgrid import scan_points
+
+    hits = scan_points(now)
+    moving = newly_occupied(hits, before)
+    assert moving.mean() > 0.3  # the part of the disc that moved into free space
+    static_now = disc_scan((0.5, 0.0, 0.0), (5.0, 3.0), 1.0)  # nothing moved, robot did
+    assert not newly_occupied(scan_points(static_now), before).any()
+
+
+def test_astar_is_octile_optimal_in_the_open_and_avoids_walls():
+    blocked = np.zeros((20, 20), dtype=bool)
+    p = astar(blocked, (0, 0), (5, 12))
+    L = sum(np.hypot(a[0] - b[0], a[1] - b[1]) for a, b in itertools.pairwise(p))
+    assert L == pytest.approx(5 * np.sqrt(2) + 7)
+    blocked[:15, 10] = True
+    p = astar(blocked, (0, 0), (0, 19))
+    assert all(not blocked[c] for c in p) and max(r for r, _ in p) >= 15
+
+
+def test_hall_route_length_and_the_paper_waypoint():
+    hall = load_map(map_path("hall"))
+    r = plan_route(hall, (23.5, 38.5), (27.5, 103.5), 0.5)
+    assert 100 <= path_length(r) <= 150
+    assert np.min(np.hypot(r[:, 0] - 80, r[:, 1] - 40)) < 6
+    assert hall.clearance(r).min() >= 0.5 - 1e-9
+
+
+def test_route_errors_name_the_problem():
+    m = parse_map("resolution: 1\n---\n#####\n#.#.#\n#####\n")
+    with pytest.raises(RouteError, match="not reachable"):
+        plan_route(m, (1.5, 1.5), (3.5, 1.5), 0.0)
+    with pytest.raises(RouteError, match="inside an obstacle"):
+        plan_route(m, (0.5, 0.5), (3.5, 1.5), 0.0)
+    with pytest.raises(RouteError, match="outside the map"):
+        plan_route(m, (9.5, 9.5), (3.5, 1.5), 0.0)
+
+
+def test_ctrl_c_keeps_what_was_simulated_and_marks_it_incomplete():
+    sc = load_scenario(builtin_path("empty"))
+    calls = []
+
+    def interrupt(ph, plan):
+        calls.append(ph.time)
+        if len(calls) == 8:
+            raise KeyboardInterrupt
+
+    ep = run_episode(sc, on_cycle=interrupt)
+    assert ep.metrics["complete"] is False and ep.metrics["outcome"] == "incomplete"
+    assert ep.trajectory[-1, 0] == pytest.approx(calls[-1], abs=1e-6)
+
+
+def test_unreachable_destination_fails_before_the_simulation_starts():
+    from dataclasses import replace
+
+    box = parse_map("resolution: 1\norigin: -3 -3\n---\n" + "\n".join(
+        ["######", "#....#", "#....#", "#....#", "#....#", "######"]) + "\n")
+    sc = replace(load_scenario(builtin_path("empty")), map=box, destination=(20.0, 0.0))
+    with pytest.raises(RouteError, match="outside the map"):
+        run_episode(sc)
