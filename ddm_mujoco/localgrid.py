@@ -71,30 +71,36 @@ def scan_points(scan: Scan) -> np.ndarray:
     return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
 
 
+def seen_free(scan: Scan, xy: np.ndarray):
+    """For points ``xy`` (N, 2): their distance from the lidar, and how far the scan saw free
+    space toward them (the shorter of the two beams around their bearing; -inf where a beam is
+    invalid or the bearing is outside the field of view)."""
+    ox, oy, oyaw = scan.origin
+    dx, dy = xy[:, 0] - ox, xy[:, 1] - oy
+    dist = np.hypot(dx, dy)
+    ang = scan.angles
+    step = ang[1] - ang[0]
+    lo = np.floor(np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi) / step).astype(int)
+    n = len(ang)
+    hi = lo + 1
+    if (ang[-1] - ang[0]) + step >= 2 * np.pi - 1e-9:  # a full ring wraps around
+        lo, hi = lo % n, hi % n
+        inside = np.ones(len(xy), dtype=bool)
+    else:
+        inside = (lo >= 0) & (hi < n)
+        lo, hi = np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1)
+    r = np.where(scan.valid, scan.ranges, -np.inf)
+    return dist, np.where(inside, np.minimum(r[lo], r[hi]), -np.inf)
+
+
 def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarray:
     """Which hits lie where an earlier scan saw free space (in its line of sight, ``tol`` m short
     of its beam's reading): something moved there. Walls and static obstacles stay occupied and
     newly revealed surfaces were hidden before, so neither is flagged."""
     if not len(hits):
         return np.zeros(0, dtype=bool)
-    ox, oy, oyaw = before.origin
-    dx, dy = hits[:, 0] - ox, hits[:, 1] - oy
-    dist = np.hypot(dx, dy)
-    ang = before.angles
-    step = ang[1] - ang[0]
-    lo = np.floor(np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi) / step).astype(int)
-    n = len(ang)
-    full = (ang[-1] - ang[0]) + step >= 2 * np.pi - 1e-9
-    hi = lo + 1
-    if full:
-        lo, hi = lo % n, hi % n
-        inside = np.ones(len(hits), dtype=bool)
-    else:
-        inside = (lo >= 0) & (hi < n)
-        lo, hi = np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1)
-    r = np.where(before.valid, before.ranges, -np.inf)
-    seen_free = np.minimum(r[lo], r[hi])
-    return inside & (dist < seen_free - tol) & (dist < before.max_range)
+    dist, free = seen_free(before, hits)
+    return (dist < free - tol) & (dist < before.max_range)
 
 
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
@@ -103,7 +109,6 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away."""
     x, y, _ = pose
-    ox, oy, oyaw = scan.origin
     res = resolution
     # World-aligned lattice points within the perception range (offset by half a cell).
     i0, i1 = np.floor((x - perception) / res), np.ceil((x + perception) / res)
@@ -112,27 +117,9 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     gy = (np.arange(j0, j1 + 1) + 0.5) * res
     X, Y = np.meshgrid(gx, gy)
     P = np.column_stack([X.ravel(), Y.ravel()])
-    dx, dy = P[:, 0] - ox, P[:, 1] - oy
-    dist = np.hypot(dx, dy)
-    P, dx, dy, dist = (v[dist <= perception] for v in (P, dx, dy, dist))
-    # Line of sight: closer than the beams on both sides of the point's bearing.
-    ang = scan.angles
-    bearing = np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi)
-    full = (ang[-1] - ang[0]) + (ang[1] - ang[0]) >= 2 * np.pi - 1e-9
-    step = ang[1] - ang[0]
-    f = bearing / step
-    lo = np.floor(f).astype(int)
-    nb = len(ang)
-    hi = lo + 1
-    if full:
-        lo %= nb
-        hi %= nb
-        inside = np.ones(len(P), dtype=bool)
-    else:
-        inside = (lo >= 0) & (hi < nb)
-        lo, hi = np.clip(lo, 0, nb - 1), np.clip(hi, 0, nb - 1)
-    ranges = np.where(scan.valid, scan.ranges, -np.inf)  # unknown: nothing is visible there
-    visible = inside & (dist < np.minimum(ranges[lo], ranges[hi]))
+    dist, free = seen_free(scan, P)
+    P, dist, free = P[dist <= perception], dist[dist <= perception], free[dist <= perception]
+    visible = dist < free
     P = P[visible]
     hits = scan_points(scan)
     if len(hits) and len(P):
@@ -168,12 +155,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
 
 def _sees(scan: Scan, xy, hits: np.ndarray, inflation: float) -> bool:
     """The point is in line of sight of the lidar and clear of every hit."""
-    ox, oy, oyaw = scan.origin
-    d = float(np.hypot(xy[0] - ox, xy[1] - oy))
-    a = np.mod(np.arctan2(xy[1] - oy, xy[0] - ox) - oyaw - scan.angles[0], 2 * np.pi)
-    step = scan.angles[1] - scan.angles[0]
-    lo = int(np.floor(a / step)) % len(scan.angles)
-    hi = (lo + 1) % len(scan.angles)
-    if not (scan.valid[lo] and scan.valid[hi]) or d >= min(scan.ranges[lo], scan.ranges[hi]):
+    dist, free = seen_free(scan, np.asarray(xy, dtype=float).reshape(1, 2))
+    if not dist[0] < free[0]:
         return False
     return not len(hits) or float(np.min(np.hypot(*(hits - np.asarray(xy)).T))) > inflation

@@ -78,17 +78,39 @@ class Overlay:
             mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([r, r, r]),
                                 np.array([xy[0], xy[1], z]), EYE, rgba)
 
-    def polyline(self, pts, z: float, width: float, rgba) -> None:
-        pts = np.asarray(pts, dtype=float)
+    def dot(self, xy, z: float, r: float, rgba) -> None:
+        """A flat square (12 triangles: a sphere costs ~70x more in software GL)."""
+        g = self._next()
+        if g is not None:
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, np.array([r, r, 0.01]),
+                                np.array([xy[0], xy[1], z]), EYE, rgba)
+
+    def polyline(self, pts, z: float, width_px: float, rgba) -> None:
+        """Line segments (GL lines, ``width_px`` pixels wide)."""
+        pts = simplify(np.asarray(pts, dtype=float))
         for a, b in itertools.pairwise(pts):
-            if np.allclose(a, b):
-                continue
             g = self._next()
             if g is None:
                 return
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), EYE, rgba)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width,
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), EYE, rgba)
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px,
                                  np.array([a[0], a[1], z]), np.array([b[0], b[1], z]))
+
+
+def simplify(pts: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Drop repeated points and interior points on a straight run (A* paths are mostly that)."""
+    if len(pts) < 3:
+        return pts
+    keep = np.ones(len(pts), dtype=bool)
+    d1 = pts[1:-1] - pts[:-2]
+    d2 = pts[2:] - pts[1:-1]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    same_dir = np.sum(d1 * d2, axis=1) > 0
+    keep[1:-1] = ~((np.abs(cross) <= tol) & same_dir)
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    keep[1:] &= step > tol
+    keep[-1] = True
+    return pts[keep]
 
 
 def _legend(img: np.ndarray, lines: list[str]) -> np.ndarray:
@@ -168,21 +190,24 @@ class VideoRecorder:
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = c.shadows
         ov = Overlay(r.scene)
         z = 1.6  # above the obstacles (1.5 m) so the planner stays visible from the top
+        px = max(2.0, c.height / 160)  # line width, pixels
+        m_per_px = 2 * self.cam.distance * np.tan(np.deg2rad(22.5)) / c.height  # fovy 45 deg
+        dot = max(0.15, 2.0 * m_per_px) if c.camera != "chase" else 0.15
         if self.route is not None:
-            ov.polyline(self.route, z, 0.15, ORANGE)
-        trail = np.asarray([*self.trail[::max(1, len(self.trail) // 400)], pose[:2]])
-        ov.polyline(trail, z + 0.01, 0.1, BLUE)
+            ov.polyline(self.route, z, px, ORANGE)
+        trail = np.asarray([*self.trail[:: max(1, len(self.trail) // 300)], pose[:2]])
+        ov.polyline(trail, z + 0.01, px, BLUE)
         if plan is not None:
             for p in plan.grid[1:]:
-                ov.sphere(p, z + 0.02, 0.15, CYAN)
+                ov.dot(p, z + 0.02, dot, CYAN)
             if len(plan.path) > 1:
-                ov.polyline(plan.path, z + 0.03, 0.18, RED)
+                ov.polyline(plan.path, z + 0.03, 1.5 * px, RED)
             if plan.goal is not None:
                 ov.sphere(plan.goal, z + 0.05, 0.35, GREEN)
         ov.sphere(pose[:2], z + 0.06, 0.3, BLUE)  # the robot, as the paper's blue dot
         if c.lidar_hits and scan_hits is not None:
             for h in scan_hits:
-                ov.sphere(h, 0.3, 0.06, YELLOW)
+                ov.dot(h, 0.3, 0.06, YELLOW)
         img = r.render()
         lines = [self.title, f"t = {data.time:6.1f} s"] + ([status] if status else [])
         self.writer.append_data(_legend(img, [s for s in lines if s]))

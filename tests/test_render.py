@@ -42,7 +42,7 @@ def test_overlay_colours_appear(rendered):
     red = colour_mask(frames, lambda r, g, b: (r > 190) & (g < 80) & (b < 80))
     cyan = colour_mask(frames, lambda r, g, b: (r < 90) & (g > 170) & (b > 180))
     green = colour_mask(frames, lambda r, g, b: (r < 110) & (g > 160) & (b < 110))
-    assert (red > 5).all() and (cyan > 50).all() and (green > 5).all()
+    assert (red > 5).all() and (cyan > 20).all() and (green > 5).all()
 
 
 def test_report_embeds_video_plot_and_metrics(rendered):
