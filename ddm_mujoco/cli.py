@@ -94,7 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     video = None
     video_path = None
     if not args.no_video:
-        from .render import RenderError, VideoConfig
+        from .render import VideoConfig
 
         try:
             w, h = (int(v) for v in args.size.lower().split("x"))
@@ -104,12 +104,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"ddm-mujoco: error: video: {e}", file=sys.stderr)
             return 2
         video_path = Path(args.video) if args.video else out / "episode.mp4"
+    from .route import RouteError
+
     try:
         ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
                          video=video, video_path=video_path)
-    except RenderError as e:
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+    except RouteError as e:  # checked before the first physics step
+        if args.debug:
+            raise
+        print(f"ddm-mujoco: error: {sc.source}: {e}", file=sys.stderr)
         return 2
+    except Exception as e:
+        if video is not None and type(e).__name__ == "RenderError":
+            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+            return 2
+        raise
     finally:
         if bar is not None:
             bar.close()

@@ -29,6 +29,9 @@ OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "hea
                  "waypoints", "region", "turn_interval"}
 
 
+ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles
+
+
 class ScenarioError(ValueError):
     pass
 
@@ -186,6 +189,23 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             obstacles.append(ObstacleSpec(**kw))
         except ValueError as e:
             raise ScenarioError(f"{src}: {where[:-1]}: {e}") from None
+    for o in obstacles:
+        if o.moving:
+            continue
+        for what, p in (("start", start[:2]), ("destination", dest)):
+            gap = ((p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2) ** 0.5 - o.radius
+            if gap < ROBOT_CLEARANCE:
+                raise ScenarioError(
+                    f"{src}: {what} {tuple(p)} is inside (or within {ROBOT_CLEARANCE} m of) "
+                    f"static obstacle {o.name!r}"
+                )
+    if mp is not None:
+        x0, y0, x1, y1 = mp.bounds
+        for what, p in (("start", start[:2]), ("destination", dest)):
+            if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
+                raise ScenarioError(f"{src}: {what} {tuple(p)} is outside the map {mp.bounds}")
+            if float(mp.clearance(list(p))[0]) < ROBOT_CLEARANCE:
+                raise ScenarioError(f"{src}: {what} {tuple(p)} is inside a wall of map {mp.name!r}")
     try:
         return Scenario(
             name=str(data["name"]), map=mp, start=start, destination=dest,

@@ -71,6 +71,16 @@ def test_unknown_key_suggests_the_closest(tmp_path):
      "resolution must be > 0"),
     ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\nmap = "nope"\n', "not found"),
     ('name = "x"\nstart = [0, 0, 0\n', "malformed TOML"),
+    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[[obstacles]]\nposition = [5.5, 0]\n'
+     'radius = 1\n', "destination .* inside"),
+    ('name = "x"\nmap = "hall"\nstart = [0.5, 0.5, 0]\ndestination = [27.5, 103.5]\n',
+     "start .* inside a wall"),
+    ('name = "x"\nmap = "hall"\nstart = [23.5, 38.5, 0]\ndestination = [500, 3]\n',
+     "outside the map"),
+    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nperception = 1\n',
+     "perception must be >= planner.neighbour_radius"),
+    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nescape = 1\n',
+     "escape must be true or false"),
 ])
 def test_bad_scenarios_name_file_key_and_problem(tmp_path, body, match):
     f = tmp_path / "bad.toml"
@@ -78,3 +88,28 @@ def test_bad_scenarios_name_file_key_and_problem(tmp_path, body, match):
     with pytest.raises(ScenarioError, match=match) as e:
         load_scenario(f)
     assert "bad.toml" in str(e.value)
+
+
+def test_unreachable_destination_is_exit_2_before_the_run(tmp_path):
+    f = tmp_path / "walled.toml"
+    (tmp_path / "box.txt").write_text("resolution: 1\n---\n#######\n#..#..#\n#..#..#\n#######\n")
+    f.write_text('name = "w"\nmap = "box.txt"\nstart = [1.5, 1.5, 0]\ndestination = [4.5, 1.5]\n')
+    rc = main(["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")])
+    assert rc == 2
+    assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+def test_existing_out_is_not_overwritten_without_force(tmp_path):
+    rc, _ = run_cli(tmp_path, "empty", "--set", "time_limit=2")
+    assert rc == 0
+    rc2, _ = run_cli(tmp_path, "empty", "--set", "time_limit=2")
+    assert rc2 == 2
+    rc3, _ = run_cli(tmp_path, "empty", "--set", "time_limit=2", "--force")
+    assert rc3 == 0
+
+
+def test_unknown_scenario_and_planner_list_the_valid_ones(tmp_path, capsys):
+    assert main(["run", "nope", "--no-video", "--quiet"]) == 2
+    assert "paper-dynamic" in capsys.readouterr().err
+    assert main(["run", "empty", "--planner", "nope", "--no-video", "--quiet"]) == 2
+    assert "ddm-paper" in capsys.readouterr().err
