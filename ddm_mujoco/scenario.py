@@ -14,11 +14,15 @@ from importlib import resources
 from pathlib import Path
 
 from . import constants as C
+from .faults import FaultConfig
 from .maps import MapError, OccupancyMap, load_map
 from .obstacles import MOTIONS, ObstacleSpec
 
 TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
-            "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles"}
+            "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",
+            "faults"}
+FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
+              "delay_cycles"}
 ROBOT_KEYS = {"speed"}
 LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
@@ -55,6 +59,7 @@ class Scenario:
     planner: str = "ddm"
     planner_params: dict = field(default_factory=dict)
     obstacles: tuple[ObstacleSpec, ...] = ()
+    faults: FaultConfig = field(default_factory=FaultConfig)
     source: str = "<scenario>"
 
 
@@ -73,10 +78,25 @@ def _num(v, key, src, *, positive=False, nonneg=False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(f"{src}: {key} must be a number, got {v!r}")
     v = float(v)
+    if v != v or v in (float("inf"), float("-inf")):
+        raise ScenarioError(f"{src}: {key} must be finite, got {v!r}")
     if positive and not v > 0:
         raise ScenarioError(f"{src}: {key} must be > 0, got {v!r}")
     if nonneg and not v >= 0:
         raise ScenarioError(f"{src}: {key} must be >= 0, got {v!r}")
+    return v
+
+
+def _int(v, key, src, lo: int = 0) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        raise ScenarioError(f"{src}: {key} must be an integer >= {lo}, got {v!r}")
+    return v
+
+
+def _table(data: dict, key: str, src: str) -> dict:
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise ScenarioError(f"{src}: {key} must be a table ([{key}]), got {v!r}")
     return v
 
 
@@ -139,9 +159,9 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             raise ScenarioError(f"{src}: map {mname!r}: {e}") from None
     start = _vec(data["start"], 3, "start", src)
     dest = _vec(data["destination"], 2, "destination", src)
-    robot = data.get("robot", {})
-    lidar = data.get("lidar", {})
-    planner = dict(data.get("planner", {}))
+    robot = _table(data, "robot", src)
+    lidar = _table(data, "lidar", src)
+    planner = dict(_table(data, "planner", src))
     _check_keys(robot, ROBOT_KEYS, "robot.", src)
     _check_keys(lidar, LIDAR_KEYS, "lidar.", src)
     _check_keys(planner, PLANNER_KEYS, "planner.", src)
@@ -161,7 +181,23 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         raise ScenarioError(f"{src}: planner.period must be >= 0.05 s, got {params['period']}")
     if params.get("perception", 10.0) < params.get("neighbour_radius", 2.0):
         raise ScenarioError(f"{src}: planner.perception must be >= planner.neighbour_radius")
+    ftab = _table(data, "faults", src)
+    _check_keys(ftab, FAULT_KEYS, "faults.", src)
+    fkw = {}
+    for k, v in ftab.items():
+        if k in ("freeze_cycles", "delay_cycles"):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ScenarioError(f"{src}: faults.{k} must be an integer, got {v!r}")
+            fkw[k] = v
+        else:
+            fkw[k] = _num(v, f"faults.{k}", src)
+    try:
+        faults = FaultConfig(**fkw)
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {e}") from None
     obstacles = []
+    if not isinstance(data.get("obstacles", []), list):
+        raise ScenarioError(f"{src}: obstacles must be an array of tables ([[obstacles]])")
     for i, o in enumerate(data.get("obstacles", [])):
         where = f"obstacles[{i}]."
         if not isinstance(o, dict):
@@ -212,14 +248,15 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             description=str(data.get("description", "")),
             time_limit=_num(data.get("time_limit", 300.0), "time_limit", src, positive=True),
             timestep=_num(data.get("timestep", 0.005), "timestep", src, positive=True),
-            seed=int(_num(data.get("seed", 0), "seed", src, nonneg=True)),
+            seed=_int(data.get("seed", 0), "seed", src),
             goal_tolerance=_num(data.get("goal_tolerance", 0.5), "goal_tolerance", src, positive=True),
             stuck_time=_num(data.get("stuck_time", 30.0), "stuck_time", src, positive=True),
             speed=_num(robot.get("speed", 1.0), "robot.speed", src, positive=True),
-            lidar_beams=int(_num(lidar.get("beams", 360), "lidar.beams", src, positive=True)),
+            lidar_beams=_int(lidar.get("beams", 360), "lidar.beams", src, lo=3),
             lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
-            planner=str(pname), planner_params=params, obstacles=tuple(obstacles), source=src,
+            planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
+            source=src,
         )
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None

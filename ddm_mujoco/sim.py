@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .faults import SensorFaults
 from .localgrid import RouteTrack, scan_points
 from .physics import Physics
 from .planners import DEFAULT_PERIOD, Observation, Plan, heading_to_unicycle, make_planner
@@ -52,6 +53,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         route_pts = np.array([start_xy, dest])
     route = RouteTrack.of(route_pts)
     pl = make_planner(pname, sc.planner_params, info.robot_radius, sc.speed)
+    faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
     period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
     dt = model.opt.timestep
     steps = max(1, round(period / dt))
@@ -77,6 +79,8 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             _, s_robot = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
             s_robot = float(s_robot[0])
             scan = ph.scan()
+            if faults is not None:
+                scan = faults.apply(scan)
             obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time)
             t0 = time.perf_counter()
             p: Plan = pl.plan(obs)
@@ -164,6 +168,10 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "wall_time": wall,
         "real_time_factor": float(ph.time) / wall if wall > 0 else None,
         "video_frames": rec.frames if rec is not None else 0,
+        "sensor_faults": {"corrupted_readings": faults.corrupted, "frozen_cycles": faults.frozen_cycles}
+        if faults is not None else None,
+        "nan_in_state": bool(not np.all(np.isfinite(ph.data.qpos))
+                             or not np.all(np.isfinite(traj_a[:, :6]))),
         "complete": not interrupted,
     }
     tr = np.array(tracks).reshape(len(tracks), -1, 2)

@@ -1,0 +1,139 @@
+"""Determinism across processes, numerical robustness, degenerate situations, parser fuzzing."""
+
+import multiprocessing as mp
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ddm_mujoco.diffusion import diffusion_coordinates
+from ddm_mujoco.pathfinder import find_path
+from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario, parse_scenario
+from ddm_mujoco.sim import run_episode
+
+
+def _episode(seed):
+    sc = load_scenario(builtin_path("crowd"), {"time_limit": 12.0})
+    ep = run_episode(sc, seed=seed)
+    m = dict(ep.metrics)
+    for k in ("wall_time", "real_time_factor", "plan_time_ms"):
+        m.pop(k)
+    return m, ep.trajectory[:, :6].tobytes()
+
+
+def test_same_seed_is_bit_identical_in_process_and_in_a_worker_process():
+    here = _episode(4)
+    again = _episode(4)
+    with mp.get_context("spawn").Pool(1) as pool:
+        there = pool.apply(_episode, (4,))
+    assert here == again == there
+    assert _episode(5)[1] != here[1]
+
+
+def test_collinear_points_tiny_and_huge_sigma():
+    line = np.column_stack([np.arange(40.0), np.zeros(40)])
+    for sigma in (1e-6, 1.0, 1e6):
+        H = diffusion_coordinates(line, sigma=sigma)
+        assert np.all(np.isfinite(H))
+    H = diffusion_coordinates(line, sigma=1.0)
+    res = find_path(line, H, 0, 39, radius=1.5)
+    assert res.success and res.path == list(range(40))
+
+
+def test_a_moving_obstacle_ramming_a_standing_robot_is_a_metric_not_an_exception():
+    sc = load_scenario(builtin_path("empty"), {
+        "time_limit": 15.0, "robot.speed": 0.05,
+        "obstacles": [{"name": "ram", "position": [-6.0, 0.0], "radius": 1.0, "motion": "linear",
+                       "speed": 1.5, "heading": 0.0}],
+    })
+    m = run_episode(sc, planner="ddm-paper").metrics
+    assert m["outcome"] in ("collision", "success", "timeout", "stuck")
+    assert not m["nan_in_state"]
+
+
+keys = st.sampled_from(["name", "start", "destination", "time_limit", "timestep", "seed",
+                        "map", "robot", "planner", "obstacles", "lidar", "faults", "bogus"])
+values = st.recursive(
+    st.none() | st.booleans() | st.integers(-5, 200) | st.floats(-1e3, 1e3)
+    | st.just(float("nan")) | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+    max_leaves=8,
+)
+
+
+base = st.fixed_dictionaries({"name": st.just("f"), "start": st.just([0.0, 0.0, 0.0]),
+                              "destination": st.just([5.0, 0.0])})
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(base, st.dictionaries(keys, values, max_size=6))
+def test_parser_raises_only_scenario_errors(required, data):
+    data = {**required, **{k: v for k, v in data.items() if v is not None}}
+    try:
+        parse_scenario(data, "fuzz.toml")
+    except ScenarioError as e:
+        assert "fuzz.toml" in str(e)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.text(max_size=200))
+def test_malformed_toml_is_a_scenario_error(tmp_path_factory, text):
+    f = tmp_path_factory.mktemp("fz") / "s.toml"
+    f.write_text(text)
+    try:
+        load_scenario(f)
+    except ScenarioError:
+        pass
+    except tomllib.TOMLDecodeError:  # pragma: no cover - must never escape
+        pytest.fail("TOML error escaped")
+
+
+def test_a_boxed_in_robot_ends_stuck():
+    ring = [{"name": f"b{k}", "position": [1.6 * np.cos(a), 1.6 * np.sin(a)], "radius": 0.7}
+            for k, a in enumerate(np.linspace(0, 2 * np.pi, 9)[:-1])]
+    sc = load_scenario(builtin_path("empty"), {"time_limit": 60.0, "stuck_time": 12.0,
+                                               "obstacles": ring})
+    m = run_episode(sc).metrics
+    assert m["outcome"] in ("stuck", "collision")
+    assert m["sim_time"] < 30 and not m["nan_in_state"]
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=3),
+                min_size=0, max_size=12),
+       st.floats(allow_nan=True, allow_infinity=True))
+def test_planner_core_raises_only_value_errors(raw, sigma):
+    try:
+        pts = np.array(raw, dtype=float)
+    except ValueError:
+        return  # ragged lists are not arrays
+    try:
+        H = diffusion_coordinates(pts, sigma=sigma)
+    except ValueError:
+        return
+    assert np.all(np.isfinite(H))
+
+
+def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "ddm_mujoco.cli", "run", "paper-dynamic",
+                          "--no-video", "--quiet", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, MUJOCO_GL="egl"))
+    time.sleep(6.0)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    import json
+
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["complete"] is False and m["outcome"] == "incomplete" and m["sim_time"] > 0
+    assert (out / "trajectory.csv").stat().st_size > 0 and (out / "trajectory.png").exists()
