@@ -33,6 +33,38 @@ def _parse_set(items) -> dict:
     return out
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .bench import parse_seeds, run_sweep, summarize, write_results, write_summary
+    from .families import FAMILIES
+    from .planners import PLANNERS
+
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    families = [f.strip() for f in args.family.split(",") if f.strip()]
+    bad = [p for p in planners if p not in PLANNERS] + [f for f in families if f not in FAMILIES]
+    if bad:
+        print(f"ddm-mujoco: error: unknown planner or family {bad}; planners: "
+              f"{', '.join(PLANNERS)}; families: {', '.join(FAMILIES)}", file=sys.stderr)
+        return 2
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as e:
+        print(f"ddm-mujoco: error: --seeds: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = [(f, p, s) for f in families for p in planners for s in seeds]
+    rows = run_sweep(cases, jobs=args.jobs, executor=args.executor, ray_address=args.ray_address,
+                     progress=not args.quiet)
+    write_results(rows, out / "results.csv")
+    summary = summarize(rows)
+    cmd = "ddm-mujoco bench " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
+    write_summary(summary, out / "summary.md", cmd)
+    print((out / "summary.md").read_text())
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
@@ -150,6 +182,16 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("plan-demo", help="plan on a disc grid with obstacles (planner core only)")
     d.add_argument("--resolution", type=float, default=1.0, help="grid resolution, m")
     d.set_defaults(func=_cmd_plan_demo)
+    b = sub.add_parser("bench", help="sweep planners x scenario families x seeds")
+    b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa")
+    b.add_argument("--family", default="open-random", help="family name(s), comma-separated")
+    b.add_argument("--seeds", default="0-9", help="e.g. 0-49 or 1,4,7")
+    b.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    b.add_argument("--executor", default="local", choices=["local", "ray"])
+    b.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
+    b.add_argument("--out", default="bench_out")
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(func=_cmd_bench)
     rp = sub.add_parser("report", help="write report.html in run folders")
     rp.add_argument("dirs", nargs="+")
     rp.set_defaults(func=_cmd_report)

@@ -81,7 +81,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             scan = ph.scan()
             if faults is not None:
                 scan = faults.apply(scan)
-            obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time)
+            fwd, _, yaw_rate = ph.body_velocity()
+            obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time,
+                              (fwd, yaw_rate))
             t0 = time.perf_counter()
             p: Plan = pl.plan(obs)
             plan_ms.append(1e3 * (time.perf_counter() - t0))
@@ -96,7 +98,10 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             k_ahead = min(int(np.searchsorted(route.s, s_robot + 2.0)), len(route.points) - 1)
             ahead = route.points[k_ahead]
             fb = float(np.arctan2(ahead[1] - pose[1], ahead[0] - pose[0]))
-            v, w = heading_to_unicycle(p.heading, pose[2], p.speed, fallback_heading=fb)
+            if p.command is not None:
+                v, w = p.command
+            else:
+                v, w = heading_to_unicycle(p.heading, pose[2], p.speed, fallback_heading=fb)
             ph.set_unicycle(v, w)
             wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
             hits = scan_points(scan) if rec is not None and rec.config.lidar_hits else None

@@ -8,13 +8,15 @@ of 0.25 m around hits). ``ddm``: the product default (see the README for what it
 from __future__ import annotations
 
 from .base import Observation, Plan, heading_to_unicycle
+from .astar import AStarPlanner
 from .ddm import DDMConfig, DDMPlanner
+from .dwa import DWAConfig, DWAPlanner
 from .straight import StraightConfig, StraightPlanner
 
-PLANNERS = ("ddm", "ddm-paper", "straight")
+PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 
 # Planning period (s) each planner runs at unless the scenario says otherwise.
-DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "straight": 0.25}
+DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
 DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True}
 
@@ -25,9 +27,16 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float):
     if name == "straight":
         keep = {k: v for k, v in params.items() if k in ("lookahead",)}
         return StraightPlanner(StraightConfig(speed=speed, **keep))
-    base = dict(DDM_PRODUCT) if name == "ddm" else {}
-    base.update({k: v for k, v in params.items() if k != "period"})
-    return DDMPlanner(DDMConfig(speed=speed, **base), robot_radius, name=name)
+    if name == "dwa":
+        keep = {k: v for k, v in params.items() if k in DWAConfig.__dataclass_fields__}
+        keep.setdefault("period", DEFAULT_PERIOD["dwa"])
+        return DWAPlanner(DWAConfig(speed=speed, **keep), robot_radius)
+    # astar sees exactly what ddm sees: the same grid, margins, goal and fallbacks.
+    base = dict(DDM_PRODUCT) if name in ("ddm", "astar") else {}
+    base.update({k: v for k, v in params.items()
+                 if k in DDMConfig.__dataclass_fields__ and k != "speed"})
+    cls = AStarPlanner if name == "astar" else DDMPlanner
+    return cls(DDMConfig(speed=speed, **base), robot_radius, name=name)
 
 
 __all__ = ["DEFAULT_PERIOD", "PLANNERS", "Observation", "Plan", "heading_to_unicycle",

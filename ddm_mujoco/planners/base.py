@@ -18,6 +18,7 @@ class Observation:
     s_robot: float  # m, progress along the route
     destination: tuple[float, float]  # m
     time: float  # s
+    velocity: tuple[float, float] = (0.0, 0.0)  # measured forward speed m/s, yaw rate rad/s
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,7 @@ class Plan:
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # local path, m
     failed: bool = False  # the planner could not plan this cycle (counted in the metrics)
     note: str = ""
+    command: tuple[float, float] | None = None  # (v m/s, omega rad/s) to use as is (DWA)
 
 
 def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = 2.0,

@@ -54,27 +54,36 @@ class DDMPlanner:
             h.popleft()
         return h[0] if scan.time - h[0].time >= self.config.motion_window else None
 
-    def plan(self, obs: Observation) -> Plan:
+    def local_grid(self, obs: Observation):
         c = self.config
         before = self._before(obs.scan) if c.moving_margin > 0 else None
-        grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
+        return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
                           inflation=self.robot_radius + c.margin,
                           moving_margin=c.moving_margin, before=before)
-        pts = grid.points
-        if len(pts) < 2 or grid.goal == 0:
-            return self._fallback(obs, pts, "empty local grid")
+
+    def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
+        """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
+        c = self.config
         n = len(pts)
         H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
                                   r=min(n, max(2, int(c.r_factor * n))))
-        res = find_path(pts, H, 0, grid.goal, c.neighbour_radius, tree=cKDTree(pts))
-        path = pts[res.path]
+        res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts))
+        return res.path, res.success, res.reason
+
+    def plan(self, obs: Observation) -> Plan:
+        grid = self.local_grid(obs)
+        pts = grid.points
+        if len(pts) < 2 or grid.goal == 0:
+            return self._fallback(obs, pts, "empty local grid")
+        path_idx, reached, reason = self.search(pts, grid.goal)
+        if len(path_idx) < 2:
+            return self._fallback(obs, pts, f"{self.name}: {reason}")
+        path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
-        if len(res.path) < 2:
-            return self._fallback(obs, pts, "path finder: " + res.reason)
         d = path[1] - path[0]
-        return Plan(heading=float(np.arctan2(d[1], d[0])), speed=c.speed, grid=pts, goal=goal,
-                    path=path, failed=not res.success, note=res.reason)
+        return Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts,
+                    goal=goal, path=path, failed=not reached, note=reason)
 
     def _fallback(self, obs: Observation, pts, why: str) -> Plan:
         """No grid or no path (counted as a planner failure). The paper's behaviour: stop and turn

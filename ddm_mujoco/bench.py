@@ -1,0 +1,170 @@
+"""``ddm-mujoco bench``: sweeps of planners x scenario families x seeds, in parallel worker
+processes (or as Ray tasks on an existing cluster), into ``results.csv`` and ``summary.md``.
+
+A failed episode (an exception) becomes an error row with its message; the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
+           "path_length", "route_length", "min_clearance", "max_route_deviation",
+           "plan_ms_p50", "plan_ms_p95", "plan_ms_max", "grid_points_mean", "grid_points_max",
+           "planner_failures", "cycles", "sim_time", "wall_time", "real_time_factor", "error"]
+TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
+
+
+def run_case(family: str, planner: str, seed: int) -> dict:
+    """One episode as a flat row (never raises)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .families import generate
+    from .sim import run_episode
+
+    row = {"family": family, "planner": planner, "seed": seed}
+    try:
+        m = run_episode(generate(family, seed, planner)).metrics
+    except Exception as e:  # recorded, never dropped
+        return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
+    row.update({k: m[k] for k in ("outcome", "success", "collisions", "time_to_goal", "path_length",
+                                  "route_length", "min_clearance", "max_route_deviation",
+                                  "planner_failures", "cycles", "sim_time", "wall_time",
+                                  "real_time_factor")})
+    row.update(plan_ms_p50=m["plan_time_ms"]["p50"], plan_ms_p95=m["plan_time_ms"]["p95"],
+               plan_ms_max=m["plan_time_ms"]["max"], grid_points_mean=m["grid_points"]["mean"],
+               grid_points_max=m["grid_points"]["max"], error="")
+    return row
+
+
+def parse_seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if "-" in part:
+            a, b = part.split("-", 1)
+            out += list(range(int(a), int(b) + 1))
+        elif part:
+            out.append(int(part))
+    if not out:
+        raise ValueError(f"no seeds in {text!r}")
+    return out
+
+
+def run_sweep(cases: list[tuple[str, str, int]], *, jobs: int = 0, executor: str = "local",
+              ray_address: str | None = None, progress: bool = True) -> list[dict]:
+    """Run every (family, planner, seed) case; rows come back in the order of ``cases``."""
+    if executor == "ray":
+        return _run_ray(cases, ray_address, progress)
+    if executor != "local":
+        raise ValueError(f"unknown executor {executor!r}; valid: local, ray")
+    jobs = jobs or os.cpu_count() or 1
+    rows: list[dict | None] = [None] * len(cases)
+    bar = _bar(len(cases), progress)
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        futs = {ex.submit(run_case, *c): i for i, c in enumerate(cases)}
+        for fut in as_completed(futs):
+            i = futs[fut]
+            try:
+                rows[i] = fut.result()
+            except Exception as e:  # a worker died
+                f, p, s = cases[i]
+                rows[i] = {"family": f, "planner": p, "seed": s, "outcome": "error",
+                           "success": False, "error": f"{type(e).__name__}: {e}"}
+            bar.update(1)
+    bar.close()
+    return [r for r in rows if r is not None]
+
+
+def _bar(total: int, on: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="episode", disable=not on, desc="bench")
+
+
+def _run_ray(cases, address, progress) -> list[dict]:
+    try:
+        import ray
+    except ImportError as e:
+        raise RuntimeError('the ray executor needs the extra: pip install -e ".[ray]"') from e
+    started = False
+    if not ray.is_initialized():
+        ray.init(address=address) if address else ray.init()
+        started = True
+    try:
+        task = ray.remote(num_cpus=1)(run_case)
+        refs = [task.remote(*c) for c in cases]
+        bar = _bar(len(refs), progress)
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            bar.update(len(done))
+        bar.close()
+        return ray.get(refs)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def write_results(rows: Iterable[dict], path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
+
+
+def _mean(vals) -> float | None:
+    vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    return float(np.mean(vals)) if vals else None
+
+
+def summarize(rows: list[dict]) -> list[dict]:
+    out = []
+    for fam in dict.fromkeys(r["family"] for r in rows):
+        for pl in dict.fromkeys(r["planner"] for r in rows):
+            rs = [r for r in rows if r["family"] == fam and r["planner"] == pl]
+            if not rs:
+                continue
+            ok = [r for r in rs if r["outcome"] != "error"]
+            succ = [r for r in ok if r["success"]]
+            out.append({
+                "family": fam, "planner": pl, "episodes": len(rs),
+                "success": len(succ) / len(rs),
+                "collision": sum(r["outcome"] == "collision" for r in rs) / len(rs),
+                "timeout": sum(r["outcome"] == "timeout" for r in rs) / len(rs),
+                "stuck": sum(r["outcome"] == "stuck" for r in rs) / len(rs),
+                "errors": len(rs) - len(ok),
+                "time_to_goal": _mean(r["time_to_goal"] for r in succ),
+                "path_ratio": _mean(r["path_length"] / r["route_length"] for r in succ),
+                "min_clearance": _mean(r["min_clearance"] for r in ok),
+                "plan_ms_p50": _mean(r["plan_ms_p50"] for r in ok),
+                "plan_ms_p95": _mean(r["plan_ms_p95"] for r in ok),
+            })
+    return out
+
+
+def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
+    def f(v, fmt):
+        return "-" if v is None else fmt.format(v)
+
+    lines = []
+    if command:
+        lines += [f"`{command}`", ""]
+    lines += ["| family | planner | n | success | collision | timeout | stuck | errors | "
+              "time to goal s | path / route | min clearance m | plan ms p50 | plan ms p95 |",
+              "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for s in summary:
+        lines.append(
+            f"| {s['family']} | {s['planner']} | {s['episodes']} | {s['success']:.2f} | "
+            f"{s['collision']:.2f} | {s['timeout']:.2f} | {s['stuck']:.2f} | {s['errors']} | "
+            f"{f(s['time_to_goal'], '{:.1f}')} | {f(s['path_ratio'], '{:.2f}')} | "
+            f"{f(s['min_clearance'], '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
+            f"{f(s['plan_ms_p95'], '{:.2f}')} |")
+    path.write_text("\n".join(lines) + "\n")

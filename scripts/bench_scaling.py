@@ -1,0 +1,90 @@
+"""Planning time per cycle against grid size, every planner in one run.
+
+The robot stands at the start of paper-dynamic (hall map, its obstacles in view); one scan is
+taken and each planner plans from it at local-grid resolutions 1, 0.5, 0.25, 0.1 m (perception
+10 m, neighbour radius 2 x resolution so the lattice neighbourhood is the same at every
+resolution, sigma = resolution^2). Prints a table, writes JSON and a log-log PNG.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from ddm_mujoco.localgrid import RouteTrack
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.planners import Observation, make_planner
+from ddm_mujoco.route import plan_route
+from ddm_mujoco.scenario import builtin_path, load_scenario
+from ddm_mujoco.sim import ROUTE_MARGIN, world_of
+from ddm_mujoco.world import build_world
+
+PLANNERS = ("ddm", "ddm-paper", "astar", "dwa")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--resolutions", default="1,0.5,0.25,0.1")
+    ap.add_argument("--out", default="bench_scaling.json")
+    ap.add_argument("--plot", default="bench_scaling.png")
+    ap.add_argument("--budget", type=float, default=20.0, help="max seconds of timing per cell")
+    a = ap.parse_args()
+    sc = load_scenario(builtin_path("paper-dynamic"))
+    model, info = build_world(world_of(sc))
+    ph = Physics(model, info, np.random.default_rng(0))
+    ph.step(int(20.0 / model.opt.timestep))  # let the obstacles move into place
+    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination,
+                                     info.robot_radius + ROUTE_MARGIN))
+    scan = ph.scan()
+    obs = Observation(scan, ph.pose(), route, 0.0, sc.destination, ph.time, (0.0, 0.0))
+    rows = []
+    for res in [float(r) for r in a.resolutions.split(",")]:
+        for name in PLANNERS:
+            params = {"resolution": res, "neighbour_radius": 2.0 * res}
+            pl = make_planner(name, params, info.robot_radius, 1.0)
+            times, n = [], 0
+            t_start = time.perf_counter()
+            while len(times) < 15 and (time.perf_counter() - t_start < a.budget or not times):
+                t0 = time.perf_counter()
+                p = pl.plan(obs)
+                times.append(time.perf_counter() - t0)
+                n = len(p.grid)
+            rows.append({"resolution": res, "planner": name, "grid_points": n,
+                         "plan_ms_median": 1e3 * float(np.median(times)),
+                         "plan_ms_min": 1e3 * float(np.min(times)), "repeats": len(times)})
+            print(f"  {name:>9} at {res} m: n = {n}, {rows[-1]['plan_ms_median']:.1f} ms", flush=True)
+    print(f"{'res m':>6} " + " ".join(f"{p + ' ms':>13}" for p in PLANNERS) + f" {'n':>7}")
+    for res in dict.fromkeys(r["resolution"] for r in rows):
+        rr = {r["planner"]: r for r in rows if r["resolution"] == res}
+        print(f"{res:6.2f} " + " ".join(f"{rr[p]['plan_ms_median']:13.2f}" for p in PLANNERS)
+              + f" {rr['ddm']['grid_points']:7d}")
+    with open(a.out, "w") as f:
+        json.dump({"rows": rows, "note": __doc__}, f, indent=2)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for name in PLANNERS:
+        rr = [r for r in rows if r["planner"] == name]
+        ax.loglog([r["grid_points"] for r in rr], [r["plan_ms_median"] for r in rr], "o-", label=name)
+    ax.set_xlabel("local grid points n")
+    ax.set_ylabel("planning time per cycle (ms)")
+    ax.set_title("planning time vs grid size (resolution 1, 0.5, 0.25, 0.1 m)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(a.plot, dpi=110)
+    print(f"wrote {a.out} and {a.plot}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+"""Baselines written from their published descriptions: A* on the local grid, DWA."""
+
+import numpy as np
+from helpers import index_of, u_shape
+from scipy.sparse.csgraph import shortest_path
+from scipy.spatial import cKDTree
+
+from ddm_mujoco.localgrid import RouteTrack
+from ddm_mujoco.maps import parse_map
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.planners import Observation, make_planner
+from ddm_mujoco.planners.astar import grid_astar
+from ddm_mujoco.world import WorldSpec, build_world
+
+
+def test_astar_finds_the_shortest_grid_path_around_a_u():
+    pts = u_shape()
+    s, g = index_of(pts, (18, 9.5)), index_of(pts, (8, 9.5))
+    path = grid_astar(pts, s, g, 2.0)
+    L = float(np.sum(np.hypot(*np.diff(pts[path], axis=0).T)))
+    tree = cKDTree(pts)
+    A = tree.sparse_distance_matrix(tree, 2.0, output_type="coo_matrix").tocsr()
+    best = shortest_path(A, indices=s)[g]
+    assert path[0] == s and path[-1] == g
+    assert abs(L - best) < 1e-9
+    assert pts[path][:, 0].min() < 5.0  # round the open side of the U
+
+
+def test_astar_reports_unreachable():
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [10.0, 0.0]])
+    assert grid_astar(pts, 0, 2, 2.0) is None
+
+
+ROOM = "resolution: 1.0\norigin: -10 -10\n---\n" + "\n".join(
+    ["#" * 20] + ["#" + "." * 18 + "#"] * 18 + ["#" * 20]) + "\n"
+
+
+def test_dwa_stops_in_front_of_a_wall_it_cannot_pass():
+    model, info = build_world(WorldSpec(map=parse_map(ROOM), start=(4.0, 0.0, 0.0)))
+    ph = Physics(model, info, np.random.default_rng(0))
+    dwa = make_planner("dwa", {}, info.robot_radius, 1.0)
+    route = RouteTrack.of(np.array([[4.0, 0.0], [30.0, 0.0]]))  # straight through the wall
+    steps = round(0.25 / model.opt.timestep)
+    for _ in range(60):  # 15 s
+        fwd, _, w = ph.body_velocity()
+        obs = Observation(ph.scan(), ph.pose(), route, 0.0, (30.0, 0.0), ph.time, (fwd, w))
+        p = dwa.plan(obs)
+        ph.set_unicycle(*p.command)
+        ph.step(steps)
+    x = ph.pose()[0]
+    assert ph.monitor.count == 0
+    assert x < 9.0 - info.robot_radius - 0.1  # stopped short of the wall at x = 9
+    assert abs(ph.body_velocity()[0]) < 0.05

@@ -1,0 +1,74 @@
+"""The sweep runner: a small 2-planner x 2-family x 5-seed sweep, error rows, and Ray parity."""
+
+import csv
+
+import pytest
+
+from ddm_mujoco import bench
+from ddm_mujoco.cli import main
+from ddm_mujoco.families import FAMILIES, generate
+
+
+def test_small_sweep_writes_results_and_summary(tmp_path):
+    out = tmp_path / "b"
+    rc = main(["bench", "--planners", "ddm,dwa", "--family", "open-static,headon", "--seeds", "0-4",
+               "--jobs", "2", "--out", str(out), "--quiet"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert len(rows) == 20
+    assert {r["planner"] for r in rows} == {"ddm", "dwa"}
+    assert all(r["outcome"] in ("success", "collision", "timeout", "stuck") for r in rows)
+    text = (out / "summary.md").read_text()
+    assert "| open-static | ddm | 5 |" in text and "| headon | dwa | 5 |" in text
+
+
+def test_a_failing_episode_is_an_error_row_and_the_sweep_goes_on(monkeypatch):
+    import ddm_mujoco.families as fam
+
+    real = fam.generate
+
+    def flaky(family, seed, planner="ddm"):
+        if seed == 1:
+            raise RuntimeError("boom")
+        return real(family, seed, planner)
+
+    monkeypatch.setattr(fam, "generate", flaky)  # worker processes fork with the patch
+    rows = bench.run_sweep([("headon", "dwa", s) for s in (0, 1, 2)], jobs=2, progress=False)
+    assert [r["outcome"] == "error" for r in rows] == [False, True, False]
+    assert "boom" in rows[1]["error"]
+
+
+def test_run_case_turns_exceptions_into_error_rows(monkeypatch):
+    import ddm_mujoco.sim as sim
+
+    def explode(*a, **k):
+        raise ValueError("planner exploded")
+
+    monkeypatch.setattr(sim, "run_episode", explode)
+    row = bench.run_case("headon", "ddm", 0)
+    assert row["outcome"] == "error" and "planner exploded" in row["error"]
+
+
+def test_families_are_seeded_and_reproducible():
+    for fam in FAMILIES:
+        a, b, c = generate(fam, 3), generate(fam, 3), generate(fam, 4)
+        assert a.obstacles == b.obstacles
+        assert a.obstacles != c.obstacles or len(a.obstacles) == 0
+        for o in a.obstacles:
+            assert 0.3 <= o.radius <= 2.5 and 0.0 <= o.speed <= 1.5
+
+
+def test_ray_executor_gives_the_same_rows_as_the_local_one():
+    ray = pytest.importorskip("ray")
+    cases = [("headon", "ddm", 0), ("open-static", "dwa", 1)]
+    local = bench.run_sweep(cases, jobs=2, progress=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = bench.run_sweep(cases, executor="ray", progress=False)
+    finally:
+        ray.shutdown()
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k not in bench.TIMING} for r in rows]
+
+    assert strip(local) == strip(remote)
