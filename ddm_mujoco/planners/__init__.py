@@ -7,8 +7,8 @@ of 0.25 m around hits). ``ddm``: the product default (see the README for what it
 
 from __future__ import annotations
 
-from .base import Observation, Plan, heading_to_unicycle
 from .astar import AStarPlanner
+from .base import Observation, Plan, heading_to_unicycle
 from .ddm import DDMConfig, DDMPlanner
 from .dwa import DWAConfig, DWAPlanner
 from .straight import StraightConfig, StraightPlanner

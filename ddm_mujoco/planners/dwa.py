@@ -78,7 +78,7 @@ class DWAPlanner:
         ws = np.linspace(max(-c.max_omega, w0 - c.acc_omega * c.period),
                          min(c.max_omega, w0 + c.acc_omega * c.period), c.n_omega)
         V, W = (a.ravel() for a in np.meshgrid(vs, ws))
-        t = np.arange(1, int(round(c.horizon / c.sim_dt)) + 1) * c.sim_dt
+        t = np.arange(1, round(c.horizon / c.sim_dt) + 1) * c.sim_dt
         TH = th + W[:, None] * t[None, :]
         straight = np.abs(W) < 1e-6
         Wsafe = np.where(straight, 1.0, W)
