@@ -31,6 +31,8 @@ def run_case(family: str, planner: str, seed: int) -> dict:
     row = {"family": family, "planner": planner, "seed": seed}
     try:
         m = run_episode(generate(family, seed, planner)).metrics
+        if m.get("error"):
+            raise RuntimeError(m["error"])
     except Exception as e:  # recorded, never dropped
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
     row.update({k: m[k] for k in ("outcome", "success", "collisions", "time_to_goal", "path_length",

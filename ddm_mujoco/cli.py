@@ -162,6 +162,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         write_report(out)
     m = ep.metrics
+    if m.get("error"):
+        print(f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "
+              f"partial results in {out}", file=sys.stderr)
+        return 1
     if not m["complete"]:
         print(f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
               file=sys.stderr)

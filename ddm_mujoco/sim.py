@@ -73,6 +73,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     best_s, best_at = 0.0, 0.0
     t_wall = time.perf_counter()
     interrupted = False
+    crash = None
     try:
         while outcome is None:
             pose = ph.pose()
@@ -132,6 +133,10 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         # Ctrl-C: stop here and report what was simulated, marked incomplete.
         interrupted = True
         outcome = "incomplete"
+    except Exception as e:  # a crash: the same, with the error on record
+        interrupted = True
+        outcome = "incomplete"
+        crash = f"{type(e).__name__}: {e}"
     finally:
         if rec is not None:
             rec.close()
@@ -178,6 +183,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "nan_in_state": bool(not np.all(np.isfinite(ph.data.qpos))
                              or not np.all(np.isfinite(traj_a[:, :6]))),
         "complete": not interrupted,
+        "error": crash,
     }
     tr = np.array(tracks).reshape(len(tracks), -1, 2)
     return Episode(metrics, traj_a, route_pts, tr, plans)

@@ -128,3 +128,18 @@ def test_unreachable_destination_fails_before_the_simulation_starts():
     sc = replace(load_scenario(builtin_path("empty")), map=box, destination=(20.0, 0.0))
     with pytest.raises(RouteError, match="outside the map"):
         run_episode(sc)
+
+
+def test_a_crash_mid_run_keeps_what_was_simulated_with_the_error():
+    sc = load_scenario(builtin_path("empty"))
+    calls = []
+
+    def crash(ph, plan):
+        calls.append(ph.time)
+        if len(calls) == 5:
+            raise ZeroDivisionError("simulated planner bug")
+
+    ep = run_episode(sc, on_cycle=crash)
+    m = ep.metrics
+    assert m["complete"] is False and m["outcome"] == "incomplete"
+    assert "simulated planner bug" in m["error"] and m["sim_time"] > 0
