@@ -66,19 +66,27 @@ def run_sweep(cases: list[tuple[str, str, int]], *, jobs: int = 0, executor: str
         return _run_ray(cases, ray_address, progress)
     if executor != "local":
         raise ValueError(f"unknown executor {executor!r}; valid: local, ray")
+    return parallel_map(run_case, cases, jobs=jobs, progress=progress,
+                        on_error=lambda c, e: {"family": c[0], "planner": c[1], "seed": c[2],
+                                               "outcome": "error", "success": False, "error": e})
+
+
+def parallel_map(fn, cases: list[tuple], *, jobs: int = 0, progress: bool = True,
+                 on_error=None) -> list[dict]:
+    """``fn(*case)`` for every case in worker processes; results in the order of ``cases``. A
+    worker that dies gives ``on_error(case, message)`` instead of stopping the rest."""
     jobs = jobs or os.cpu_count() or 1
     rows: list[dict | None] = [None] * len(cases)
     bar = _bar(len(cases), progress)
     with ProcessPoolExecutor(max_workers=jobs) as ex:
-        futs = {ex.submit(run_case, *c): i for i, c in enumerate(cases)}
+        futs = {ex.submit(fn, *c): i for i, c in enumerate(cases)}
         for fut in as_completed(futs):
             i = futs[fut]
             try:
                 rows[i] = fut.result()
-            except Exception as e:  # a worker died
-                f, p, s = cases[i]
-                rows[i] = {"family": f, "planner": p, "seed": s, "outcome": "error",
-                           "success": False, "error": f"{type(e).__name__}: {e}"}
+            except Exception as e:
+                msg = f"{type(e).__name__}: {e}"
+                rows[i] = on_error(cases[i], msg) if on_error else {"error": msg}
             bar.update(1)
     bar.close()
     return [r for r in rows if r is not None]
@@ -170,3 +178,65 @@ def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
             f"{f(s['min_clearance'], '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
             f"{f(s['plan_ms_p95'], '{:.2f}')} |")
     path.write_text("\n".join(lines) + "\n")
+
+
+BARN_COLUMNS = ["world", "run", "planner", "route", "success", "collided", "timeout", "time",
+                "nav_metric", "outcome", "collisions", "plan_ms_p50", "grid_points_mean",
+                "wall_time", "error"]
+
+
+def run_barn_case(path: str, planner: str, run: int, route: str) -> dict:
+    """One BARN episode as a row of results.csv (never raises)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .barn import barn_scenario, load_barn_world
+    from .sim import run_episode
+
+    row = {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route}
+    try:
+        w = load_barn_world(path)
+        row["world"] = w.index
+        m = run_episode(barn_scenario(w, planner, route, seed=run)).metrics
+        if m.get("error"):
+            raise RuntimeError(m["error"])
+    except Exception as e:
+        return {**row, "outcome": "error", "success": False, "collided": False, "timeout": False,
+                "nav_metric": 0.0, "error": f"{type(e).__name__}: {e}"}
+    ok = m["outcome"] == "success"
+    return {**row, "success": ok, "collided": m["collisions"] > 0,
+            "timeout": m["outcome"] in ("timeout", "stuck"), "time": m["sim_time"],
+            "nav_metric": w.nav_metric(ok, m["time_to_goal"]), "outcome": m["outcome"],
+            "collisions": m["collisions"], "plan_ms_p50": m["plan_time_ms"]["p50"],
+            "grid_points_mean": m["grid_points"]["mean"], "wall_time": m["wall_time"], "error": ""}
+
+
+def barn_summary(rows: list[dict]) -> list[dict]:
+    out = []
+    for pl in dict.fromkeys(r["planner"] for r in rows):
+        rs = [r for r in rows if r["planner"] == pl]
+        out.append({"planner": pl, "episodes": len(rs),
+                    "success": float(np.mean([bool(r["success"]) for r in rs])),
+                    "collision": float(np.mean([bool(r["collided"]) for r in rs])),
+                    "timeout": float(np.mean([bool(r["timeout"]) for r in rs])),
+                    "errors": sum(r["outcome"] == "error" for r in rs),
+                    "nav_metric": float(np.mean([r["nav_metric"] for r in rs])),
+                    "plan_ms_p50": _mean(r.get("plan_ms_p50") for r in rs)})
+    return out
+
+
+def write_barn(rows: list[dict], out: Path, command: str = "") -> str:
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=BARN_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in BARN_COLUMNS})
+    lines = ([f"`{command}`", ""] if command else []) + [
+        "| planner | episodes | success | collision | timeout | errors | mean nav metric | plan ms p50 |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for s in barn_summary(rows):
+        pm = "-" if s["plan_ms_p50"] is None else f"{s['plan_ms_p50']:.1f}"
+        lines.append(f"| {s['planner']} | {s['episodes']} | {s['success']:.3f} | "
+                     f"{s['collision']:.3f} | {s['timeout']:.3f} | {s['errors']} | "
+                     f"{s['nav_metric']:.4f} | {pm} |")
+    text = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(text)
+    return text

@@ -65,6 +65,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_barn(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .barn import ROUTE_MODES, BarnError, world_files
+    from .bench import parallel_map, run_barn_case, write_barn
+    from .planners import PLANNERS
+
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    bad = [p for p in planners if p not in PLANNERS]
+    if bad or args.route not in ROUTE_MODES or args.runs < 1:
+        print(f"ddm-mujoco: error: planners must be among {', '.join(PLANNERS)}, route among "
+              f"{', '.join(ROUTE_MODES)}, runs >= 1", file=sys.stderr)
+        return 2
+    try:
+        files = world_files(args.data, args.worlds)
+    except BarnError as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = [(str(f), p, k, args.route) for p in planners for f in files for k in range(args.runs)]
+    rows = parallel_map(run_barn_case, cases, jobs=args.jobs, progress=not args.quiet)
+    cmd = "ddm-mujoco barn " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
+    print(write_barn(rows, out, cmd))
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
@@ -170,10 +197,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
               file=sys.stderr)
         return 130
+    def num(v, fmt):
+        return "-" if v is None else fmt.format(v)
+
     print(f"{m['scenario']} / {m['planner']} / seed {m['seed']}: {m['outcome']}, "
-          f"{m['collisions']} collisions, time to goal {m['time_to_goal']}, "
+          f"{m['collisions']} collisions, time to goal {num(m['time_to_goal'], '{:.1f}')} s, "
           f"path {m['path_length']:.1f} m (route {m['route_length']:.1f} m), "
-          f"min clearance {m['min_clearance']} m, RTF {m['real_time_factor']:.0f} -> {out}")
+          f"min clearance {num(m['min_clearance'], '{:.2f}')} m, "
+          f"RTF {m['real_time_factor']:.0f} -> {out}")
     return 0
 
 
@@ -196,6 +227,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="bench_out")
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=_cmd_bench)
+    bn = sub.add_parser("barn", help="run BARN worlds (data read from --data, never copied)")
+    bn.add_argument("--data", required=True, help="folder of world_NNN.json files")
+    bn.add_argument("--worlds", default="0-299", help="e.g. 0-299 or 3,7,11")
+    bn.add_argument("--planner", default="ddm", help="planner name(s), comma-separated")
+    bn.add_argument("--route", default="straight", help="straight (start-goal line) or reference")
+    bn.add_argument("--runs", type=int, default=1)
+    bn.add_argument("--jobs", type=int, default=0)
+    bn.add_argument("--out", default="barn_out")
+    bn.add_argument("--quiet", action="store_true")
+    bn.set_defaults(func=_cmd_barn)
     rp = sub.add_parser("report", help="write report.html in run folders")
     rp.add_argument("dirs", nargs="+")
     rp.set_defaults(func=_cmd_report)

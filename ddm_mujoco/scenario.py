@@ -60,6 +60,7 @@ class Scenario:
     planner_params: dict = field(default_factory=dict)
     obstacles: tuple[ObstacleSpec, ...] = ()
     faults: FaultConfig = field(default_factory=FaultConfig)
+    route: tuple[tuple[float, float], ...] | None = None  # a given global path (else A* / line)
     source: str = "<scenario>"
 
 

@@ -47,7 +47,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     ph = Physics(model, info, np.random.default_rng(seed))
     start_xy = np.array(sc.start[:2])
     dest = np.array(sc.destination, dtype=float)
-    if sc.map is not None:
+    if sc.route is not None:
+        route_pts = np.array(sc.route, dtype=float)
+    elif sc.map is not None:
         route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + ROUTE_MARGIN)
     else:
         route_pts = np.array([start_xy, dest])

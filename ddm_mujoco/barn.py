@@ -1,0 +1,149 @@
+"""BARN (Benchmark Autonomous Robot Navigation, Perille et al. 2020) worlds in our simulator.
+
+A world file (``world_NNN.json``, read from a folder given on the command line, never copied into
+the repository) holds cylinder centres, their radius and height, the start pose, the goal, the
+goal tolerance, the time limit and the dataset's reference path. Each world becomes a
+:class:`~ddm_mujoco.scenario.Scenario` with the cylinders as static geoms (the dataset's
+boundary cylinders included). Route modes: ``straight`` (the start-goal line) and ``reference``
+(the dataset's path, for analysis only).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .obstacles import ObstacleSpec
+from .scenario import Scenario
+
+ROUTE_MODES = ("straight", "reference")
+# Local planner settings at BARN scale: a fine grid over a small perception disc.
+BARN_PLANNER = {"resolution": 0.15, "perception": 3.0, "neighbour_radius": 0.3, "margin": 0.05,
+                "moving_margin": 0.0}
+BARN_LIDAR_RANGE = 5.0  # m
+
+
+class BarnError(ValueError):
+    """A BARN world file is missing or malformed; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class BarnWorld:
+    index: int
+    obstacles: np.ndarray  # (N, 2) cylinder centres, m
+    radius: float  # m
+    height: float  # m
+    start: tuple[float, float, float]  # x m, y m, yaw rad
+    goal: tuple[float, float]  # m
+    goal_tolerance: float  # m
+    time_limit: float  # s
+    reference_path: np.ndarray  # (M, 2), m
+    optimal_time: float  # s (reference length / 2 m/s)
+    source: str
+
+    def nav_metric(self, success: bool, time: float | None) -> float:
+        """The challenge's score: success * optimal / clip(time, 2 optimal, 8 optimal)."""
+        if not success or time is None:
+            return 0.0
+        o = self.optimal_time
+        return float(o / np.clip(time, 2 * o, 8 * o))
+
+
+def _get(d: dict, key: str, src: str):
+    if key not in d:
+        raise BarnError(f"{src}: missing key {key!r}")
+    return d[key]
+
+
+def _float(v, key: str, src: str, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise BarnError(f"{src}: {key} must be a finite number, got {v!r}")
+    if positive and not v > 0:
+        raise BarnError(f"{src}: {key} must be > 0, got {v!r}")
+    return float(v)
+
+
+def load_barn_world(path: str | Path) -> BarnWorld:
+    p = Path(path)
+    src = str(p)
+    if not p.is_file():
+        raise BarnError(f"BARN world not found: {src}")
+    try:
+        d = json.loads(p.read_text())
+    except json.JSONDecodeError as e:
+        raise BarnError(f"{src}: not valid JSON: {e}") from None
+    if not isinstance(d, dict):
+        raise BarnError(f"{src}: expected a JSON object")
+    raw_obs, raw_ref = _get(d, "obstacles_xy", src), _get(d, "reference_path", src)
+    try:
+        obs = np.asarray(raw_obs, dtype=float).reshape(-1, 2)
+        ref = np.asarray(raw_ref, dtype=float).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise BarnError(f"{src}: obstacles_xy and reference_path must be lists of [x, y]") from None
+    if not (np.all(np.isfinite(obs)) and np.all(np.isfinite(ref))):
+        raise BarnError(f"{src}: non-finite coordinates in obstacles_xy or reference_path")
+    start, goal = _get(d, "start", src), _get(d, "goal", src)
+    if not isinstance(start, dict) or not isinstance(goal, dict):
+        raise BarnError(f"{src}: start and goal must be objects with x, y (and yaw)")
+    return BarnWorld(
+        index=int(_float(d.get("world_index", -1), "world_index", src)),
+        obstacles=obs,
+        radius=_float(_get(d, "obstacle_radius", src), "obstacle_radius", src, positive=True),
+        height=_float(_get(d, "obstacle_height", src), "obstacle_height", src, positive=True),
+        start=(_float(_get(start, "x", src), "start.x", src), _float(_get(start, "y", src), "start.y", src),
+               _float(start.get("yaw", 0.0), "start.yaw", src)),
+        goal=(_float(_get(goal, "x", src), "goal.x", src), _float(_get(goal, "y", src), "goal.y", src)),
+        goal_tolerance=_float(_get(d, "goal_tolerance", src), "goal_tolerance", src, positive=True),
+        time_limit=_float(_get(d, "time_limit", src), "time_limit", src, positive=True),
+        reference_path=ref,
+        optimal_time=_float(_get(d, "optimal_time", src), "optimal_time", src, positive=True),
+        source=src,
+    )
+
+
+def world_indices(spec: str) -> list[int]:
+    """'0-299' or '3,7,11' (or a mix) -> sorted unique indices."""
+    out: set[int] = set()
+    for part in spec.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part:
+                a, b = part.split("-", 1)
+                out.update(range(int(a), int(b) + 1))
+            else:
+                out.add(int(part))
+        except ValueError:
+            raise BarnError(f"--worlds: cannot read {part!r} (use e.g. 0-299 or 3,7,11)") from None
+    return sorted(out)
+
+
+def world_files(data_dir: str | Path, spec: str) -> list[Path]:
+    """The files of the requested worlds that the folder holds (the dataset has gaps)."""
+    d = Path(data_dir)
+    if not d.is_dir():
+        raise BarnError(f"BARN data folder not found: {d}")
+    files = [d / f"world_{i:03d}.json" for i in world_indices(spec)]
+    files = [f for f in files if f.is_file()]
+    if not files:
+        raise BarnError(f"{d}: none of the worlds {spec!r} is there (files world_NNN.json)")
+    return files
+
+
+def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "straight",
+                  speed: float = 1.0, seed: int = 0) -> Scenario:
+    if route not in ROUTE_MODES:
+        raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
+    obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
+                      for i, (x, y) in enumerate(w.obstacles))
+    ref = tuple(map(tuple, w.reference_path)) if route == "reference" else None
+    return Scenario(name=f"barn-{w.index:03d}", map=None, start=w.start, destination=w.goal,
+                    description=f"BARN world {w.index}", time_limit=w.time_limit, seed=seed,
+                    goal_tolerance=w.goal_tolerance, stuck_time=20.0, speed=speed,
+                    lidar_range=BARN_LIDAR_RANGE, planner=planner,
+                    planner_params=dict(BARN_PLANNER), obstacles=obstacles, route=ref,
+                    source=w.source)

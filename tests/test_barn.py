@@ -1,0 +1,80 @@
+"""BARN: world files in, results.csv with the challenge's metric out. A tiny synthetic world made
+here; one real world from ../shared/barn when that folder is present."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from ddm_mujoco.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
+from ddm_mujoco.cli import main
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn"
+
+
+def synthetic_world(folder: Path, index: int = 0) -> Path:
+    """Two rows of cylinders with a 1.2 m gap in front of the start, BARN's layout otherwise."""
+    obs = [[x / 10, 6.0] for x in range(-45, -30)] + [[x / 10, 6.0] for x in range(-18, 0)]
+    d = {"world_index": index, "obstacle_radius": 0.075, "obstacle_height": 1.0,
+         "obstacles_xy": obs, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
+         "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 100.0,
+         "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
+         "optimal_time": 5.0}
+    p = folder / f"world_{index:03d}.json"
+    p.write_text(json.dumps(d))
+    return p
+
+
+def test_loader_and_scenario(tmp_path):
+    w = load_barn_world(synthetic_world(tmp_path))
+    assert w.obstacles.shape == (33, 2) and w.radius == 0.075
+    sc = barn_scenario(w)
+    assert len(sc.obstacles) == 33 and sc.destination == (-2.25, 13.0) and sc.map is None
+    assert barn_scenario(w, route="reference").route == ((-2.25, 3.0), (-2.25, 13.0))
+
+
+@pytest.mark.parametrize("time,want", [(5.0, 0.5), (10.0, 0.5), (20.0, 0.25), (80.0, 0.125)])
+def test_nav_metric_values(tmp_path, time, want):
+    w = load_barn_world(synthetic_world(tmp_path))
+    assert w.nav_metric(True, time) == pytest.approx(want)
+    assert w.nav_metric(False, time) == 0.0
+
+
+def test_barn_command_writes_results(tmp_path):
+    synthetic_world(tmp_path, 0)
+    synthetic_world(tmp_path, 1)
+    out = tmp_path / "out"
+    rc = main(["barn", "--data", str(tmp_path), "--worlds", "0-5", "--planner", "ddm",
+               "--jobs", "1", "--out", str(out), "--quiet"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert [r["world"] for r in rows] == ["0", "1"]
+    for r in rows:
+        assert r["success"] == "True" and r["collided"] == "False"
+        assert 0.0 < float(r["nav_metric"]) <= 0.5
+    assert "| ddm | 2 |" in (out / "summary.md").read_text()
+
+
+def test_bad_worlds_are_clear_errors(tmp_path):
+    with pytest.raises(BarnError, match="not found"):
+        world_files(tmp_path / "nope", "0-3")
+    with pytest.raises(BarnError, match="none of the worlds"):
+        world_files(tmp_path, "0-3")
+    with pytest.raises(BarnError, match="cannot read"):
+        world_indices("a-b")
+    bad = tmp_path / "world_007.json"
+    bad.write_text('{"obstacle_radius": 0.075}')
+    with pytest.raises(BarnError, match=r"world_007\.json: missing key 'obstacles_xy'"):
+        load_barn_world(bad)
+    assert main(["barn", "--data", str(tmp_path / "nope"), "--quiet"]) == 2
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/barn is not present")
+def test_one_real_world_loads_and_runs():
+    w = load_barn_world(SHARED / "world_001.json")
+    assert len(w.obstacles) > 100 and w.optimal_time > 0
+    from ddm_mujoco.sim import run_episode
+
+    m = run_episode(barn_scenario(w)).metrics
+    assert m["outcome"] in ("success", "collision", "timeout", "stuck")
