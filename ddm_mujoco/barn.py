@@ -23,7 +23,8 @@ ROUTE_MODES = ("straight", "reference")
 # Local planner settings at BARN scale: a fine grid over a small perception disc.
 BARN_PLANNER = {"resolution": 0.15, "perception": 3.0, "neighbour_radius": 0.3, "margin": 0.05,
                 "moving_margin": 0.0}
-BARN_LIDAR_RANGE = 5.0  # m
+BARN_LIDAR_RANGE = 5.0  # m (the Hokuyo reads 30 m; the planner looks 3 m ahead)
+BARN_LIDAR = {"lidar_beams": 720, "lidar_fov": 270.0}  # the Jackal's Hokuyo UST-10LX
 
 
 class BarnError(ValueError):
@@ -135,7 +136,7 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
 
 
 def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "straight",
-                  speed: float = 1.0, seed: int = 0) -> Scenario:
+                  speed: float = 1.0, seed: int = 0, robot: str = "jackal") -> Scenario:
     if route not in ROUTE_MODES:
         raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
     obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
@@ -144,6 +145,7 @@ def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "straight",
     return Scenario(name=f"barn-{w.index:03d}", map=None, start=w.start, destination=w.goal,
                     description=f"BARN world {w.index}", time_limit=w.time_limit, seed=seed,
                     goal_tolerance=w.goal_tolerance, stuck_time=20.0, speed=speed,
-                    lidar_range=BARN_LIDAR_RANGE, planner=planner,
+                    lidar_range=BARN_LIDAR_RANGE, robot=robot,
+                    **(BARN_LIDAR if robot == "jackal" else {}), planner=planner,
                     planner_params=dict(BARN_PLANNER), obstacles=obstacles, route=ref,
                     source=w.source)

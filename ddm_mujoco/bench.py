@@ -180,22 +180,23 @@ def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-BARN_COLUMNS = ["world", "run", "planner", "route", "success", "collided", "timeout", "time",
+BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collided", "timeout", "time",
                 "nav_metric", "outcome", "collisions", "plan_ms_p50", "grid_points_mean",
                 "wall_time", "error"]
 
 
-def run_barn_case(path: str, planner: str, run: int, route: str) -> dict:
+def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal") -> dict:
     """One BARN episode as a row of results.csv (never raises)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .barn import barn_scenario, load_barn_world
     from .sim import run_episode
 
-    row = {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route}
+    row = {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route,
+           "robot": robot}
     try:
         w = load_barn_world(path)
         row["world"] = w.index
-        m = run_episode(barn_scenario(w, planner, route, seed=run)).metrics
+        m = run_episode(barn_scenario(w, planner, route, seed=run, robot=robot)).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])
     except Exception as e:

@@ -85,7 +85,8 @@ def _cmd_barn(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cases = [(str(f), p, k, args.route) for p in planners for f in files for k in range(args.runs)]
+    cases = [(str(f), p, k, args.route, args.robot)
+             for p in planners for f in files for k in range(args.runs)]
     rows = parallel_map(run_barn_case, cases, jobs=args.jobs, progress=not args.quiet)
     cmd = "ddm-mujoco barn " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
     print(write_barn(rows, out, cmd))
@@ -233,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--planner", default="ddm", help="planner name(s), comma-separated")
     bn.add_argument("--route", default="straight", help="straight (start-goal line) or reference")
     bn.add_argument("--runs", type=int, default=1)
+    bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
     bn.add_argument("--jobs", type=int, default=0)
     bn.add_argument("--out", default="barn_out")
     bn.add_argument("--quiet", action="store_true")

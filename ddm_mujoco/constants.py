@@ -37,6 +37,7 @@ GL_HELP = (
 
 # Files
 ROBOT_XML = "robot.xml"
+ROBOT_PRESETS = {"diffbot": "robot.xml", "jackal": "jackal.xml"}  # robot name -> MJCF file
 MAPS_DIR = "maps"
 
 
@@ -45,8 +46,10 @@ def models_dir() -> Path:
     return Path(str(resources.files("ddm_mujoco.models")))
 
 
-def robot_xml_path() -> Path:
-    return models_dir() / ROBOT_XML
+def robot_xml_path(robot: str = "diffbot") -> Path:
+    if robot not in ROBOT_PRESETS:
+        raise ValueError(f"unknown robot {robot!r}; valid: {', '.join(ROBOT_PRESETS)}")
+    return models_dir() / ROBOT_PRESETS[robot]
 
 
 def map_path(name: str) -> Path:

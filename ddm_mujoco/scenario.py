@@ -23,11 +23,11 @@ TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", 
             "faults"}
 FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
               "delay_cycles"}
-ROBOT_KEYS = {"speed"}
+ROBOT_KEYS = {"speed", "preset"}
 LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
                 "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
-                "escape_radius"}
+                "escape_radius", "footprint"}
 PLANNER_BOOL_KEYS = {"escape"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval"}
@@ -53,6 +53,7 @@ class Scenario:
     goal_tolerance: float = 0.5  # m
     stuck_time: float = 30.0  # s without 0.5 m of progress ends the run as "stuck"
     speed: float = 1.0  # m/s, robot speed V
+    robot: str = "diffbot"  # robot preset: diffbot (models/robot.xml) or jackal
     lidar_beams: int = 360
     lidar_range: float = 10.0  # m
     lidar_fov: float = 360.0  # degrees
@@ -91,6 +92,12 @@ def _num(v, key, src, *, positive=False, nonneg=False) -> float:
 def _int(v, key, src, lo: int = 0) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
         raise ScenarioError(f"{src}: {key} must be an integer >= {lo}, got {v!r}")
+    return v
+
+
+def _preset(v, src: str) -> str:
+    if v not in C.ROBOT_PRESETS:
+        raise ScenarioError(f"{src}: robot.preset {v!r} is not one of {', '.join(C.ROBOT_PRESETS)}")
     return v
 
 
@@ -253,6 +260,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             goal_tolerance=_num(data.get("goal_tolerance", 0.5), "goal_tolerance", src, positive=True),
             stuck_time=_num(data.get("stuck_time", 30.0), "stuck_time", src, positive=True),
             speed=_num(robot.get("speed", 1.0), "robot.speed", src, positive=True),
+            robot=_preset(robot.get("preset", "diffbot"), src),
             lidar_beams=_int(lidar.get("beams", 360), "lidar.beams", src, lo=3),
             lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),

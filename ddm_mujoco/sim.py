@@ -33,7 +33,8 @@ class Episode:
 
 def world_of(sc: Scenario) -> WorldSpec:
     return WorldSpec(map=sc.map, start=sc.start, obstacles=sc.obstacles, timestep=sc.timestep,
-                     lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range))
+                     lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range),
+                     robot=sc.robot)
 
 
 def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = None,

@@ -52,6 +52,7 @@ class WorldSpec:
     timestep: float = 0.005  # s, physics step
     lidar: LidarConfig = field(default_factory=LidarConfig)
     floor_size: tuple[float, float] | None = None  # m, half sizes; None: fit the map (or 50 m)
+    robot: str = "diffbot"  # robot preset (constants.ROBOT_PRESETS)
 
     def __post_init__(self):
         if not 0 < self.timestep <= 0.05:
@@ -59,6 +60,8 @@ class WorldSpec:
         names = [o.name for o in self.obstacles]
         if len(set(names)) != len(names):
             raise ValueError(f"obstacle names must be unique, got {names}")
+        if self.robot not in C.ROBOT_PRESETS:
+            raise ValueError(f"unknown robot {self.robot!r}; valid: {', '.join(C.ROBOT_PRESETS)}")
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,8 @@ class WorldInfo:
     lidar_site: int
     wheel_radius: float  # m
     track_width: float  # m, distance between the wheel contact points
-    robot_radius: float  # m, footprint (chassis) radius
+    robot_radius: float  # m, footprint radius: the chassis cylinder's, or a box chassis's half
+    # diagonal (the circle its corners sweep when it turns in place)
     left_motor: int
     right_motor: int
     max_wheel_speed: float  # rad/s, from the actuators' ctrlrange
@@ -120,7 +124,7 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
     """Compile the world. ``seed`` is accepted for symmetry with the simulation and reserved for
     randomised world features; the model itself depends only on ``world``."""
     del seed
-    spec = mujoco.MjSpec.from_file(str(C.robot_xml_path()))
+    spec = mujoco.MjSpec.from_file(str(C.robot_xml_path(world.robot)))
     spec.option.timestep = world.timestep
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
@@ -189,6 +193,13 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
     return model, _world_info(model, world, static, moving, wall_boxes, (xmin, ymin, xmax, ymax))
 
 
+def _footprint_radius(model: mujoco.MjModel, chassis: int) -> float:
+    size = model.geom_size[chassis]
+    if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(np.hypot(size[0], size[1]))
+    return float(size[0])
+
+
 def _ids(model: mujoco.MjModel, kind, names) -> np.ndarray:
     return np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=int)
 
@@ -236,7 +247,7 @@ def _world_info(model, world, static, moving, wall_boxes, bounds) -> WorldInfo:
         lidar_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, C.LIDAR_ORIGIN_SITE),
         wheel_radius=float(model.geom_size[wheel_geom][0]),
         track_width=float(abs(model.body_pos[wl][1] - model.body_pos[wr][1])),
-        robot_radius=float(model.geom_size[chassis][0]),
+        robot_radius=_footprint_radius(model, chassis),
         left_motor=lm,
         right_motor=rm,
         max_wheel_speed=float(min(abs(model.actuator_ctrlrange[lm]).min(),

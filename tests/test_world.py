@@ -203,3 +203,20 @@ def test_bad_map_files_name_the_problem(text, match):
 def test_missing_map_file():
     with pytest.raises(MapError, match="not found"):
         load_map("/nonexistent/map.txt")
+
+
+@pytest.mark.parametrize("v,omega", [(2.0, 0.0), (1.0, 0.8), (0.0, 1.2)])
+def test_jackal_preset_drives_as_commanded(v, omega):
+    ph = make(WorldSpec(robot="jackal", floor_size=(60, 60),
+                        lidar=LidarConfig(beams=720, fov=270.0, range=5.0)))
+    ph.step(100)
+    ph.set_unicycle(v, omega)
+    ph.step(int(3.0 / ph.model.opt.timestep))
+    fwd, lat, yaw_rate = np.mean([ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0)
+    assert fwd == pytest.approx(v, abs=0.05 * max(abs(v), 0.2))
+    assert yaw_rate == pytest.approx(omega, abs=0.05 * max(abs(omega), 0.2))
+    assert abs(lat) < 0.02 and ph.tilt() < np.deg2rad(3)
+    assert ph.info.robot_radius == pytest.approx(np.hypot(0.254, 0.215))
+    scan = ph.scan()
+    assert scan.ranges.size == 720 and not scan.hit.any()
+    assert np.degrees(scan.angles[0]) == pytest.approx(-135) and np.degrees(scan.angles[-1]) == pytest.approx(135)

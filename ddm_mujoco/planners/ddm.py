@@ -27,12 +27,13 @@ class DDMConfig:
     motion_window: float = 0.75  # s, age of the earlier scan that tells moving hits apart
     escape: bool = False  # with no grid or path: drive away from the nearest hits (paper: stop)
     escape_radius: float = 4.0  # m, hits closer than this push the escape direction
+    footprint: float = 0.0  # m, radius the grid keeps free (0: the model's footprint radius)
 
     def __post_init__(self):
         for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("margin", "moving_margin", "motion_window"):
+        for k in ("margin", "moving_margin", "motion_window", "footprint"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
@@ -42,7 +43,7 @@ class DDMConfig:
 class DDMPlanner:
     def __init__(self, config: DDMConfig, robot_radius: float, name: str = "ddm"):
         self.config = config
-        self.robot_radius = robot_radius
+        self.robot_radius = config.footprint or robot_radius
         self.name = name
         self._history: deque = deque()  # earlier scans, oldest first
 
@@ -101,7 +102,9 @@ class DDMPlanner:
                     heading = float(np.arctan2(push[1], push[0]))
                     rel = np.mod(heading - obs.scan.origin[2] - obs.scan.angles + np.pi, 2 * np.pi) - np.pi
                     k = int(np.argmin(np.abs(rel)))
-                    if obs.scan.valid[k] and obs.scan.ranges[k] > self.robot_radius + 0.5:
+                    step = abs(float(obs.scan.angles[1] - obs.scan.angles[0]))
+                    seen = abs(float(rel[k])) <= step  # never escape into a blind sector
+                    if seen and obs.scan.valid[k] and obs.scan.ranges[k] > self.robot_radius + 0.5:
                         return Plan(heading=heading, speed=c.speed, grid=pts, failed=True,
                                     note=why + "; escaping")
         return Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why)
