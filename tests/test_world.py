@@ -219,4 +219,5 @@ def test_jackal_preset_drives_as_commanded(v, omega):
     assert ph.info.robot_radius == pytest.approx(np.hypot(0.254, 0.215))
     scan = ph.scan()
     assert scan.ranges.size == 720 and not scan.hit.any()
-    assert np.degrees(scan.angles[0]) == pytest.approx(-135) and np.degrees(scan.angles[-1]) == pytest.approx(135)
+    assert np.degrees(scan.angles[0]) == pytest.approx(-135)
+    assert np.degrees(scan.angles[-1]) == pytest.approx(135)
