@@ -185,7 +185,8 @@ BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collide
                 "wall_time", "error"]
 
 
-def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal") -> dict:
+def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal",
+                  video_dir: str | None = None) -> dict:
     """One BARN episode as a row of results.csv (never raises)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .barn import barn_scenario, load_barn_world
@@ -196,7 +197,14 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
     try:
         w = load_barn_world(path)
         row["world"] = w.index
-        m = run_episode(barn_scenario(w, planner, route, seed=run, robot=robot)).metrics
+        video = video_path = None
+        if video_dir:
+            from .render import VideoConfig
+
+            video = VideoConfig(follow_distance=10.0)
+            video_path = Path(video_dir) / f"world_{w.index:03d}_{planner}_run{run}.mp4"
+        sc = barn_scenario(w, planner, route, seed=run, robot=robot)
+        m = run_episode(sc, video=video, video_path=video_path).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])
     except Exception as e:

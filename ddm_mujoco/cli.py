@@ -85,7 +85,8 @@ def _cmd_barn(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cases = [(str(f), p, k, args.route, args.robot)
+    vdir = str(out / "videos") if args.video else None
+    cases = [(str(f), p, k, args.route, args.robot, vdir)
              for p in planners for f in files for k in range(args.runs)]
     rows = parallel_map(run_barn_case, cases, jobs=args.jobs, progress=not args.quiet)
     cmd = "ddm-mujoco barn " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
@@ -235,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--route", default="straight", help="straight (start-goal line) or reference")
     bn.add_argument("--runs", type=int, default=1)
     bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
+    bn.add_argument("--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4")
     bn.add_argument("--jobs", type=int, default=0)
     bn.add_argument("--out", default="barn_out")
     bn.add_argument("--quiet", action="store_true")
@@ -272,7 +274,9 @@ def _choose_gl(args: argparse.Namespace) -> None:
     """MUJOCO_GL must be set before mujoco is imported: EGL (unless the user chose another
     backend) for runs that render, and rendering switched off entirely for everything else, so
     that --no-video never touches OpenGL whatever MUJOCO_GL says."""
-    if getattr(args, "command", None) == "run" and not args.no_video:
+    renders = (getattr(args, "command", None) == "run" and not args.no_video) or (
+        getattr(args, "command", None) == "barn" and args.video)
+    if renders:
         os.environ.setdefault("MUJOCO_GL", "egl")
     else:
         os.environ["MUJOCO_GL"] = "disable"

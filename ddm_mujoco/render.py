@@ -192,7 +192,8 @@ class VideoRecorder:
         z = 1.6  # above the obstacles (1.5 m) so the planner stays visible from the top
         px = max(2.0, c.height / 160)  # line width, pixels
         m_per_px = 2 * self.cam.distance * np.tan(np.deg2rad(22.5)) / c.height  # fovy 45 deg
-        dot = max(0.15, 2.0 * m_per_px) if c.camera != "chase" else 0.15
+        k = min(1.0, self.cam.distance / 30.0) if c.camera != "chase" else 1.0  # marker scale
+        dot = max(0.15 * k, 2.0 * m_per_px) if c.camera != "chase" else 0.15
         if self.route is not None:
             ov.polyline(self.route, z, px, ORANGE)
         trail = np.asarray([*self.trail[:: max(1, len(self.trail) // 300)], pose[:2]])
@@ -203,8 +204,8 @@ class VideoRecorder:
             if len(plan.path) > 1:
                 ov.polyline(plan.path, z + 0.03, 1.5 * px, RED)
             if plan.goal is not None:
-                ov.sphere(plan.goal, z + 0.05, 0.35, GREEN)
-        ov.sphere(pose[:2], z + 0.06, 0.3, BLUE)  # the robot, as the paper's blue dot
+                ov.sphere(plan.goal, z + 0.05, 0.35 * k, GREEN)
+        ov.sphere(pose[:2], z + 0.06, 0.3 * k, BLUE)  # the robot, as the paper's blue dot
         if c.lidar_hits and scan_hits is not None:
             for h in scan_hits:
                 ov.dot(h, 0.3, 0.06, YELLOW)
