@@ -24,24 +24,16 @@ def inflate(m: OccupancyMap, radius: float) -> np.ndarray:
     return dist <= radius + 0.5 * m.resolution
 
 
-def astar(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]]:
-    """Cells (row, col) from start to goal on an 8-connected grid; octile heuristic; no corner
-    cutting through blocked cells."""
-    ny, nx = blocked.shape
-    sq2 = math.sqrt(2.0)
-
-    def h(c):
-        dy, dx = abs(c[0] - goal[0]), abs(c[1] - goal[1])
-        return (dx + dy) + (sq2 - 2) * min(dx, dy)
-
+def astar_search(start, goal, neighbours, heuristic):
+    """Generic A*: ``neighbours(node)`` yields ``(next, cost)``; ``heuristic(node)`` must not
+    overestimate. Returns the node path from start to goal, or None when goal is unreachable."""
     g = {start: 0.0}
-    came: dict[tuple[int, int], tuple[int, int]] = {}
-    heap = [(h(start), 0.0, start)]
+    came = {}
+    heap = [(heuristic(start), 0.0, 0, start)]
     closed = set()
-    moves = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
-             (-1, -1, sq2), (-1, 1, sq2), (1, -1, sq2), (1, 1, sq2)]
+    tie = 1  # insertion counter: equal keys pop first-in first-out, never comparing nodes
     while heap:
-        _, gc, c = heapq.heappop(heap)
+        _, gc, _, c = heapq.heappop(heap)
         if c in closed:
             continue
         if c == goal:
@@ -51,18 +43,43 @@ def astar(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) ->
                 path.append(c)
             return path[::-1]
         closed.add(c)
+        for nxt, cost in neighbours(c):
+            if nxt in closed:
+                continue
+            ng = gc + cost
+            if ng < g.get(nxt, math.inf):
+                g[nxt] = ng
+                came[nxt] = c
+                heapq.heappush(heap, (ng + heuristic(nxt), ng, tie, nxt))
+                tie += 1
+    return None
+
+
+def astar(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]]:
+    """Cells (row, col) from start to goal on an 8-connected grid; octile heuristic; no corner
+    cutting through blocked cells."""
+    ny, nx = blocked.shape
+    sq2 = math.sqrt(2.0)
+    moves = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
+             (-1, -1, sq2), (-1, 1, sq2), (1, -1, sq2), (1, 1, sq2)]
+
+    def h(c):
+        dy, dx = abs(c[0] - goal[0]), abs(c[1] - goal[1])
+        return (dx + dy) + (sq2 - 2) * min(dx, dy)
+
+    def neighbours(c):
         for dy, dx, cost in moves:
             r, q = c[0] + dy, c[1] + dx
             if not (0 <= r < ny and 0 <= q < nx) or blocked[r, q]:
                 continue
             if dy and dx and (blocked[c[0] + dy, c[1]] or blocked[c[0], c[1] + dx]):
                 continue
-            ng = gc + cost
-            if ng < g.get((r, q), math.inf):
-                g[(r, q)] = ng
-                came[(r, q)] = c
-                heapq.heappush(heap, (ng + h((r, q)), ng, (r, q)))
-    raise RouteError(f"destination cell {goal} is not reachable from start cell {start}")
+            yield (r, q), cost
+
+    path = astar_search(start, goal, neighbours, h)
+    if path is None:
+        raise RouteError(f"destination cell {goal} is not reachable from start cell {start}")
+    return path
 
 
 def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarray:

@@ -4,49 +4,29 @@ diffusion maps add over a shortest path."""
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..route import astar_search
 from .ddm import DDMPlanner
 
 
 def grid_astar(points: np.ndarray, start: int, goal: int, radius: float) -> list[int] | None:
-    """Shortest path on the graph joining points closer than ``radius`` (Euclidean heuristic)."""
-    tree = cKDTree(points)
-    nbrs = tree.query_ball_point(points, radius)
-    g = {start: 0.0}
-    came: dict[int, int] = {}
-    goal_xy = points[goal]
+    """Shortest path on the graph joining points closer than ``radius`` (Euclidean costs and
+    heuristic)."""
+    nbrs = cKDTree(points).query_ball_point(points, radius)
+    gx, gy = points[goal]
 
-    def h(i):
-        return float(math.hypot(*(points[i] - goal_xy)))
-
-    heap = [(h(start), start)]
-    closed = set()
-    while heap:
-        _, i = heapq.heappop(heap)
-        if i in closed:
-            continue
-        if i == goal:
-            path = [i]
-            while i in came:
-                i = came[i]
-                path.append(i)
-            return path[::-1]
-        closed.add(i)
-        pi = points[i]
+    def neighbours(i):
+        xi, yi = points[i]
         for j in nbrs[i]:
-            if j == i or j in closed:
-                continue
-            ng = g[i] + float(math.hypot(*(points[j] - pi)))
-            if ng < g.get(j, math.inf):
-                g[j] = ng
-                came[j] = i
-                heapq.heappush(heap, (ng + h(j), j))
-    return None
+            if j != i:
+                yield j, math.hypot(points[j, 0] - xi, points[j, 1] - yi)
+
+    return astar_search(start, goal, neighbours,
+                        lambda i: math.hypot(points[i, 0] - gx, points[i, 1] - gy))
 
 
 class AStarPlanner(DDMPlanner):
