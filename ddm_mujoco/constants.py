@@ -36,7 +36,6 @@ GL_HELP = (
 )
 
 # Files
-ROBOT_XML = "robot.xml"
 ROBOT_PRESETS = {"diffbot": "robot.xml", "jackal": "jackal.xml"}  # robot name -> MJCF file
 MAPS_DIR = "maps"
 

@@ -48,6 +48,7 @@ class ContactMonitor:
         self._active: dict[int, Collision] = {}
         self._last_touch: dict[int, float] = {}
         self._force = np.zeros(6)
+        self._mover_radii = np.array([o.radius for o in info.moving], dtype=float)
         self.min_clearance = np.inf
         self.min_clearance_time = 0.0
 
@@ -86,8 +87,7 @@ class ContactMonitor:
             d = min(d, float(np.min(np.hypot(*(info.static_discs[:, :2] - xy).T)
                                     - info.static_discs[:, 2])))
         if len(mover_xy):
-            radii = np.array([o.radius for o in info.moving])
-            d = min(d, float(np.min(np.hypot(*(np.asarray(mover_xy) - xy).T) - radii)))
+            d = min(d, float(np.min(np.hypot(*(np.asarray(mover_xy) - xy).T) - self._mover_radii)))
         return d - info.robot_radius
 
     def update_clearance(self, robot_xy, mover_xy, time: float) -> float:

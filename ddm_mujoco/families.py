@@ -6,7 +6,7 @@ paper's hall)."""
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -98,6 +98,3 @@ def generate(family: str, seed: int, planner: str = "ddm") -> Scenario:
                     description=f.description, time_limit=f.time_limit, seed=seed,
                     planner=planner, obstacles=tuple(obstacles), source=f"family {family}")
 
-
-def with_planner(sc: Scenario, planner: str) -> Scenario:
-    return replace(sc, planner=planner)

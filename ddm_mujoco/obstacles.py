@@ -79,6 +79,7 @@ class MotionScripts:
         self._patrol = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.speed > 0]
         self._leg = np.zeros(k, dtype=int)
         self._budget = np.zeros(k)  # m each obstacle can still travel before a wall check
+        self._patrol_pts: dict[int, np.ndarray] = {}  # patrol: the there-and-back loop
         self._regions = np.array(
             [s.region if s.region is not None else self.bounds for s in self.specs], dtype=float
         ).reshape(k, 4)
@@ -95,7 +96,6 @@ class MotionScripts:
         s = self.specs[i]
         pts = [tuple(s.position), *[tuple(w) for w in s.waypoints]]
         loop = pts + pts[-2:0:-1]  # there and back again
-        self._patrol_pts = getattr(self, "_patrol_pts", {})
         self._patrol_pts[i] = np.array(loop, dtype=float)
 
     def clearance(self, xy: np.ndarray) -> np.ndarray:

@@ -137,7 +137,7 @@ class VideoRecorder:
         self.config = config
         self.model = model
         self.path = Path(path)
-        self.route = route
+        self.route = simplify(np.asarray(route, dtype=float)) if route is not None else None
         self.title = title
         self.bounds = bounds
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, config.width)

@@ -72,6 +72,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     traj, tracks, plan_ms, grid_n, plans = [], [], [], [], []
     failures = 0
     s_robot = 0.0
+    s_next = None  # route progress at the end of the last cycle (the pose has not moved since)
     outcome = None
     best_s, best_at = 0.0, 0.0
     t_wall = time.perf_counter()
@@ -80,8 +81,10 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     try:
         while outcome is None:
             pose = ph.pose()
-            _, s_robot = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
-            s_robot = float(s_robot[0])
+            if s_next is None:
+                _, s_p = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
+                s_next = float(s_p[0])
+            s_robot, s_next = s_next, None
             scan = ph.scan()
             if faults is not None:
                 scan = faults.apply(scan)
@@ -128,8 +131,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             if outcome is None:
                 _, s_now = route.project(np.array(ph.pose()[:2]), s_min=s_robot - 2.0,
                                          s_max=s_robot + 5.0)
-                if s_now[0] > best_s + PROGRESS_STEP:
-                    best_s, best_at = float(s_now[0]), ph.time
+                s_next = float(s_now[0])
+                if s_next > best_s + PROGRESS_STEP:
+                    best_s, best_at = s_next, ph.time
                 elif ph.time - best_at > sc.stuck_time:
                     outcome = "stuck"
     except KeyboardInterrupt:

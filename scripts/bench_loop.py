@@ -20,20 +20,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from ddm_mujoco.bench import parse_seeds
 from ddm_mujoco.cli import _parse_set
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
-
-
-def seeds_of(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-")
-            out += list(range(int(a), int(b) + 1))
-        else:
-            out.append(int(part))
-    return out
 
 
 def one(job):
@@ -78,7 +68,7 @@ def main() -> None:
     a = ap.parse_args()
     overrides = _parse_set(a.set)
     planners = a.planners.split(",")
-    jobs = [(a.scenario, p, s, overrides) for p in planners for s in seeds_of(a.seeds)]
+    jobs = [(a.scenario, p, s, overrides) for p in planners for s in parse_seeds(a.seeds)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
         rows = list(ex.map(one, jobs))
