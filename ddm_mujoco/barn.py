@@ -4,8 +4,9 @@ A world file (``world_NNN.json``, read from a folder given on the command line, 
 the repository) holds cylinder centres, their radius and height, the start pose, the goal, the
 goal tolerance, the time limit and the dataset's reference path. Each world becomes a
 :class:`~ddm_mujoco.scenario.Scenario` with the cylinders as static geoms (the dataset's
-boundary cylinders included). Route modes: ``straight`` (the start-goal line) and ``reference``
-(the dataset's path, for analysis only).
+boundary cylinders included). Route modes: ``mapping`` (the default: A* replanned every cycle on
+an occupancy grid built from the robot's own scans, see :mod:`ddm_mujoco.mapping`), ``straight``
+(the start-goal line) and ``reference`` (the dataset's path, for analysis only).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from .obstacles import ObstacleSpec
 from .scenario import Scenario
 
-ROUTE_MODES = ("straight", "reference")
+ROUTE_MODES = ("mapping", "straight", "reference")
 # Local planner settings at BARN scale: a fine grid over a small perception disc.
 BARN_PLANNER = {"resolution": 0.15, "perception": 3.0, "neighbour_radius": 0.3, "margin": 0.05,
                 "moving_margin": 0.0}
@@ -135,10 +136,18 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
     return files
 
 
-def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "straight",
-                  speed: float = 1.0, seed: int = 0, robot: str = "jackal") -> Scenario:
+def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
+                  speed: float = 1.0, seed: int = 0, robot: str = "jackal",
+                  params: dict | None = None) -> Scenario:
+    """``params``: planner parameters on top of :data:`BARN_PLANNER` (keys of ``[planner]``)."""
     if route not in ROUTE_MODES:
         raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
+    from .scenario import PLANNER_KEYS
+
+    bad = sorted(set(params or {}) - PLANNER_KEYS)
+    if bad:
+        raise BarnError(f"unknown planner parameter(s) {', '.join(bad)}; "
+                        f"valid: {', '.join(sorted(PLANNER_KEYS))}")
     obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
                       for i, (x, y) in enumerate(w.obstacles))
     ref = tuple(map(tuple, w.reference_path)) if route == "reference" else None
@@ -147,5 +156,5 @@ def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "straight",
                     goal_tolerance=w.goal_tolerance, stuck_time=20.0, speed=speed,
                     lidar_range=BARN_LIDAR_RANGE, robot=robot,
                     **(BARN_LIDAR if robot == "jackal" else {}), planner=planner,
-                    planner_params=dict(BARN_PLANNER), obstacles=obstacles, route=ref,
-                    source=w.source)
+                    planner_params={**BARN_PLANNER, **(params or {})}, obstacles=obstacles, route=ref,
+                    mapping=route == "mapping", source=w.source)

@@ -186,7 +186,7 @@ BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collide
 
 
 def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal",
-                  video_dir: str | None = None) -> dict:
+                  video_dir: str | None = None, params: dict | None = None) -> dict:
     """One BARN episode as a row of results.csv (never raises)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .barn import barn_scenario, load_barn_world
@@ -203,7 +203,7 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
 
             video = VideoConfig(follow_distance=10.0)
             video_path = Path(video_dir) / f"world_{w.index:03d}_{planner}_run{run}.mp4"
-        sc = barn_scenario(w, planner, route, seed=run, robot=robot)
+        sc = barn_scenario(w, planner, route, seed=run, robot=robot, params=params)
         m = run_episode(sc, video=video, video_path=video_path).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])

@@ -68,7 +68,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_barn(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .barn import ROUTE_MODES, BarnError, world_files
+    from .barn import ROUTE_MODES, BarnError, barn_scenario, load_barn_world, world_files
     from .bench import parallel_map, run_barn_case, write_barn
     from .planners import PLANNERS
 
@@ -83,10 +83,21 @@ def _cmd_barn(args: argparse.Namespace) -> int:
     except BarnError as e:
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2
+    params = {}
+    for k, v in _parse_set(args.set).items():
+        if not k.startswith("planner."):
+            print(f"ddm-mujoco: error: barn --set takes planner.KEY=VALUE, got {k!r}", file=sys.stderr)
+            return 2
+        params[k[len("planner."):]] = v
+    try:
+        barn_scenario(load_barn_world(files[0]), planners[0], args.route, robot=args.robot, params=params)
+    except BarnError as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     vdir = str(out / "videos") if args.video else None
-    cases = [(str(f), p, k, args.route, args.robot, vdir)
+    cases = [(str(f), p, k, args.route, args.robot, vdir, params)
              for p in planners for f in files for k in range(args.runs)]
     rows = parallel_map(run_barn_case, cases, jobs=args.jobs, progress=not args.quiet)
     cmd = "ddm-mujoco barn " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
@@ -233,7 +244,11 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--data", required=True, help="folder of world_NNN.json files")
     bn.add_argument("--worlds", default="0-299", help="e.g. 0-299 or 3,7,11")
     bn.add_argument("--planner", default="ddm", help="planner name(s), comma-separated")
-    bn.add_argument("--route", default="straight", help="straight (start-goal line) or reference")
+    bn.add_argument("--set", action="append", metavar="planner.KEY=VALUE",
+                    help="override a planner parameter, e.g. planner.footprint=0.25 (repeatable)")
+    bn.add_argument("--route", default="mapping",
+                    help="mapping (A* on a map built from the robot's scans, replanned every cycle; "
+                         "the default), straight (start-goal line) or reference (the dataset's path)")
     bn.add_argument("--runs", type=int, default=1)
     bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
     bn.add_argument("--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4")

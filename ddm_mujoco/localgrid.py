@@ -105,9 +105,12 @@ def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarr
 
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
                resolution: float, perception: float, inflation: float,
-               moving_margin: float = 0.0, before: Scan | None = None) -> LocalGrid:
+               moving_margin: float = 0.0, before: Scan | None = None,
+               memory: np.ndarray | None = None) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
-    where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away."""
+    where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
+    ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
+    (they matter where this scan does not look: behind the robot, in shadows)."""
     x, y, _ = pose
     res = resolution
     # World-aligned lattice points within the perception range (offset by half a cell).
@@ -122,8 +125,9 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     visible = dist < free
     P = P[visible]
     hits = scan_points(scan)
-    if len(hits) and len(P):
-        dmin, _ = cKDTree(hits).query(P, k=1)
+    blockers = hits if memory is None or not len(memory) else np.vstack([hits, memory])
+    if len(blockers) and len(P):
+        dmin, _ = cKDTree(blockers).query(P, k=1)
         P = P[dmin > inflation]
     if moving_margin > 0 and before is not None and len(hits) and len(P):
         movers = hits[newly_occupied(hits, before)]

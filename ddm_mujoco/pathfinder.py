@@ -4,10 +4,17 @@ From the start index, repeatedly move to the neighbour (a point within ``radius`
 one) with the smallest ``||row_g(H) - row_j(H)||^2`` until the goal is reached. Table I as written
 can cycle or stall; here a point is never revisited, the walk stops after at most ``n`` steps, and a
 failure is reported explicitly with the partial path.
+
+With ``backtrack=True`` the descent becomes a greedy best-first search on the same distance: the
+next point is the unvisited neighbour of *any* visited point that is closest to the goal, and the
+path is read back through the points' parents. Where Table I's walk descends strictly it picks
+exactly the same points; where it would stall in a local minimum of the diffusion distance, the
+search backs out of it, so it finds a path whenever the goal is connected to the start.
 """
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +56,7 @@ def find_path(
     radius: float = DEFAULT_RADIUS,
     *,
     tree: cKDTree | None = None,
+    backtrack: bool = False,
 ) -> PathResult:
     """Greedy diffusion-distance descent from ``start`` to ``goal``; never raises on failure."""
     pts = np.asarray(points, dtype=float)
@@ -64,6 +72,8 @@ def find_path(
         raise ValueError(f"neighbour radius must be > 0, got {radius!r}")
     dist = np.sum((H - H[g]) ** 2, axis=1)  # eq. (10) to the goal, for every point
     tree = cKDTree(pts) if tree is None else tree
+    if backtrack:
+        return _best_first(pts, dist, s, g, radius, tree)
     visited = np.zeros(n, dtype=bool)
     visited[s] = True
     path = [s]
@@ -82,6 +92,35 @@ def find_path(
         visited[j] = True
         path.append(j)
         i = j
+    return PathResult(path, True, "", uphill)
+
+
+def _best_first(pts, dist, s: int, g: int, radius: float, tree: cKDTree) -> PathResult:
+    parent = np.full(len(pts), -1, dtype=np.intp)
+    seen = np.zeros(len(pts), dtype=bool)
+    seen[s] = True
+    heap = [(float(dist[s]), s)]
+    best = s  # the visited point closest to the goal, for the partial path on failure
+    while heap:
+        _, i = heapq.heappop(heap)
+        if dist[i] < dist[best]:
+            best = i
+        if i == g:
+            break
+        nb = np.asarray(tree.query_ball_point(pts[i], radius), dtype=np.intp)
+        nb = nb[~seen[nb]]
+        seen[nb] = True
+        parent[nb] = i
+        for j in nb:
+            heapq.heappush(heap, (float(dist[j]), int(j)))
+    end = g if seen[g] else best
+    path = [end]
+    while path[-1] != s:
+        path.append(int(parent[path[-1]]))
+    path.reverse()
+    uphill = int(np.sum(np.diff(dist[path]) > 0))
+    if end != g:
+        return PathResult(path, False, "the goal is not connected to the start", uphill)
     return PathResult(path, True, "", uphill)
 
 

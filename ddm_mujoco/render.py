@@ -167,6 +167,10 @@ class VideoRecorder:
         self.next_time = 1.0 / config.fps  # frame k shows simulated time k / fps, k = 1, 2, ...
         self.trail: list[tuple[float, float]] = []
 
+    def set_route(self, route: np.ndarray) -> None:
+        """A new global path (the ``mapping`` route mode replans it every cycle)."""
+        self.route = simplify(np.asarray(route, dtype=float))
+
     def maybe_frame(self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "") -> None:
         t = float(data.time)
         self.trail.append(pose[:2])

@@ -20,15 +20,15 @@ from .obstacles import MOTIONS, ObstacleSpec
 
 TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
             "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",
-            "faults"}
+            "faults", "mapping"}
 FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
               "delay_cycles"}
 ROBOT_KEYS = {"speed", "preset"}
 LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
                 "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
-                "escape_radius", "footprint"}
-PLANNER_BOOL_KEYS = {"escape"}
+                "escape_radius", "footprint", "backtrack", "guard"}
+PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval"}
 
@@ -62,6 +62,9 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...] = ()
     faults: FaultConfig = field(default_factory=FaultConfig)
     route: tuple[tuple[float, float], ...] | None = None  # a given global path (else A* / line)
+    # Route mode ``mapping``: no prior map; A* replanned every cycle on an occupancy grid the
+    # robot builds from its own scans (the map, if any, still makes the walls).
+    mapping: bool = False
     source: str = "<scenario>"
 
 
@@ -92,6 +95,12 @@ def _num(v, key, src, *, positive=False, nonneg=False) -> float:
 def _int(v, key, src, lo: int = 0) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
         raise ScenarioError(f"{src}: {key} must be an integer >= {lo}, got {v!r}")
+    return v
+
+
+def _bool(v, key, src) -> bool:
+    if not isinstance(v, bool):
+        raise ScenarioError(f"{src}: {key} must be true or false, got {v!r}")
     return v
 
 
@@ -177,9 +186,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     params = {}
     for k, v in planner.items():
         if k in PLANNER_BOOL_KEYS:
-            if not isinstance(v, bool):
-                raise ScenarioError(f"{src}: planner.{k} must be true or false, got {v!r}")
-            params[k] = v
+            params[k] = _bool(v, f"planner.{k}", src)
         else:
             params[k] = _num(v, f"planner.{k}", src, nonneg=True)
     for k in ("period", "resolution", "perception", "neighbour_radius", "t_factor", "r_factor"):
@@ -265,7 +272,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
             planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
-            source=src,
+            mapping=_bool(data.get("mapping", False), "mapping", src), source=src,
         )
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None

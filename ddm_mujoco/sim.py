@@ -13,6 +13,8 @@ from .faults import SensorFaults
 from .localgrid import RouteTrack, scan_points
 from .physics import Physics
 from .planners import DEFAULT_PERIOD, Observation, Plan, heading_to_unicycle, make_planner
+from .planners.base import route_heading
+from .planners.guard import Footprint
 from .route import path_length, plan_route
 from .scenario import Scenario
 from .world import LidarConfig, WorldSpec, build_world
@@ -20,6 +22,7 @@ from .world import LidarConfig, WorldSpec, build_world
 ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path
 SAMPLE = 0.05  # s between trajectory samples and goal checks
 PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
+MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
 
 
 @dataclass
@@ -55,7 +58,14 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     else:
         route_pts = np.array([start_xy, dest])
     route = RouteTrack.of(route_pts)
-    pl = make_planner(pname, sc.planner_params, info.robot_radius, sc.speed)
+    pl = make_planner(pname, sc.planner_params, info.planning_radius, sc.speed,
+                      footprint=Footprint(info.robot_radius, info.robot_box))
+    mapper = route_first = None
+    if sc.mapping:
+        from .mapping import MappingConfig, MappingRoute
+
+        mapper = MappingRoute(MappingConfig(lethal=getattr(pl, "clearance", info.robot_inscribed)),
+                              start_xy, dest, bounds=sc.map.bounds if sc.map is not None else None)
     faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
     period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
     dt = model.opt.timestep
@@ -74,23 +84,33 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     s_robot = 0.0
     s_next = None  # route progress at the end of the last cycle (the pose has not moved since)
     outcome = None
-    best_s, best_at = 0.0, 0.0
+    best_left, best_at = route.length, 0.0  # least route length left so far, and when
     t_wall = time.perf_counter()
     interrupted = False
     crash = None
     try:
         while outcome is None:
             pose = ph.pose()
+            scan = ph.scan()
+            if faults is not None:
+                scan = faults.apply(scan)
+            memory = None
+            if mapper is not None:  # a new route from the robot, on the map with this scan in it
+                route = mapper.update(scan, pose)
+                route_first = route if route_first is None else route_first
+                s_next = 0.0
+                memory = mapper.occupied_points(pose, MEMORY_RADIUS, scan)
+                if rec is not None:
+                    rec.set_route(route.points)
+                if route.length > best_left + PROGRESS_STEP:  # the map found a detour: new count
+                    best_left, best_at = route.length, ph.time
             if s_next is None:
                 _, s_p = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
                 s_next = float(s_p[0])
             s_robot, s_next = s_next, None
-            scan = ph.scan()
-            if faults is not None:
-                scan = faults.apply(scan)
             fwd, _, yaw_rate = ph.body_velocity()
             obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time,
-                              (fwd, yaw_rate))
+                              (fwd, yaw_rate), memory)
             t0 = time.perf_counter()
             p: Plan = pl.plan(obs)
             plan_ms.append(1e3 * (time.perf_counter() - t0))
@@ -101,10 +121,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             if on_cycle is not None:
                 on_cycle(ph, p)
             goal = p.goal if p.goal is not None else (np.nan, np.nan)
-            # With no heading the robot turns in place toward the route a little ahead.
-            k_ahead = min(int(np.searchsorted(route.s, s_robot + 2.0)), len(route.points) - 1)
-            ahead = route.points[k_ahead]
-            fb = float(np.arctan2(ahead[1] - pose[1], ahead[0] - pose[0]))
+            fb = route_heading(obs)  # with no heading the robot turns toward the route ahead
             if p.command is not None:
                 v, w = p.command
             else:
@@ -132,8 +149,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
                 _, s_now = route.project(np.array(ph.pose()[:2]), s_min=s_robot - 2.0,
                                          s_max=s_robot + 5.0)
                 s_next = float(s_now[0])
-                if s_next > best_s + PROGRESS_STEP:
-                    best_s, best_at = s_next, ph.time
+                left = route.length - s_next
+                if left < best_left - PROGRESS_STEP:
+                    best_left, best_at = left, ph.time
                 elif ph.time - best_at > sc.stuck_time:
                     outcome = "stuck"
     except KeyboardInterrupt:
@@ -159,7 +177,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     reached = outcome == "success"
     if mon.count and not interrupted:
         outcome = "collision"
-    d_route, _ = route.project(traj_a[:, 1:3])
+    # Against the route (in ``mapping`` mode the first one, planned on the first scan).
+    route_m = route_first if mapper is not None and route_first is not None else route
+    d_route, _ = route_m.project(traj_a[:, 1:3])
     pm = np.array(plan_ms)
     metrics = {
         "scenario": sc.name,
@@ -172,7 +192,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "collision_events": [e.to_dict() for e in mon.events],
         "time_to_goal": float(ph.time) if reached else None,
         "path_length": path_length(traj_a[:, 1:3]),
-        "route_length": route.length,
+        "route_length": route_m.length,
         "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
         "max_route_deviation": float(d_route.max()),
         "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
@@ -193,4 +213,6 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "error": crash,
     }
     tr = np.array(tracks).reshape(len(tracks), -1, 2)
+    if mapper is not None:  # the last route planned on the map
+        route_pts = route.points
     return Episode(metrics, traj_a, route_pts, tr, plans)

@@ -87,6 +87,12 @@ class WorldInfo:
     track_width: float  # m, distance between the wheel contact points
     robot_radius: float  # m, footprint radius: the chassis cylinder's, or a box chassis's half
     # diagonal (the circle its corners sweep when it turns in place)
+    robot_inscribed: float  # m, the chassis cylinder's radius, or a box chassis's half width
+    # m, the circle the local planners keep free: the cylinder's radius, or a box's larger half
+    # extent (it covers the box driving along its axis; only its corners reach farther, when it
+    # turns). On BARN the half diagonal closed gaps the Jackal fits through (README, BARN).
+    planning_radius: float
+    robot_box: tuple[float, float] | None  # m, a box chassis's half length and half width; None: a cylinder
     left_motor: int
     right_motor: int
     max_wheel_speed: float  # rad/s, from the actuators' ctrlrange
@@ -193,10 +199,11 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
     return model, _world_info(model, world, static, moving, wall_boxes, (xmin, ymin, xmax, ymax))
 
 
-def _footprint_radius(model: mujoco.MjModel, chassis: int) -> float:
+def _footprint_radius(model: mujoco.MjModel, chassis: int, kind: str = "circumscribed") -> float:
     size = model.geom_size[chassis]
     if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX:
-        return float(np.hypot(size[0], size[1]))
+        return float({"circumscribed": np.hypot(size[0], size[1]), "inscribed": min(size[0], size[1]),
+                      "planning": max(size[0], size[1])}[kind])
     return float(size[0])
 
 
@@ -248,6 +255,10 @@ def _world_info(model, world, static, moving, wall_boxes, bounds) -> WorldInfo:
         wheel_radius=float(model.geom_size[wheel_geom][0]),
         track_width=float(abs(model.body_pos[wl][1] - model.body_pos[wr][1])),
         robot_radius=_footprint_radius(model, chassis),
+        robot_inscribed=_footprint_radius(model, chassis, "inscribed"),
+        planning_radius=_footprint_radius(model, chassis, "planning"),
+        robot_box=(float(model.geom_size[chassis][0]), float(model.geom_size[chassis][1]))
+        if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX else None,
         left_motor=lm,
         right_motor=rm,
         max_wheel_speed=float(min(abs(model.actuator_ctrlrange[lm]).min(),

@@ -48,7 +48,7 @@ def main() -> None:
     for res in [float(r) for r in a.resolutions.split(",")]:
         for name in PLANNERS:
             params = {"resolution": res, "neighbour_radius": 2.0 * res}
-            pl = make_planner(name, params, info.robot_radius, 1.0)
+            pl = make_planner(name, params, info.planning_radius, 1.0)
             times, n = [], 0
             t_start = time.perf_counter()
             while len(times) < 15 and (time.perf_counter() - t_start < a.budget or not times):

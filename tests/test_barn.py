@@ -32,6 +32,10 @@ def test_loader_and_scenario(tmp_path):
     sc = barn_scenario(w)
     assert len(sc.obstacles) == 33 and sc.destination == (-2.25, 13.0) and sc.map is None
     assert barn_scenario(w, route="reference").route == ((-2.25, 3.0), (-2.25, 13.0))
+    assert sc.mapping and not barn_scenario(w, route="straight").mapping  # mapping by default
+    assert barn_scenario(w, params={"footprint": 0.3}).planner_params["footprint"] == 0.3
+    with pytest.raises(BarnError, match="unknown planner parameter"):
+        barn_scenario(w, params={"footprnt": 0.3})
 
 
 @pytest.mark.parametrize("time,want", [(5.0, 0.5), (10.0, 0.5), (20.0, 0.25), (80.0, 0.125)])
@@ -68,6 +72,10 @@ def test_bad_worlds_are_clear_errors(tmp_path):
     with pytest.raises(BarnError, match=r"world_007\.json: missing key 'obstacles_xy'"):
         load_barn_world(bad)
     assert main(["barn", "--data", str(tmp_path / "nope"), "--quiet"]) == 2
+    synthetic_world(tmp_path, 3)
+    for bad in ("planner.footprnt=0.3", "time_limit=5"):
+        assert main(["barn", "--data", str(tmp_path), "--worlds", "3", "--set", bad, "--quiet",
+                     "--out", str(tmp_path / "o")]) == 2
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/barn is not present")
@@ -77,4 +85,4 @@ def test_one_real_world_loads_and_runs():
     from ddm_mujoco.sim import run_episode
 
     m = run_episode(barn_scenario(w)).metrics
-    assert m["outcome"] in ("success", "collision", "timeout", "stuck")
+    assert m["outcome"] == "success" and m["collisions"] == 0  # as in docs/barn/results.csv

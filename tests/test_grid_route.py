@@ -78,6 +78,38 @@ def test_moving_hits_are_told_apart_from_static_ones():
     assert not newly_occupied(scan_points(static_now), before).any()
 
 
+def test_remembered_obstacles_keep_the_grid_away_where_the_scan_does_not_look():
+    scan = disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
+    kw = dict(resolution=0.25, perception=4.0, inflation=0.5)
+    free = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), **kw).points
+    mem = np.array([[2.0, 1.0]])
+    held = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), memory=mem, **kw).points
+    near = np.hypot(*(free - mem[0]).T) <= 0.5
+    assert near.sum() > 5 and len(held) == len(free) - near.sum()
+    assert np.all(np.hypot(*(held - mem[0]).T) > 0.5)
+
+
+def test_lookahead_steers_at_the_farthest_path_point_the_robot_can_reach_straight():
+    from ddm_mujoco.planners import Observation, make_planner
+
+    pl = make_planner("ddm", {"lookahead": 2.0, "footprint": 0.3}, 0.3, 1.0)
+    path = np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 0.0], [1.5, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
+
+    def obs(scan):
+        return Observation(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), 0.0)
+
+    # Open space: the last point within 2 m of arc (index 3 at 1.91 m), not the detour's first.
+    assert pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0))) == 3
+    # A disc just below the segment to (1.5, 0) (clearance 0.2 m < 0.3 m) but clear of the one to
+    # (0.5, 0.5): the robot steers at the path's second point.
+    assert pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (0.9, -0.45), 0.25))) == 1
+    # The paper's rule (lookahead 0): always the second point.
+    paper = make_planner("ddm-paper", {}, 0.3, 1.0)
+    assert paper._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0))) == 1
+
+
 def test_astar_is_octile_optimal_in_the_open_and_avoids_walls():
     blocked = np.zeros((20, 20), dtype=bool)
     p = astar(blocked, (0, 0), (5, 12))

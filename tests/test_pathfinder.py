@@ -65,3 +65,44 @@ def test_h_shape_mismatch():
     pts = lattice(0, 3, 0, 3)
     with pytest.raises(ValueError, match="one row per point"):
         greedy_path(pts, np.zeros((3, 2)), 0, 1)
+
+
+def _valid_walk(pts, path, radius):
+    assert len(set(path)) == len(path)  # never revisits
+    steps = np.hypot(*np.diff(pts[path], axis=0).T)
+    assert np.all(steps <= radius + 1e-9)
+
+
+def test_backtracking_walks_the_same_points_where_the_descent_is_strict():
+    pts = disc_with_obstacle()
+    H = diffusion_coordinates(pts, sigma=1.0, t=len(pts) // 2, r=max(2, len(pts) // 10))
+    s, g = index_of(pts, (-5, 0)), index_of(pts, (5, 0))
+    plain = find_path(pts, H, s, g, 2.0)
+    assert plain.success and plain.uphill_steps == 0
+    assert find_path(pts, H, s, g, 2.0, backtrack=True).path == plain.path
+
+
+def test_backtracking_leaves_a_local_minimum_that_stalls_the_descent():
+    # Euclidean distance to the goal as the descent's distance: a wall across the straight line
+    # is a local minimum (a cul-de-sac) for the greedy walk.
+    pts = lattice(0, 12, 0, 12, 0.5)
+    wall = (np.abs(pts[:, 1] - 6) < 0.3) & (pts[:, 0] > 1.2)
+    pts = pts[~wall]
+    s, g = index_of(pts, (6, 1)), index_of(pts, (6, 11))
+    plain = find_path(pts, pts, s, g, 0.75)
+    assert plain.uphill_steps > 0  # Table I's walk wanders along the wall, uphill
+    res = find_path(pts, pts, s, g, 0.75, backtrack=True)
+    assert res.success and res.path[0] == s and res.path[-1] == g
+    _valid_walk(pts, res.path, 0.75)
+    assert np.any(pts[res.path][:, 0] < 1.2)  # it went round the end of the wall
+    length = lambda p: np.hypot(*np.diff(pts[p], axis=0).T).sum()  # noqa: E731
+    assert length(res.path) < length(plain.path)
+
+
+def test_backtracking_reports_a_disconnected_goal_with_the_closest_partial_path():
+    pts = np.vstack([lattice(0, 3, 0, 3, 1.0), lattice(10, 12, 0, 2, 1.0)])
+    H = pts.copy()
+    res = find_path(pts, H, 0, len(pts) - 1, 1.5, backtrack=True)
+    assert not res.success and "not connected" in res.reason
+    _valid_walk(pts, res.path, 1.5)
+    assert np.allclose(pts[res.path[-1]], [3, 2])  # the reachable point closest to the goal

@@ -11,6 +11,7 @@ from .astar import AStarPlanner
 from .base import Observation, Plan, heading_to_unicycle
 from .ddm import DDMConfig, DDMPlanner
 from .dwa import DWAConfig, DWAPlanner
+from .guard import Footprint
 from .straight import StraightConfig, StraightPlanner
 
 PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
@@ -18,10 +19,14 @@ PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 # Planning period (s) each planner runs at unless the scenario says otherwise.
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
-DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True}
+DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True, "backtrack": True, "lookahead": 1.0,
+               "guard": True}
 
 
-def make_planner(name: str, params: dict, robot_radius: float, speed: float):
+def make_planner(name: str, params: dict, robot_radius: float, speed: float,
+                 footprint: Footprint | None = None):
+    """``robot_radius``: the circle the planner keeps free; ``footprint``: the robot's outline
+    for the footprint guard (``planner.guard``; without it the guard uses that circle)."""
     if name not in PLANNERS:
         raise ValueError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}")
     if name == "straight":
@@ -36,7 +41,7 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float):
     base.update({k: v for k, v in params.items()
                  if k in DDMConfig.__dataclass_fields__ and k != "speed"})
     cls = AStarPlanner if name == "astar" else DDMPlanner
-    return cls(DDMConfig(speed=speed, **base), robot_radius, name=name)
+    return cls(DDMConfig(speed=speed, **base), robot_radius, name=name, footprint=footprint)
 
 
 __all__ = ["DEFAULT_PERIOD", "PLANNERS", "Observation", "Plan", "heading_to_unicycle",

@@ -19,6 +19,9 @@ class Observation:
     destination: tuple[float, float]  # m
     time: float  # s
     velocity: tuple[float, float] = (0.0, 0.0)  # measured forward speed m/s, yaw rate rad/s
+    # Obstacles remembered by the ``mapping`` route mode's occupancy grid near the robot (world
+    # x, y of occupied cell centres, m), beyond what this scan shows; None without a map.
+    memory: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -47,3 +50,12 @@ def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_tu
     omega = float(np.clip(k_turn * err, -max_omega, max_omega))
     v = speed * max(0.0, float(np.cos(err))) ** 2 if heading is not None else 0.0
     return v, omega
+
+
+def route_heading(obs: Observation, ahead: float = 2.0) -> float:
+    """Direction (rad, world) from the robot to the route point ``ahead`` m past its progress:
+    where the robot turns when a planner gives no heading."""
+    r = obs.route
+    k = min(int(np.searchsorted(r.s, obs.s_robot + ahead)), len(r.points) - 1)
+    p = r.points[k]
+    return float(np.arctan2(p[1] - obs.pose[1], p[0] - obs.pose[0]))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -11,7 +11,8 @@ from scipy.spatial import cKDTree
 from ..diffusion import diffusion_coordinates
 from ..localgrid import build_grid, scan_points
 from ..pathfinder import find_path
-from .base import Observation, Plan
+from .base import Observation, Plan, heading_to_unicycle, route_heading
+from .guard import Footprint, guard
 
 
 @dataclass(frozen=True)
@@ -27,13 +28,18 @@ class DDMConfig:
     motion_window: float = 0.75  # s, age of the earlier scan that tells moving hits apart
     escape: bool = False  # with no grid or path: drive away from the nearest hits (paper: stop)
     escape_radius: float = 4.0  # m, hits closer than this push the escape direction
-    footprint: float = 0.0  # m, radius the grid keeps free (0: the model's footprint radius)
+    footprint: float = 0.0  # m, radius the grid keeps free (0: the robot's planning radius)
+    # m: steer at the farthest path point within this arc length whose straight segment from the
+    # robot keeps ``footprint`` clear of every hit (0: at the path's second point, the paper's)
+    lookahead: float = 0.0
+    backtrack: bool = False  # Path Finder backs out of local minima (best-first; paper: stall)
+    guard: bool = False  # check each command against the robot's real footprint (see guard.py)
 
     def __post_init__(self):
         for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("margin", "moving_margin", "motion_window", "footprint"):
+        for k in ("margin", "moving_margin", "motion_window", "footprint", "lookahead"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
@@ -41,11 +47,18 @@ class DDMConfig:
 
 
 class DDMPlanner:
-    def __init__(self, config: DDMConfig, robot_radius: float, name: str = "ddm"):
+    def __init__(self, config: DDMConfig, robot_radius: float, name: str = "ddm",
+                 footprint: Footprint | None = None):
         self.config = config
         self.robot_radius = config.footprint or robot_radius
         self.name = name
+        self.footprint = footprint or Footprint(self.robot_radius)
         self._history: deque = deque()  # earlier scans, oldest first
+
+    @property
+    def clearance(self) -> float:
+        """m: how far from every hit the planner keeps its grid (the mapping route uses it too)."""
+        return self.robot_radius + self.config.margin
 
     def _before(self, scan):
         """The newest scan at least ``motion_window`` old (None until there is one)."""
@@ -61,7 +74,7 @@ class DDMPlanner:
         return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
                           inflation=self.robot_radius + c.margin,
-                          moving_margin=c.moving_margin, before=before)
+                          moving_margin=c.moving_margin, before=before, memory=obs.memory)
 
     def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
@@ -69,10 +82,26 @@ class DDMPlanner:
         n = len(pts)
         H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
                                   r=min(n, max(2, int(c.r_factor * n))))
-        res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts))
+        res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
         return res.path, res.success, res.reason
 
     def plan(self, obs: Observation) -> Plan:
+        p = self._plan(obs)
+        if not self.config.guard:
+            return p
+        v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
+        v, w, changed = guard(self.footprint, obs.pose, v, w, self._blockers(obs))
+        return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
+
+    @staticmethod
+    def _blockers(obs: Observation) -> np.ndarray:
+        """This scan's hits and the mapped obstacles it does not show."""
+        hits = scan_points(obs.scan)
+        if obs.memory is not None and len(obs.memory):
+            hits = np.vstack([hits, obs.memory])
+        return hits
+
+    def _plan(self, obs: Observation) -> Plan:
         grid = self.local_grid(obs)
         pts = grid.points
         if len(pts) < 2 or grid.goal == 0:
@@ -82,9 +111,30 @@ class DDMPlanner:
             return self._fallback(obs, pts, f"{self.name}: {reason}")
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
-        d = path[1] - path[0]
+        d = path[self._carrot(path, obs)] - path[0]
         return Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts,
                     goal=goal, path=path, failed=not reached, note=reason)
+
+    def _carrot(self, path: np.ndarray, obs: Observation) -> int:
+        """Index of the path point to steer at (see ``lookahead``)."""
+        L = self.config.lookahead
+        if L <= 0 or len(path) < 3:
+            return 1
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
+        if far <= 2:
+            return 1
+        blockers = self._blockers(obs)
+        p0 = path[0]
+        near = blockers[np.hypot(*(blockers - p0).T) < L + self.robot_radius] if len(blockers) else blockers
+        if not len(near):
+            return far - 1
+        for k in range(far - 1, 1, -1):
+            seg = path[k] - p0
+            u = np.clip((near - p0) @ seg / max(seg @ seg, 1e-12), 0.0, 1.0)
+            if np.min(np.hypot(*(near - p0 - u[:, None] * seg).T)) > self.robot_radius:
+                return k
+        return 1
 
     def _fallback(self, obs: Observation, pts, why: str) -> Plan:
         """No grid or no path (counted as a planner failure). The paper's behaviour: stop and turn

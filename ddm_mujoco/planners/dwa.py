@@ -55,17 +55,25 @@ class DWAPlanner:
         self.config = config
         self.robot_radius = robot_radius
 
+    @property
+    def clearance(self) -> float:
+        """m: how far from every hit the planner keeps its grid (the mapping route uses it too)."""
+        return self.robot_radius + self.config.margin
+
     def plan(self, obs: Observation) -> Plan:
         c = self.config
         grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
-                          inflation=self.robot_radius + c.margin)
+                          inflation=self.robot_radius + c.margin, memory=obs.memory)
         if grid.goal == 0:  # nothing visible toward the destination: aim along the route
             k = min(int(np.searchsorted(obs.route.s, obs.s_robot + 3.0)), len(obs.route.points) - 1)
             goal = obs.route.points[k]
         else:
             goal = grid.points[grid.goal]
-        cmd, path, ok = self.choose(obs.pose, obs.velocity, scan_points(obs.scan), goal)
+        hits = scan_points(obs.scan)
+        if obs.memory is not None and len(obs.memory):
+            hits = np.vstack([hits, obs.memory])
+        cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal)
         return Plan(heading=None, speed=cmd[0], grid=grid.points, goal=(float(goal[0]), float(goal[1])),
                     path=path, failed=not ok, command=cmd, note="" if ok else "no admissible velocity")
 

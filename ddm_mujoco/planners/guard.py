@@ -1,0 +1,74 @@
+"""Footprint guard: check a velocity command against the robot's real footprint before it is sent.
+
+The local grid keeps a circle free around every path point, but a box robot's corners reach beyond
+its planning circle when it turns (the Jackal's half diagonal is 0.333 m, its planning radius
+0.254 m). The guard rolls the command (v, omega) forward over ``horizon`` seconds and tests the
+footprint (box or disc, grown by ``margin``) against the obstacle points the robot knows (this
+scan's hits and, in ``mapping`` mode, the mapped obstacles it cannot see now). When the command
+would touch one, it takes the first safe command of a fixed list: slower, turning in place, the
+other way round, straight on, stopping.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The robot's outline in its own frame: a box (half extents) or, with ``box`` None, a disc."""
+
+    radius: float  # m, disc radius (or the box's circumscribed radius)
+    box: tuple[float, float] | None = None  # m, half length (x, forward) and half width (y)
+
+
+def inside(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
+    """(K, M): whether point m lies in the footprint grown by ``margin`` at pose k."""
+    dx = pts[None, :, 0] - poses[:, None, 0]
+    dy = pts[None, :, 1] - poses[:, None, 1]
+    if fp.box is None:
+        return np.hypot(dx, dy) < fp.radius + margin
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    bx, by = c * dx + s * dy, -s * dx + c * dy
+    return (np.abs(bx) < fp.box[0] + margin) & (np.abs(by) < fp.box[1] + margin)
+
+
+def touches(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
+    """For each pose (K, 3), whether any point of ``pts`` (M, 2) lies in the grown footprint."""
+    if not len(pts):
+        return np.zeros(len(poses), dtype=bool)
+    return inside(fp, poses, pts, margin).any(axis=1)
+
+
+def rollout(pose, v: float, w: float, horizon: float, steps: int) -> np.ndarray:
+    """Unicycle poses (steps, 3) at horizon/steps, 2 horizon/steps, ..., horizon."""
+    t = np.linspace(horizon / steps, horizon, steps)
+    x, y, th = pose
+    if abs(w) < 1e-6:
+        return np.column_stack([x + v * t * np.cos(th), y + v * t * np.sin(th), np.full(steps, th)])
+    th_t = th + w * t
+    return np.column_stack([x + v / w * (np.sin(th_t) - np.sin(th)),
+                            y - v / w * (np.cos(th_t) - np.cos(th)), th_t])
+
+
+def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: float = 0.5,
+          margin: float = 0.02, steps: int = 10) -> tuple[float, float, bool]:
+    """(v, omega) to send and whether it was changed. Points already inside the grown footprint
+    at the start (a touch in progress) are left out, so the guard never freezes the robot
+    against them; the planner's own margins deal with those."""
+    pose = np.asarray(pose, dtype=float)
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    reach = fp.radius + margin + abs(v) * horizon
+    pts = pts[np.hypot(*(pts - pose[:2]).T) < reach] if len(pts) else pts
+    if len(pts):
+        pts = pts[~inside(fp, pose[None], pts, margin)[0]]
+    if not len(pts):
+        return v, w, False
+    back = -w if abs(w) > 1e-6 else 1.0  # turning in place the other way round
+    for k, (cv, cw) in enumerate(((v, w), (0.5 * v, w), (0.0, w), (0.0, back), (v, 0.0),
+                                  (0.5 * v, 0.0))):
+        if not touches(fp, rollout(pose, cv, cw, horizon, steps), pts, margin).any():
+            return cv, cw, k > 0
+    return 0.0, 0.0, True

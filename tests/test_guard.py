@@ -1,0 +1,67 @@
+"""Footprint guard: the maths of the rollout and the box test, and contacts in MuJoCo that the
+guarded command avoids and the raw one makes."""
+
+import numpy as np
+import pytest
+
+from ddm_mujoco.localgrid import scan_points
+from ddm_mujoco.obstacles import ObstacleSpec
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.planners.guard import Footprint, guard, rollout, touches
+from ddm_mujoco.world import LidarConfig, WorldSpec, build_world
+
+
+def test_rollout_is_the_exact_unicycle():
+    p = rollout((1.0, 2.0, 0.3), 1.0, 0.0, 2.0, 4)
+    assert np.allclose(p[-1], [1 + 2 * np.cos(0.3), 2 + 2 * np.sin(0.3), 0.3])
+    # A quarter circle of radius v / w = 2 m from heading 0: ends at (2, 2) facing +y.
+    q = rollout((0.0, 0.0, 0.0), 1.0, 0.5, np.pi, 8)
+    assert np.allclose(q[-1], [2.0, 2.0, np.pi / 2])
+    assert np.allclose(np.hypot(q[:, 0], q[:, 1] - 2.0), 2.0)
+
+
+def test_box_footprint_follows_the_heading():
+    fp = Footprint(np.hypot(0.25, 0.2), (0.25, 0.2))
+    pts = np.array([[0.24, 0.0], [0.0, 0.24]])
+    assert touches(fp, np.array([[0.0, 0.0, 0.0]]), pts[:1], 0.0)[0]
+    assert not touches(fp, np.array([[0.0, 0.0, 0.0]]), pts[1:], 0.0)[0]  # beside, beyond 0.2
+    assert touches(fp, np.array([[0.0, 0.0, np.pi / 2]]), pts[1:], 0.0)[0]  # turned toward it
+    assert not touches(fp, np.array([[0.0, 0.0, 0.0]]), pts[1:], 0.03)[0]
+    assert touches(fp, np.array([[0.0, 0.0, 0.0]]), pts[1:], 0.05)[0]  # the margin grows it
+    disc = Footprint(0.25)
+    assert touches(disc, np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.24]]), 0.0)[0]
+
+
+def jackal_beside_a_post():
+    """The Jackal at the origin facing +x; a 5 cm post 0.36 m away at 70 degrees, clear of the
+    box (0.508 x 0.430 m) but inside the circle its corners sweep (0.333 m)."""
+    post = ObstacleSpec("post", (0.36 * np.cos(np.radians(70)), 0.36 * np.sin(np.radians(70))),
+                        radius=0.05, height=1.0)
+    model, info = build_world(WorldSpec(start=(0.0, 0.0, 0.0), obstacles=(post,), robot="jackal",
+                                        lidar=LidarConfig(beams=720, fov=360.0, range=5.0)), 0)
+    return Physics(model, info, np.random.default_rng(0)), info
+
+
+def turn(ph, v, w, seconds=0.5):
+    ph.set_unicycle(v, w)
+    ph.step(round(seconds / ph.model.opt.timestep))
+    return ph.monitor.count
+
+
+def test_turning_into_the_post_touches_it_and_the_guarded_turn_does_not():
+    ph, info = jackal_beside_a_post()
+    assert info.robot_box == pytest.approx((0.254, 0.215))
+    fp = Footprint(info.robot_radius, info.robot_box)
+    hits = scan_points(ph.scan())
+    assert len(hits) > 3
+    v, w, changed = guard(fp, ph.pose(), 0.0, 1.5, hits)
+    assert changed and (v, w) == (0.0, -1.5)  # the other way round
+    assert turn(ph, v, w) == 0
+    raw, _ = jackal_beside_a_post()
+    assert turn(raw, 0.0, 1.5) >= 1  # the corner hits the post
+
+
+def test_a_clear_command_passes_unchanged():
+    ph, info = jackal_beside_a_post()
+    fp = Footprint(info.robot_radius, info.robot_box)
+    assert guard(fp, ph.pose(), 0.5, -0.5, scan_points(ph.scan())) == (0.5, -0.5, False)

@@ -1,0 +1,132 @@
+"""The ``mapping`` route mode: an occupancy grid from the robot's own scans, and the route on it."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ddm_mujoco.barn import barn_scenario, load_barn_world
+from ddm_mujoco.lidar import Scan
+from ddm_mujoco.mapping import MappingConfig, MappingRoute
+from ddm_mujoco.sim import run_episode
+
+
+def ring_scan(origin, discs_at, max_range=5.0, beams=720, radius=0.05):
+    """A full-ring scan from ``origin`` (x, y, yaw), ray-cast exactly against discs of ``radius``
+    centred at ``discs_at``."""
+    ang = np.linspace(-np.pi, np.pi, beams, endpoint=False)
+    ox, oy, yaw = origin
+    u = np.column_stack([np.cos(ang + yaw), np.sin(ang + yaw)])  # (B, 2)
+    p = np.asarray(discs_at, dtype=float).reshape(-1, 2) - [ox, oy]  # (D, 2)
+    along = u @ p.T  # (B, D)
+    perp = np.abs(u[:, :1] * p[:, 1] - u[:, 1:] * p[:, 0])
+    t = np.where((perp < radius) & (along > 0), along - np.sqrt(np.maximum(radius**2 - perp**2, 0)), np.inf)
+    r = np.minimum(t.min(axis=1), max_range)
+    hit = r < max_range
+    return Scan(ang, r, hit, np.ones(beams, bool), max_range, 0.0, origin)
+
+
+def wall(y, x0, x1, step=0.05):
+    return [(x, y) for x in np.arange(x0, x1 + 1e-9, step)]
+
+
+def test_hits_mark_cells_occupied_and_beams_clear_the_cells_they_cross():
+    m = MappingRoute(MappingConfig(lethal=0.25), (0.0, 0.0), (0.0, 8.0))
+    m.integrate(ring_scan((0.0, 0.0, 0.0), wall(2.0, -1.0, 1.0)))
+    rows, cols, _ = m.cell_of(np.array([[0.0, 1.95], [0.0, 1.0], [0.0, 4.0], [2.5, 0.0]]))
+    L = m.logodds[rows, cols]
+    assert L[0] > 0  # the wall's near surface
+    assert L[1] < 0  # seen free in front of it
+    assert L[2] == 0  # behind the wall: never seen, unknown
+    assert L[3] < 0  # free in a beam that hit nothing within range
+    # Every occupied cell holds a hit: nothing is invented.
+    occ = m.cell_centres(*np.nonzero(m.occupied))
+    assert np.all(np.abs(occ[:, 1] - 2.0) <= m.resolution)
+
+
+def test_an_obstacle_that_moves_away_is_forgotten():
+    m = MappingRoute(MappingConfig(lethal=0.25), (0.0, 0.0), (0.0, 8.0))
+    there = ring_scan((0.0, 0.0, 0.0), [(0.0, 1.5)])
+    gone = ring_scan((0.0, 0.0, 0.0), [(0.0, 3.0)])  # the beam now passes through (0, 1.5)
+    for _ in range(3):
+        m.integrate(there)
+    r, c, _ = m.cell_of(np.array([[0.0, 1.46]]))  # the surface the beams saw
+    assert m.occupied[r[0], c[0]]
+    for _ in range(12):
+        m.integrate(gone)
+    assert not m.occupied[r[0], c[0]]
+
+
+def test_the_route_goes_through_the_gap_with_the_lethal_clearance():
+    lethal = 0.3
+    m = MappingRoute(MappingConfig(lethal=lethal), (0.0, 0.0), (0.0, 8.0))
+    blocks = wall(3.0, -3.0, 0.8) + wall(3.0, 2.2, 3.0)  # a 1.4 m gap between x = 0.8 and 2.2
+    m.integrate(ring_scan((0.0, 0.0, 0.0), blocks))
+    route = m.plan((0.0, 0.0))
+    assert np.allclose(route[0], [0.0, 0.0]) and np.allclose(route[-1], [0.0, 8.0])
+    at_wall = route[np.argmin(np.abs(route[:, 1] - 3.0))]
+    assert 0.8 + lethal <= at_wall[0] <= 2.2 - lethal
+    occ = m.cell_centres(*np.nonzero(m.occupied))
+    d = np.min(np.hypot(*(route[:, None, :] - occ[None]).transpose(2, 0, 1)), axis=1)
+    assert d.min() >= lethal
+    assert np.hypot(*np.diff(route, axis=0).T).max() <= 1.5 * np.sqrt(2) * m.resolution  # 8-connected
+
+
+def test_no_way_through_or_off_the_grid_gives_the_straight_line():
+    m = MappingRoute(MappingConfig(lethal=0.25, padding=1.0), (0.0, 0.0), (0.0, 8.0))
+    m.integrate(ring_scan((0.0, 0.0, 0.0), wall(3.0, -1.0, 1.0, step=0.02), max_range=5.0))
+    # The wall spans the whole grid (1 m of padding each side): no way around.
+    assert len(m.plan((0.0, 0.0))) == 2
+    assert np.allclose(m.plan((40.0, 0.0)), [[40.0, 0.0], [0.0, 8.0]])
+
+
+def test_bad_mapping_config_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"mapping\.lethal "):
+        MappingConfig(lethal=0.0)
+    with pytest.raises(ValueError, match=r"mapping\.lethal_cost"):
+        MappingConfig(lethal=0.3, lethal_cost=0.5)
+
+
+def cul_de_sac(folder):
+    """BARN layout with a cup open toward the start across the start-goal line: the straight
+    route leads into it; the way on is around it."""
+    cup = ([[x / 100, 7.0] for x in range(-330, -119, 15)]
+           + [[-3.3, y / 100] for y in range(500, 700, 15)] + [[-1.2, y / 100] for y in range(500, 700, 15)])
+    border = [[x, y / 100] for x in (-4.425, -0.075) for y in range(7, 960, 15)]
+    d = {"world_index": 0, "obstacle_radius": 0.075, "obstacle_height": 1.0,
+         "obstacles_xy": cup + border, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
+         "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 60.0,
+         "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
+         "optimal_time": 5.0}
+    p = folder / "world_000.json"
+    p.write_text(json.dumps(d))
+    return load_barn_world(p)
+
+
+def test_mapping_leaves_the_cul_de_sac_that_traps_the_straight_route(tmp_path):
+    w = cul_de_sac(tmp_path)
+    mapped = run_episode(barn_scenario(w, "ddm", "mapping"))
+    assert mapped.metrics["outcome"] == "success" and mapped.metrics["collisions"] == 0
+    # It went around the cup: beside it (|x + 2.25| > 1.05 m) somewhere between y = 5 and 7.
+    tr = mapped.trajectory
+    beside = (tr[:, 2] > 5.0) & (tr[:, 2] < 7.0)
+    assert np.any(np.abs(tr[beside, 1] + 2.25) > 1.05)
+    straight = run_episode(barn_scenario(w, "ddm", "straight"))
+    assert straight.metrics["outcome"] != "success"
+
+
+def test_scenario_key_mapping_turns_the_mode_on_and_is_checked():
+    from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
+
+    assert load_scenario(builtin_path("crossing"), {"mapping": True}).mapping
+    assert not load_scenario(builtin_path("crossing")).mapping
+    with pytest.raises(ScenarioError, match="mapping must be true or false"):
+        load_scenario(builtin_path("crossing"), {"mapping": 1})
+
+
+def test_a_scenario_with_a_prior_map_runs_in_mapping_mode_without_collisions():
+    from ddm_mujoco.scenario import builtin_path, load_scenario
+
+    sc = load_scenario(builtin_path("corridor-headon"), {"mapping": True, "time_limit": 40.0})
+    m = run_episode(sc).metrics
+    assert m["collisions"] == 0 and m["complete"]
