@@ -73,8 +73,8 @@ class DDMPlanner:
         before = self._before(obs.scan) if c.moving_margin > 0 else None
         return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
-                          inflation=self.robot_radius + c.margin,
-                          moving_margin=c.moving_margin, before=before, memory=obs.memory)
+                          inflation=self.clearance, moving_margin=c.moving_margin, before=before,
+                          memory=obs.memory)
 
     def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
