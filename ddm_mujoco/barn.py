@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .obstacles import ObstacleSpec
-from .scenario import Scenario
+from .scenario import PLANNER_KEYS, Scenario
 
 ROUTE_MODES = ("mapping", "straight", "reference")
 # Local planner settings at BARN scale: a fine grid over a small perception disc.
@@ -136,18 +136,21 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
     return files
 
 
+def check_planner_params(params: dict) -> None:
+    """Planner parameters given for a BARN run must be keys of a scenario's ``[planner]``."""
+    bad = sorted(set(params) - PLANNER_KEYS)
+    if bad:
+        raise BarnError(f"unknown planner parameter(s) {', '.join(bad)}; "
+                        f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+
+
 def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
                   speed: float = 1.0, seed: int = 0, robot: str = "jackal",
                   params: dict | None = None) -> Scenario:
     """``params``: planner parameters on top of :data:`BARN_PLANNER` (keys of ``[planner]``)."""
     if route not in ROUTE_MODES:
         raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
-    from .scenario import PLANNER_KEYS
-
-    bad = sorted(set(params or {}) - PLANNER_KEYS)
-    if bad:
-        raise BarnError(f"unknown planner parameter(s) {', '.join(bad)}; "
-                        f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+    check_planner_params(params or {})
     obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
                       for i, (x, y) in enumerate(w.obstacles))
     ref = tuple(map(tuple, w.reference_path)) if route == "reference" else None

@@ -68,7 +68,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_barn(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .barn import ROUTE_MODES, BarnError, barn_scenario, load_barn_world, world_files
+    from .barn import ROUTE_MODES, BarnError, check_planner_params, world_files
     from .bench import parallel_map, run_barn_case, write_barn
     from .planners import PLANNERS
 
@@ -90,7 +90,7 @@ def _cmd_barn(args: argparse.Namespace) -> int:
             return 2
         params[k[len("planner."):]] = v
     try:
-        barn_scenario(load_barn_world(files[0]), planners[0], args.route, robot=args.robot, params=params)
+        check_planner_params(params)
     except BarnError as e:
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2

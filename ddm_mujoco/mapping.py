@@ -74,6 +74,22 @@ class MappingRoute:
         self.logodds = np.zeros(self.shape)
         self.destination = b
         self.scans = 0
+        self._edges = self._grid_edges()
+
+    def _grid_edges(self):
+        """The 8-connected graph's edges, once per grid: cells a-b, the two cells beside a diagonal
+        (a itself for straight moves) and the length in metres."""
+        ny, nx = self.shape
+        idx = np.arange(ny * nx).reshape(ny, nx)
+        parts = []
+        for dr, dc, length in _MOVES:
+            r1, c0, c1 = ny - dr, max(0, -dc), nx - max(0, dc)
+            a = idx[0:r1, c0:c1].ravel()
+            b = idx[dr:r1 + dr, c0 + dc:c1 + dc].ravel()
+            side1 = idx[0:r1, c0 + dc:c1 + dc].ravel() if dr and dc else a
+            side2 = idx[dr:r1 + dr, c0:c1].ravel() if dr and dc else a
+            parts.append((a, b, side1, side2, np.full(a.size, length * self.resolution)))
+        return tuple(np.concatenate(col) for col in zip(*parts, strict=True))
 
     @property
     def occupied(self) -> np.ndarray:
@@ -141,24 +157,12 @@ class MappingRoute:
         src, dst = rows[0] * nx + cols[0], rows[1] * nx + cols[1]
         cost.flat[src] = min(cost.flat[src], self.config.lethal_cost)  # the robot's own cell
         cost.flat[dst] = min(cost.flat[dst], self.config.lethal_cost)
-        idx = np.arange(ny * nx).reshape(ny, nx)
-        a_all, b_all, w_all = [], [], []
-        for dr, dc, length in _MOVES:
-            r0, r1 = 0, ny - dr
-            c0, c1 = max(0, -dc), nx - max(0, dc)
-            a = idx[r0:r1, c0:c1]
-            b = idx[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
-            w = 0.5 * length * self.resolution * (cost[r0:r1, c0:c1]
-                                                  + cost[r0 + dr:r1 + dr, c0 + dc:c1 + dc])
-            if dr and dc:  # no corner cutting past an occupied cell
-                w = np.where(np.isinf(cost[r0:r1, c0 + dc:c1 + dc]) | np.isinf(cost[r0 + dr:r1 + dr, c0:c1]),
-                             np.inf, w)
-            keep = np.isfinite(w)
-            a_all.append(a[keep])
-            b_all.append(b[keep])
-            w_all.append(w[keep])
-        a, b, w = np.concatenate(a_all), np.concatenate(b_all), np.concatenate(w_all)
-        g = coo_matrix((w, (a, b)), shape=(ny * nx, ny * nx)).tocsr()
+        cf = cost.ravel()
+        a, b, c1, c2, length = self._edges
+        w = 0.5 * length * (cf[a] + cf[b])
+        w[np.isinf(cf[c1]) | np.isinf(cf[c2])] = np.inf  # no corner cutting past an occupied cell
+        keep = np.isfinite(w)
+        g = coo_matrix((w[keep], (a[keep], b[keep])), shape=(ny * nx, ny * nx)).tocsr()
         dist, pred = dijkstra(g, directed=False, indices=src, return_predecessors=True)
         if not np.isfinite(dist[dst]):
             return straight

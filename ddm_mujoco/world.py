@@ -87,11 +87,6 @@ class WorldInfo:
     track_width: float  # m, distance between the wheel contact points
     robot_radius: float  # m, footprint radius: the chassis cylinder's, or a box chassis's half
     # diagonal (the circle its corners sweep when it turns in place)
-    robot_inscribed: float  # m, the chassis cylinder's radius, or a box chassis's half width
-    # m, the circle the local planners keep free: the cylinder's radius, or a box's larger half
-    # extent (it covers the box driving along its axis; only its corners reach farther, when it
-    # turns). On BARN the half diagonal closed gaps the Jackal fits through (README, BARN).
-    planning_radius: float
     robot_box: tuple[float, float] | None  # m, a box chassis's half length and half width; None: a cylinder
     left_motor: int
     right_motor: int
@@ -99,6 +94,18 @@ class WorldInfo:
     wall_boxes: np.ndarray  # (B, 4) cx, cy, hx, hy
     bounds: tuple[float, float, float, float]
     static_discs: np.ndarray  # (S, 3) x, y, r
+
+    @property
+    def robot_inscribed(self) -> float:
+        """m: the chassis cylinder's radius, or a box chassis's half width."""
+        return min(self.robot_box) if self.robot_box else self.robot_radius
+
+    @property
+    def planning_radius(self) -> float:
+        """m: the circle the local planners keep free: the cylinder's radius, or a box's larger
+        half extent (it covers the box driving along its axis; only its corners reach farther, when
+        it turns). On BARN the half diagonal closed gaps the Jackal fits through (README, BARN)."""
+        return max(self.robot_box) if self.robot_box else self.robot_radius
 
 
 def _yaw_quat(yaw: float) -> list[float]:
@@ -199,11 +206,10 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
     return model, _world_info(model, world, static, moving, wall_boxes, (xmin, ymin, xmax, ymax))
 
 
-def _footprint_radius(model: mujoco.MjModel, chassis: int, kind: str = "circumscribed") -> float:
+def _footprint_radius(model: mujoco.MjModel, chassis: int) -> float:
     size = model.geom_size[chassis]
     if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX:
-        return float({"circumscribed": np.hypot(size[0], size[1]), "inscribed": min(size[0], size[1]),
-                      "planning": max(size[0], size[1])}[kind])
+        return float(np.hypot(size[0], size[1]))
     return float(size[0])
 
 
@@ -255,8 +261,6 @@ def _world_info(model, world, static, moving, wall_boxes, bounds) -> WorldInfo:
         wheel_radius=float(model.geom_size[wheel_geom][0]),
         track_width=float(abs(model.body_pos[wl][1] - model.body_pos[wr][1])),
         robot_radius=_footprint_radius(model, chassis),
-        robot_inscribed=_footprint_radius(model, chassis, "inscribed"),
-        planning_radius=_footprint_radius(model, chassis, "planning"),
         robot_box=(float(model.geom_size[chassis][0]), float(model.geom_size[chassis][1]))
         if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX else None,
         left_motor=lm,

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..lidar import Scan
-from ..localgrid import RouteTrack
+from ..localgrid import RouteTrack, scan_points
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,14 @@ class Observation:
     # Obstacles remembered by the ``mapping`` route mode's occupancy grid near the robot (world
     # x, y of occupied cell centres, m), beyond what this scan shows; None without a map.
     memory: np.ndarray | None = None
+
+    @cached_property
+    def blockers(self) -> np.ndarray:
+        """(M, 2): this scan's hits and the mapped obstacles it does not show (computed once)."""
+        hits = scan_points(self.scan)
+        if self.memory is not None and len(self.memory):
+            hits = np.vstack([hits, self.memory])
+        return hits
 
 
 @dataclass(frozen=True)

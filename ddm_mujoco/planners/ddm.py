@@ -90,16 +90,8 @@ class DDMPlanner:
         if not self.config.guard:
             return p
         v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
-        v, w, changed = guard(self.footprint, obs.pose, v, w, self._blockers(obs))
+        v, w, changed = guard(self.footprint, obs.pose, v, w, obs.blockers)
         return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
-
-    @staticmethod
-    def _blockers(obs: Observation) -> np.ndarray:
-        """This scan's hits and the mapped obstacles it does not show."""
-        hits = scan_points(obs.scan)
-        if obs.memory is not None and len(obs.memory):
-            hits = np.vstack([hits, obs.memory])
-        return hits
 
     def _plan(self, obs: Observation) -> Plan:
         grid = self.local_grid(obs)
@@ -124,7 +116,7 @@ class DDMPlanner:
         far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
         if far <= 2:
             return 1
-        blockers = self._blockers(obs)
+        blockers = obs.blockers
         p0 = path[0]
         near = blockers[np.hypot(*(blockers - p0).T) < L + self.robot_radius] if len(blockers) else blockers
         if not len(near):

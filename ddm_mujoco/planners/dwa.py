@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..localgrid import build_grid, scan_points
+from ..localgrid import build_grid
 from .base import Observation, Plan
 
 
@@ -70,10 +70,7 @@ class DWAPlanner:
             goal = obs.route.points[k]
         else:
             goal = grid.points[grid.goal]
-        hits = scan_points(obs.scan)
-        if obs.memory is not None and len(obs.memory):
-            hits = np.vstack([hits, obs.memory])
-        cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal)
+        cmd, path, ok = self.choose(obs.pose, obs.velocity, obs.blockers, goal)
         return Plan(heading=None, speed=cmd[0], grid=grid.points, goal=(float(goal[0]), float(goal[1])),
                     path=path, failed=not ok, command=cmd, note="" if ok else "no admissible velocity")
 
