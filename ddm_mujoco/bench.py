@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
-           "path_length", "route_length", "min_clearance", "max_route_deviation",
+           "path_length", "route_length", "min_clearance", "min_mover_clearance", "time_near_movers",
+           "max_route_deviation", "rejected_draws",
            "plan_ms_p50", "plan_ms_p95", "plan_ms_max", "grid_points_mean", "grid_points_max",
            "planner_failures", "cycles", "sim_time", "wall_time", "real_time_factor", "error"]
 TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
@@ -25,18 +26,21 @@ TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_m
 def run_case(family: str, planner: str, seed: int) -> dict:
     """One episode as a flat row (never raises)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .families import generate
+    from .families import generate_case
     from .sim import run_episode
 
     row = {"family": family, "planner": planner, "seed": seed}
     try:
-        m = run_episode(generate(family, seed, planner)).metrics
+        sc, rejected = generate_case(family, seed, planner)
+        row["rejected_draws"] = rejected
+        m = run_episode(sc).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])
     except Exception as e:  # recorded, never dropped
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
     row.update({k: m[k] for k in ("outcome", "success", "collisions", "time_to_goal", "path_length",
-                                  "route_length", "min_clearance", "max_route_deviation",
+                                  "route_length", "min_clearance", "min_mover_clearance",
+                                  "time_near_movers", "max_route_deviation",
                                   "planner_failures", "cycles", "sim_time", "wall_time",
                                   "real_time_factor")})
     row.update(plan_ms_p50=m["plan_time_ms"]["p50"], plan_ms_p95=m["plan_time_ms"]["p95"],

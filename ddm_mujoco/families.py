@@ -1,7 +1,18 @@
 """Parameterised scenario families for benchmarks: every case is generated from (family, seed)
 and is reproducible. Parameters span obstacle count (0-20), radius (0.3-2.5 m), speed (0-1.5 m/s),
-motion (static, random, linear crossing, head-on, patrol) and map (open hall, corridor, the
-paper's hall)."""
+motion (static, random, linear crossing, head-on, patrol, DynaBARN curves) and map (open hall,
+corridor, the paper's hall, an open arena).
+
+Only solvable cases are generated: a draw whose static obstacles leave no path with the robot's
+route clearance (radius + ``sim.ROUTE_MARGIN``) between start and destination is rejected and the
+case drawn again from the next generator of the seed (:func:`generate_case` says how many were).
+
+The ``dynabarn-*`` families follow the DynaBARN generator (Nair, Xiao et al., "DynaBARN:
+Benchmarking Metric Ground Navigation in Dynamic Environments", SSRR 2022): the Jackal crosses a
+10 x 10 m arena from (0, 0) to (0, 10) while 2-6 cylinders of radius 0.5 m move from border to
+border along random cubic curves, there and back, at piecewise-constant speeds drawn around the
+level's mean (easy 0.5 m/s, medium 1.0, hard 1.5).
+"""
 
 from __future__ import annotations
 
@@ -9,17 +20,26 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from . import constants as C
 from .maps import load_map
 from .obstacles import ObstacleSpec
 from .scenario import Scenario
 
+SOLVABLE_CELL = 0.1  # m, cell size of the solvability check
+MAX_DRAWS = 50  # draws of one case before the family is declared unsatisfiable
+ROBOT_RADIUS = {"diffbot": 0.25, "jackal": 0.254}  # m, planning radius of each preset
+ROUTE_CLEARANCE = 0.25  # m beyond the robot radius (sim.ROUTE_MARGIN)
+DYNABARN_ARENA = (-5.0, 0.0, 5.0, 10.0)  # x0, y0, x1, y1 of the arena, m
+DYNABARN_PLANNER = {"resolution": 0.5, "perception": 5.0, "neighbour_radius": 1.0, "margin": 0.3,
+                    "moving_margin": 0.5}  # the local planner at arena scale
+
 
 @dataclass(frozen=True)
 class Family:
     name: str
-    map: str  # built-in map name
+    map: str | None  # built-in map name (None: an open floor)
     start: tuple[float, float, float]
     destination: tuple[float, float]
     motion: str  # static | random | crossing | headon | patrol
@@ -28,6 +48,7 @@ class Family:
     speed: tuple[float, float]  # m/s
     time_limit: float  # s
     description: str
+    robot: str = "diffbot"  # robot preset
 
 
 FAMILIES = {f.name: f for f in [
@@ -43,14 +64,99 @@ FAMILIES = {f.name: f for f in [
            (0.5, 1.5), 150.0, "open hall, discs patrolling across the robot's line"),
     Family("hall-random", "hall", (23.5, 38.5, 0.0), (27.5, 103.5), "random", (3, 8), (1.0, 2.5),
            (0.5, 1.5), 400.0, "the paper's hall, 3-8 discs moving at random"),
+    *[Family(f"dynabarn-{level}", None, (0.0, 0.0, np.pi / 2), (0.0, 10.0), "dynabarn", (2, 6),
+             (0.5, 0.5), (mean, mean), 60.0,
+             f"DynaBARN {level}: Jackal, 2-6 discs (r 0.5 m) on random curves at ~{mean} m/s", "jackal")
+      for level, mean in (("easy", 0.5), ("medium", 1.0), ("hard", 1.5))],
 ]}
 
 
 def generate(family: str, seed: int, planner: str = "ddm") -> Scenario:
+    return generate_case(family, seed, planner)[0]
+
+
+def generate_case(family: str, seed: int, planner: str = "ddm") -> tuple[Scenario, int]:
+    """The case and how many draws were rejected as unsolvable before it."""
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; valid: {', '.join(FAMILIES)}")
     f = FAMILIES[family]
-    rng = np.random.default_rng([zlib.crc32(family.encode()), seed])
+    for k in range(MAX_DRAWS):
+        key = [zlib.crc32(family.encode()), seed] + ([k] if k else [])
+        sc = _draw(f, seed, planner, np.random.default_rng(key))
+        if solvable(sc, ROBOT_RADIUS[f.robot] + ROUTE_CLEARANCE):
+            return sc, k
+    raise RuntimeError(f"family {family!r}, seed {seed}: no solvable case in {MAX_DRAWS} draws")
+
+
+def solvable(sc: Scenario, clearance: float, cell: float = SOLVABLE_CELL) -> bool:
+    """Whether start and destination are joined by free space at least ``clearance`` from every
+    wall and static obstacle (8-connected cells of ``cell`` m)."""
+    static = [o for o in sc.obstacles if not o.moving]
+    if sc.map is None and not static:
+        return True
+    if sc.map is not None:
+        x0, y0, x1, y1 = sc.map.bounds
+    else:
+        pts = np.array([sc.start[:2], sc.destination, *[o.position for o in static]])
+        (x0, y0), (x1, y1) = pts.min(axis=0) - 5.0, pts.max(axis=0) + 5.0
+    xs = np.arange(x0 + cell / 2, x1, cell)
+    ys = np.arange(y0 + cell / 2, y1, cell)
+    X, Y = np.meshgrid(xs, ys)
+    P = np.column_stack([X.ravel(), Y.ravel()])
+    d = sc.map.clearance(P) if sc.map is not None else np.full(len(P), np.inf)
+    for o in static:
+        d = np.minimum(d, np.hypot(P[:, 0] - o.position[0], P[:, 1] - o.position[1]) - o.radius)
+    free = (d >= clearance).reshape(X.shape)
+    label, _ = ndimage.label(free, structure=np.ones((3, 3)))
+
+    def cell_of(p):
+        return (min(max(int((p[1] - y0) / cell), 0), len(ys) - 1), min(max(int((p[0] - x0) / cell), 0), len(xs) - 1))
+
+    a, b = label[cell_of(sc.start)], label[cell_of(sc.destination)]
+    return bool(a) and a == b
+
+
+def _dynabarn(f: Family, rng: np.random.Generator, n: int) -> list[ObstacleSpec]:
+    """Cylinders on random cubic curves from one border of the arena to the opposite one, there and
+    back, at piecewise-constant speeds around the level's mean."""
+    x0, y0, x1, y1 = DYNABARN_ARENA
+    mean = f.speed[0]
+    start = np.array(f.start[:2])
+    out = []
+    for i in range(n):
+        r = f.radius[0]
+        across = rng.random() < 0.75  # left <-> right (else bottom <-> top)
+        lo, hi = (y0 + 1.5, y1 - 1.5) if across else (x0 + 1.0, x1 - 1.0)
+        a, b = (x0, x1) if across else (y0 - 1.0, y1 + 1.0)
+        knots = np.linspace(a, b, 4)
+        coef = np.polyfit(knots, rng.uniform(lo, hi, 4), 3)
+        u = np.linspace(a, b, 41)
+        w = np.clip(np.polyval(coef, u), lo - 1.0, hi + 1.0)
+        curve = np.column_stack([u, w] if across else [w, u])
+        if rng.random() < 0.5:
+            curve = curve[::-1]
+        speeds = np.clip(rng.normal(mean, 0.25 * mean, 30), 0.3 * mean, 1.7 * mean)
+        for _ in range(100):  # a starting point on the curve away from the robot
+            k = int(rng.integers(0, len(curve) - 1))
+            if np.hypot(*(curve[k] - start)) > r + 2.5:
+                break
+        out.append(ObstacleSpec(name=f"o{i}", position=tuple(map(float, curve[k])), radius=r, height=1.0,
+                                motion="patrol", speed=float(speeds[0]),
+                                waypoints=tuple(map(tuple, curve[k + 1:].tolist())),
+                                speed_profile=tuple(float(v) for v in speeds),
+                                speed_interval=float(rng.uniform(1.0, 3.0))))
+    return out
+
+
+def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scenario:
+    if f.motion == "dynabarn":
+        n = int(rng.integers(f.count[0], f.count[1] + 1))
+        return Scenario(name=f"{f.name}#{seed}", map=None, start=f.start, destination=f.destination,
+                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
+                        robot="jackal", lidar_beams=720, lidar_fov=270.0, goal_tolerance=1.0,
+                        stuck_time=20.0, planner_params=dict(DYNABARN_PLANNER),
+                        obstacles=tuple(_dynabarn(f, rng, n)), source=f"family {f.name}")
+    family = f.name
     mp = load_map(C.map_path(f.map))
     n = int(rng.integers(f.count[0], f.count[1] + 1))
     s = np.array(f.start[:2])

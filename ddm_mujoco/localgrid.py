@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from .lidar import Scan
@@ -106,11 +106,13 @@ def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarr
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
                resolution: float, perception: float, inflation: float,
                moving_margin: float = 0.0, before: Scan | None = None,
-               memory: np.ndarray | None = None) -> LocalGrid:
+               memory: np.ndarray | None = None, blocked=None) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
-    (they matter where this scan does not look: behind the robot, in shadows)."""
+    (they matter where this scan does not look: behind the robot, in shadows). ``blocked(points,
+    path_length)``: a further test on the connected grid given each point's shortest grid-path
+    length from the robot (m); the points it flags are dropped (predicted obstacle positions)."""
     x, y, _ = pose
     res = resolution
     # World-aligned lattice points within the perception range (offset by half a cell).
@@ -138,10 +140,14 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).
     if len(pts) > 1:
+        pts = _connected(pts, res)
+    if blocked is not None and len(pts) > 1:
         tree = cKDTree(pts)
-        A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix")
-        _, label = connected_components(A, directed=False)
-        pts = pts[label == label[0]]
+        A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix").tocsr()
+        drop = blocked(pts, dijkstra(A, directed=False, indices=0))
+        drop[0] = False
+        if drop.any():
+            pts = _connected(pts[~drop], res)
     dest = np.asarray(destination, dtype=float)
     if np.hypot(x - dest[0], y - dest[1]) <= perception and _sees(scan, dest, hits, inflation):
         dd = np.hypot(*(pts - dest).T)
@@ -155,6 +161,14 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     d_route, s = route.project(pts[1:], s_min=s_robot - 1.0, s_max=s_robot + 2 * perception)
     best = int(np.argmax(s - GOAL_ROUTE_WEIGHT * d_route))
     return LocalGrid(pts, 1 + best, False)
+
+
+def _connected(pts: np.ndarray, res: float) -> np.ndarray:
+    """The points connected to point 0 through lattice neighbours (8-neighbour links)."""
+    tree = cKDTree(pts)
+    A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix")
+    _, label = connected_components(A, directed=False)
+    return pts[label == label[0]]
 
 
 def _sees(scan: Scan, xy, hits: np.ndarray, inflation: float) -> bool:

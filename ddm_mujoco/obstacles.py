@@ -31,6 +31,9 @@ class ObstacleSpec:
     waypoints: tuple[tuple[float, float], ...] = ()  # patrol: visited in order, then back
     region: tuple[float, float, float, float] | None = None  # random: (xmin, ymin, xmax, ymax)
     turn_interval: float = 5.0  # s, random: mean time between direction changes
+    # patrol: piecewise-constant speeds (m/s), each held ``speed_interval`` s, cycled; () = ``speed``
+    speed_profile: tuple[float, ...] = ()
+    speed_interval: float = 1.0  # s
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
@@ -43,6 +46,10 @@ class ObstacleSpec:
             raise ValueError(f"obstacle {self.name!r}: speed must be >= 0, got {self.speed}")
         if not self.turn_interval > 0:
             raise ValueError(f"obstacle {self.name!r}: turn_interval must be > 0")
+        if any(not v >= 0 for v in self.speed_profile):
+            raise ValueError(f"obstacle {self.name!r}: speed_profile values must be >= 0")
+        if not self.speed_interval > 0:
+            raise ValueError(f"obstacle {self.name!r}: speed_interval must be > 0")
         if self.motion == "patrol" and len(self.waypoints) < 1:
             raise ValueError(f"obstacle {self.name!r}: patrol needs at least one waypoint")
         if self.region is not None:
@@ -52,7 +59,18 @@ class ObstacleSpec:
 
     @property
     def moving(self) -> bool:
-        return self.motion != "static" and self.speed > 0
+        return self.motion != "static" and self.max_speed > 0
+
+    @property
+    def max_speed(self) -> float:
+        """m/s, the fastest this obstacle ever moves."""
+        return max((self.speed, *self.speed_profile))
+
+    def speed_at(self, t: float) -> float:
+        """m/s at time ``t`` (the profile's current entry, else ``speed``)."""
+        if not self.speed_profile:
+            return self.speed
+        return self.speed_profile[int(t / self.speed_interval) % len(self.speed_profile)]
 
 
 @dataclass
@@ -76,7 +94,7 @@ class MotionScripts:
         self._next_turn = np.full(k, np.inf)
         self._random = np.array([s.motion == "random" for s in self.specs], dtype=bool)
         self._linear = np.array([s.motion == "linear" for s in self.specs], dtype=bool)
-        self._patrol = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.speed > 0]
+        self._patrol = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.moving]
         self._leg = np.zeros(k, dtype=int)
         self._budget = np.zeros(k)  # m each obstacle can still travel before a wall check
         self._patrol_pts: dict[int, np.ndarray] = {}  # patrol: the there-and-back loop
@@ -89,7 +107,7 @@ class MotionScripts:
                 self.vel[i] = s.speed * np.array([np.cos(h), np.sin(h)])
             if s.motion == "random":
                 self._next_turn[i] = self.rng.exponential(s.turn_interval)
-            if s.motion == "patrol" and s.speed > 0:
+            if s.motion == "patrol" and s.moving:
                 self._route_for_patrol(i)
 
     def _route_for_patrol(self, i: int) -> None:
@@ -169,7 +187,8 @@ class MotionScripts:
         pts = self._patrol_pts[i]
         if len(pts) < 2:
             return
-        left = self.specs[i].speed * dt
+        speed = self.specs[i].speed_at(self.t - dt)
+        left = speed * dt
         while left > 0:
             target = pts[(self._leg[i] + 1) % len(pts)]
             delta = target - self.pos[i]
@@ -182,5 +201,5 @@ class MotionScripts:
                     break
             else:
                 self.pos[i] = self.pos[i] + delta / dist * left
-                self.vel[i] = delta / dist * self.specs[i].speed
+                self.vel[i] = delta / dist * speed
                 left = 0

@@ -12,6 +12,7 @@ from .obstacles import MotionScripts
 from .world import WorldInfo
 
 CLEARANCE_TOL = 0.02  # m: the reported minimum clearance is exact to this
+NEAR_MOVER = 0.3  # m: time spent closer than this to a moving obstacle is counted (CrowdNav)
 
 
 class Physics:
@@ -31,11 +32,17 @@ class Physics:
         self._dadr = model.jnt_dofadr[model.body_jntadr[info.robot_body]]
         # Clearance is exact but need not be recomputed while nothing can have come closer than
         # the minimum so far: robot and obstacles close in at most `_closing` m/s.
-        speeds = [o.speed for o in info.moving]
+        speeds = [o.max_speed for o in info.moving]
         wheel_top = info.max_wheel_speed * info.wheel_radius
         self._closing = 1.05 * (wheel_top + (max(speeds) if speeds else 0.0))
         self._clear_last = -np.inf
         self._clear_at = -np.inf
+        # The same for moving obstacles alone: their least clearance and the time spent near them.
+        self._mover_radii = np.array([o.radius for o in info.moving], dtype=float)
+        self._mover_last = -np.inf
+        self._mover_at = -np.inf
+        self.min_mover_clearance = np.inf
+        self.time_near_movers = 0.0  # s closer than NEAR_MOVER to a moving obstacle
         mujoco.mj_forward(model, self.data)
 
     @property
@@ -92,6 +99,16 @@ class Physics:
                 x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
                 self._clear_last = self.monitor.update_clearance((x, y), self.scripts.pos, t)
                 self._clear_at = t
+            if self._mocap.size and (self._mover_last - self._closing * (t - self._mover_at)
+                                     < max(self.min_mover_clearance, NEAR_MOVER) + CLEARANCE_TOL):
+                x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
+                p = self.scripts.pos
+                dm = float(np.min(np.hypot(p[:, 0] - x, p[:, 1] - y) - self._mover_radii))
+                dm -= self.info.robot_radius
+                self._mover_last, self._mover_at = dm, t
+                self.min_mover_clearance = min(self.min_mover_clearance, dm)
+                if dm < NEAR_MOVER:
+                    self.time_near_movers += dt
 
     def scan(self) -> Scan:
         return take_scan(self.model, self.data, self.info)

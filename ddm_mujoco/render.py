@@ -25,6 +25,8 @@ RED = np.array([0.95, 0.05, 0.05, 1.0], dtype=np.float32)  # local path
 ORANGE = np.array([1.0, 0.55, 0.0, 1.0], dtype=np.float32)  # global path
 BLUE = np.array([0.1, 0.2, 1.0, 1.0], dtype=np.float32)  # robot trail
 YELLOW = np.array([1.0, 0.9, 0.1, 1.0], dtype=np.float32)  # lidar hits
+MAGENTA = np.array([0.95, 0.1, 0.75, 1.0], dtype=np.float32)  # tracks: velocity, predictions
+PREDICTION_STEPS = ((0.5, 0.35), (1.0, 0.22), (1.5, 0.12))  # (s ahead, opacity) of drawn predictions
 EYE = np.eye(3).ravel()
 
 
@@ -84,6 +86,13 @@ class Overlay:
         if g is not None:
             mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, np.array([r, r, 0.01]),
                                 np.array([xy[0], xy[1], z]), EYE, rgba)
+
+    def disc(self, xy, z: float, r: float, rgba) -> None:
+        """A flat translucent cylinder (a predicted obstacle position)."""
+        g = self._next()
+        if g is not None:
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([r, r, 0.01]),
+                                np.array([xy[0], xy[1], z]), EYE, np.asarray(rgba, dtype=np.float32))
 
     def polyline(self, pts, z: float, width_px: float, rgba) -> None:
         """Line segments (GL lines, ``width_px`` pixels wide)."""
@@ -171,15 +180,16 @@ class VideoRecorder:
         """A new global path (the ``mapping`` route mode replans it every cycle)."""
         self.route = simplify(np.asarray(route, dtype=float))
 
-    def maybe_frame(self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "") -> None:
+    def maybe_frame(self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "",
+                    tracks=()) -> None:
         t = float(data.time)
         self.trail.append(pose[:2])
         if t + 1e-9 < self.next_time:
             return
-        self.frame(data, pose, plan, scan_hits, status)
+        self.frame(data, pose, plan, scan_hits, status, tracks)
         self.next_time = (self.frames + 1) / self.config.fps
 
-    def frame(self, data, pose, plan=None, scan_hits=None, status: str = "") -> None:
+    def frame(self, data, pose, plan=None, scan_hits=None, status: str = "", tracks=()) -> None:
         c = self.config
         if c.camera == "follow":
             self.cam.lookat[:] = [pose[0], pose[1], 0.0]
@@ -209,6 +219,12 @@ class VideoRecorder:
                 ov.polyline(plan.path, z + 0.03, 1.5 * px, RED)
             if plan.goal is not None:
                 ov.sphere(plan.goal, z + 0.05, 0.35 * k, GREEN)
+        for tr in tracks:  # moving tracks: predicted discs (fading) and a velocity arrow
+            if not tr.moving:
+                continue
+            for tau, alpha in PREDICTION_STEPS:
+                ov.disc(tr.predict(tau)[0], z - 0.05, tr.radius, (*MAGENTA[:3], alpha))
+            ov.polyline(np.array([tr.position, tr.position + tr.velocity]), z + 0.04, 1.5 * px, MAGENTA)
         ov.sphere(pose[:2], z + 0.06, 0.3 * k, BLUE)  # the robot, as the paper's blue dot
         if c.lidar_hits and scan_hits is not None:
             for h in scan_hits:

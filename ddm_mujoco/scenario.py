@@ -17,20 +17,24 @@ from . import constants as C
 from .faults import FaultConfig
 from .maps import MapError, OccupancyMap, load_map
 from .obstacles import MOTIONS, ObstacleSpec
+from .tracking import TrackerConfig
 
 TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
             "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",
-            "faults", "mapping"}
+            "faults", "mapping", "tracking"}
 FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
               "delay_cycles"}
+TRACKING_KEYS = set(TrackerConfig.__dataclass_fields__)
+TRACKING_INT_KEYS = {"min_points", "evidence_cycles"}
 ROBOT_KEYS = {"speed", "preset"}
 LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
                 "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
-                "escape_radius", "footprint", "backtrack", "guard"}
-PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard"}
+                "escape_radius", "footprint", "backtrack", "guard", "predict", "speed_control",
+                "predict_horizon", "predict_margin"}
+PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
-                 "waypoints", "region", "turn_interval"}
+                 "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}
 
 
 ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles
@@ -61,6 +65,7 @@ class Scenario:
     planner_params: dict = field(default_factory=dict)
     obstacles: tuple[ObstacleSpec, ...] = ()
     faults: FaultConfig = field(default_factory=FaultConfig)
+    tracking: TrackerConfig = field(default_factory=TrackerConfig)  # perception of moving obstacles
     route: tuple[tuple[float, float], ...] | None = None  # a given global path (else A* / line)
     # Route mode ``mapping``: no prior map; A* replanned every cycle on an occupancy grid the
     # robot builds from its own scans (the map, if any, still makes the walls).
@@ -210,6 +215,14 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         faults = FaultConfig(**fkw)
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None
+    ttab = _table(data, "tracking", src)
+    _check_keys(ttab, TRACKING_KEYS, "tracking.", src)
+    tkw = {k: (_int(v, f"tracking.{k}", src, lo=1) if k in TRACKING_INT_KEYS
+               else _num(v, f"tracking.{k}", src)) for k, v in ttab.items()}
+    try:
+        tracking = TrackerConfig(**tkw)
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {e}") from None
     obstacles = []
     if not isinstance(data.get("obstacles", []), list):
         raise ScenarioError(f"{src}: obstacles must be an array of tables ([[obstacles]])")
@@ -225,7 +238,12 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
         kw = dict(name=str(o.get("name", f"o{i}")), position=_vec(o["position"], 2, where + "position", src),
                   motion=motion)
-        for k in ("radius", "height", "turn_interval"):
+        if "speed_profile" in o:
+            sp = o["speed_profile"]
+            if not isinstance(sp, list) or not sp:
+                raise ScenarioError(f"{src}: {where}speed_profile must be a non-empty list of speeds, got {sp!r}")
+            kw["speed_profile"] = tuple(_num(v, where + "speed_profile", src, nonneg=True) for v in sp)
+        for k in ("radius", "height", "turn_interval", "speed_interval"):
             if k in o:
                 kw[k] = _num(o[k], where + k, src, positive=True)
         if "speed" in o:
@@ -272,6 +290,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
             planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
+            tracking=tracking,
             mapping=_bool(data.get("mapping", False), "mapping", src), source=src,
         )
     except ValueError as e:

@@ -17,6 +17,7 @@ from .planners.base import route_heading
 from .planners.guard import Footprint
 from .route import path_length, plan_route
 from .scenario import Scenario
+from .tracking import Tracker
 from .world import LidarConfig, WorldSpec, build_world
 
 ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path
@@ -32,6 +33,7 @@ class Episode:
     route: np.ndarray
     obstacle_tracks: np.ndarray  # (N, K, 2) moving obstacle centres at trajectory times
     plans: list = field(default_factory=list)  # (time, Plan) per cycle when keep_plans
+    tracks: list = field(default_factory=list)  # (time, tracks) per cycle when keep_plans
 
 
 def world_of(sc: Scenario) -> WorldSpec:
@@ -66,6 +68,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
 
         mapper = MappingRoute(MappingConfig(lethal=getattr(pl, "clearance", info.robot_inscribed)),
                               start_xy, dest, bounds=sc.map.bounds if sc.map is not None else None)
+    tracker = Tracker(sc.tracking)
     faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
     period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
     dt = model.opt.timestep
@@ -79,7 +82,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         rec = VideoRecorder(model, video_path, video, route=route_pts,
                             bounds=sc.map.bounds if sc.map is not None else None,
                             title=f"{sc.name} / {pname} / seed {seed}")
-    traj, tracks, plan_ms, grid_n, plans = [], [], [], [], []
+    traj, tracks, plan_ms, grid_n, plans, track_log = [], [], [], [], [], []
     failures = 0
     s_robot = 0.0
     s_next = None  # route progress at the end of the last cycle (the pose has not moved since)
@@ -94,6 +97,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             scan = ph.scan()
             if faults is not None:
                 scan = faults.apply(scan)
+            seen = tracker.update(scan)  # perception: from this scan and earlier ones only
             memory = None
             if mapper is not None:  # a new route from the robot, on the map with this scan in it
                 route = mapper.update(scan, pose)
@@ -110,7 +114,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             s_robot, s_next = s_next, None
             fwd, _, yaw_rate = ph.body_velocity()
             obs = Observation(scan, pose, route, s_robot, (float(dest[0]), float(dest[1])), ph.time,
-                              (fwd, yaw_rate), memory)
+                              (fwd, yaw_rate), memory, seen)
             t0 = time.perf_counter()
             p: Plan = pl.plan(obs)
             plan_ms.append(1e3 * (time.perf_counter() - t0))
@@ -118,6 +122,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             failures += int(p.failed)
             if keep_plans:
                 plans.append((ph.time, p))
+                track_log.append((ph.time, seen))
             if on_cycle is not None:
                 on_cycle(ph, p)
             goal = p.goal if p.goal is not None else (np.nan, np.nan)
@@ -136,7 +141,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
                 tracks.append(ph.mover_positions().copy())
                 if rec is not None:
                     status = f"{pname}: {ph.monitor.count} collisions"
-                    rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status)
+                    rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status, tracks=seen)
                 if progress is not None:
                     progress(ph.time)
                 if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
@@ -195,6 +200,11 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         "route_length": route_m.length,
         "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
         "max_route_deviation": float(d_route.max()),
+        # Moving obstacles alone (as CrowdNav reports them): least clearance, and seconds spent
+        # closer than physics.NEAR_MOVER to one.
+        "min_mover_clearance": float(ph.min_mover_clearance) if np.isfinite(ph.min_mover_clearance)
+        else None,
+        "time_near_movers": float(ph.time_near_movers),
         "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
                          "max": float(pm.max())},
         "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},
@@ -215,4 +225,4 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     tr = np.array(tracks).reshape(len(tracks), -1, 2)
     if mapper is not None:  # the last route planned on the map
         route_pts = route.points
-    return Episode(metrics, traj_a, route_pts, tr, plans)
+    return Episode(metrics, traj_a, route_pts, tr, plans, track_log)

@@ -20,7 +20,7 @@ PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
 DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True, "backtrack": True, "lookahead": 1.0,
-               "guard": True}
+               "guard": True, "predict": True, "speed_control": True}
 
 
 def make_planner(name: str, params: dict, robot_radius: float, speed: float,

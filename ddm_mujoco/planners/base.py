@@ -23,6 +23,14 @@ class Observation:
     # Obstacles remembered by the ``mapping`` route mode's occupancy grid near the robot (world
     # x, y of occupied cell centres, m), beyond what this scan shows; None without a map.
     memory: np.ndarray | None = None
+    # Obstacles tracked from the scans (``tracking.Track``: position, velocity, radius,
+    # covariance); the planners use the moving ones to predict where they will be.
+    tracks: tuple = ()
+
+    @property
+    def movers(self) -> tuple:
+        """The tracks that move."""
+        return tuple(t for t in self.tracks if t.moving)
 
     @cached_property
     def blockers(self) -> np.ndarray:

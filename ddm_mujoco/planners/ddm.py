@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 from ..diffusion import diffusion_coordinates
 from ..localgrid import build_grid, scan_points
 from ..pathfinder import find_path
+from ..prediction import PredictionConfig, blocked_in_time, choose_speed
 from .base import Observation, Plan, heading_to_unicycle, route_heading
 from .guard import Footprint, guard
 
@@ -34,16 +35,38 @@ class DDMConfig:
     lookahead: float = 0.0
     backtrack: bool = False  # Path Finder backs out of local minima (best-first; paper: stall)
     guard: bool = False  # check each command against the robot's real footprint (see guard.py)
+    # Moving tracks (Observation.tracks): drop grid points a tracked obstacle is predicted to cover
+    # when the robot would get there (paper: no prediction) ...
+    predict: bool = False
+    # ... and drive at the fastest fraction of V that keeps clear of the predictions along the
+    # local path, backing off when even standing is not (paper: always V)
+    speed_control: bool = False
+    predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
+    predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
 
     def __post_init__(self):
-        for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor"):
+        for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor",
+                  "predict_horizon"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("margin", "moving_margin", "motion_window", "footprint", "lookahead"):
+        for k in ("margin", "moving_margin", "motion_window", "footprint", "lookahead", "predict_margin"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
+
+
+BACKING_OFF = "backing off"
+
+
+def backoff_command(heading: float, yaw: float, speed: float, k_turn: float = 2.0) -> tuple[float, float]:
+    """(v, omega) that moves the robot toward ``heading``: forwards when it lies ahead, in
+    reverse when it lies behind (no time lost turning round while a mover closes in)."""
+    err = float(np.arctan2(np.sin(heading - yaw), np.cos(heading - yaw)))
+    if abs(err) <= np.pi / 2:
+        return heading_to_unicycle(heading, yaw, speed)
+    back = float(np.arctan2(np.sin(err - np.pi), np.cos(err - np.pi)))  # rear's error
+    return -speed * float(np.cos(back)) ** 2, float(np.clip(k_turn * back, -2.0, 2.0))
 
 
 class DDMPlanner:
@@ -54,6 +77,7 @@ class DDMPlanner:
         self.name = name
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history: deque = deque()  # earlier scans, oldest first
+        self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin)
 
     @property
     def clearance(self) -> float:
@@ -71,10 +95,15 @@ class DDMPlanner:
     def local_grid(self, obs: Observation):
         c = self.config
         before = self._before(obs.scan) if c.moving_margin > 0 else None
+        movers = obs.movers if c.predict else ()
+        blocked = None
+        if movers:
+            def blocked(pts, length):
+                return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
         return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
                           inflation=self.clearance, moving_margin=c.moving_margin, before=before,
-                          memory=obs.memory)
+                          memory=obs.memory, blocked=blocked)
 
     def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
@@ -89,7 +118,10 @@ class DDMPlanner:
         p = self._plan(obs)
         if not self.config.guard:
             return p
-        v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
+        if p.command is not None:
+            v, w = p.command
+        else:
+            v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
         v, w, changed = guard(self.footprint, obs.pose, v, w, obs.blockers)
         return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
 
@@ -104,8 +136,30 @@ class DDMPlanner:
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         d = path[self._carrot(path, obs)] - path[0]
-        return Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts,
-                    goal=goal, path=path, failed=not reached, note=reason)
+        heading, speed, note = float(np.arctan2(d[1], d[0])), self.config.speed, reason
+        command = None
+        if self.config.speed_control and obs.movers:
+            heading, speed, note = self._yield(obs, path, heading, note)
+            if BACKING_OFF in note:
+                command = backoff_command(heading, obs.pose[2], speed)
+        return Plan(heading=heading, speed=speed, grid=pts, goal=goal, path=path, failed=not reached,
+                    note=note, command=command)
+
+    def _yield(self, obs: Observation, path: np.ndarray, heading: float, note: str):
+        """Speed control against the moving tracks: (heading, speed, note)."""
+        movers = obs.movers
+        hits = obs.blockers
+        if len(hits):  # the movers' own hits are where the tracks say they are
+            near = np.zeros(len(hits), dtype=bool)
+            for tr in movers:
+                near |= np.hypot(*(hits - tr.position).T) < tr.radius + 0.3
+            hits = hits[~near]
+        ch = choose_speed(path, self.config.speed, movers, self.robot_radius, hits, self.prediction)
+        if ch.backoff is not None:
+            return ch.backoff, self.config.speed, (note + "; " if note else "") + BACKING_OFF
+        if ch.factor < 1.0:
+            note = (note + "; " if note else "") + f"yielding at {ch.factor:.2f} V"
+        return heading, ch.factor * self.config.speed, note
 
     def _carrot(self, path: np.ndarray, obs: Observation) -> int:
         """Index of the path point to steer at (see ``lookahead``)."""
@@ -133,6 +187,12 @@ class DDMPlanner:
         toward the route (the loop supplies that direction). With ``escape``: drive away from the
         hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
         c = self.config
+        if c.speed_control and obs.movers:  # threatened by a mover: back off if that is safer
+            here = np.array([obs.pose[:2]], dtype=float)
+            heading, speed, note = self._yield(obs, here, 0.0, why)
+            if BACKING_OFF in note:
+                return Plan(heading=heading, speed=speed, grid=pts, failed=True, note=note,
+                            command=backoff_command(heading, obs.pose[2], speed))
         if c.escape:
             hits = scan_points(obs.scan)
             xy = np.asarray(obs.pose[:2])

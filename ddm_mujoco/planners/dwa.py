@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..localgrid import build_grid
+from ..prediction import PredictionConfig, dynamic_clearance
 from .base import Observation, Plan
 
 
@@ -38,6 +39,7 @@ class DWAConfig:
     clearance_cap: float = 3.0  # m, clearance counts up to this
     resolution: float = 1.0  # m, of the Grid & Goal used to choose the local goal
     perception: float = 10.0  # m
+    predict: bool = True  # roll the arcs out against the moving tracks' predicted positions
 
     def __post_init__(self):
         for k in ("speed", "max_omega", "acc_v", "acc_omega", "period", "horizon", "sim_dt",
@@ -54,6 +56,7 @@ class DWAPlanner:
     def __init__(self, config: DWAConfig, robot_radius: float):
         self.config = config
         self.robot_radius = robot_radius
+        self.prediction = PredictionConfig()
 
     @property
     def clearance(self) -> float:
@@ -70,12 +73,15 @@ class DWAPlanner:
             goal = obs.route.points[k]
         else:
             goal = grid.points[grid.goal]
-        cmd, path, ok = self.choose(obs.pose, obs.velocity, obs.blockers, goal)
+        cmd, path, ok = self.choose(obs.pose, obs.velocity, obs.blockers, goal,
+                                    obs.movers if c.predict else ())
         return Plan(heading=None, speed=cmd[0], grid=grid.points, goal=(float(goal[0]), float(goal[1])),
                     path=path, failed=not ok, command=cmd, note="" if ok else "no admissible velocity")
 
-    def choose(self, pose, velocity, hits: np.ndarray, goal):
-        """Best (v, omega), its predicted path, and whether any sample was admissible."""
+    def choose(self, pose, velocity, hits: np.ndarray, goal, movers=()):
+        """Best (v, omega), its predicted path, and whether any sample was admissible. ``movers``:
+        moving tracks, checked at their predicted positions along the arcs (their own hits are
+        left out of the frozen ones)."""
         c = self.config
         x, y, th = pose
         v0, w0 = velocity
@@ -93,8 +99,14 @@ class DWAPlanner:
                      y - (V / Wsafe)[:, None] * (np.cos(TH) - np.cos(th)))
         reach = c.speed * c.horizon + self.robot_radius + c.clearance_cap
         near = hits[np.hypot(hits[:, 0] - x, hits[:, 1] - y) < reach] if len(hits) else hits
-        if len(near):
-            d = np.hypot(X[..., None] - near[:, 0], Y[..., None] - near[:, 1]).min(axis=2)
+        for tr in movers:
+            near = near[np.hypot(*(near - tr.position).T) >= tr.radius + 0.3]
+        if len(near) or movers:
+            d = np.full(X.shape, np.inf)
+            if len(near):
+                d = np.hypot(X[..., None] - near[:, 0], Y[..., None] - near[:, 1]).min(axis=2)
+            if movers:
+                d = np.minimum(d, dynamic_clearance(np.stack([X, Y], axis=2), t, movers, self.prediction))
             d = d - self.robot_radius
             first_bad = d < c.margin
             hit_any = first_bad.any(axis=1)

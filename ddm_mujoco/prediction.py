@@ -1,0 +1,136 @@
+"""Planning against predicted obstacle positions (the moving tracks of :mod:`ddm_mujoco.tracking`).
+
+Three uses, shared by the planners:
+
+* :func:`blocked_in_time`: which local-grid points a tracked obstacle is predicted to occupy at the
+  time the robot would get there (graph distance from the robot / V), over a window around that
+  time, with a margin that grows with the prediction's uncertainty. Grid & Goal drops them.
+* :func:`choose_speed`: the fastest fraction of V at which the robot can follow its local path for
+  ``horizon`` seconds without coming closer than the margin to any predicted obstacle; when even
+  standing still is not safe, the best "back off" direction (straight segments away from the
+  threat, clear of the static hits).
+* :func:`dynamic_clearance`: clearance of sampled trajectories (K, T, 2) to the predicted obstacles,
+  for roll-out planners (``dwa``).
+
+Predictions are constant-velocity (``Track.predict``); their std grows with the track's velocity
+covariance and a white-acceleration term (``accel``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    horizon: float = 2.0  # s, predictions further ahead than this are not used by the grid
+    window_before: float = 0.25  # s, the grid checks the obstacle from t_reach - this ...
+    window_after: float = 0.5  # s, ... to t_reach + this (the robot may arrive late)
+    margin: float = 0.3  # m kept between the robot's circle and a predicted obstacle's disc
+    sigmas: float = 1.0  # the margin grows by this many prediction stds (the filter's covariance)
+    accel: float = 0.0  # m/s^2, extra white-acceleration growth of the prediction's std
+    speed_horizon: float = 2.0  # s, how far ahead the speed choice looks
+    speeds: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.0)  # fractions of V tried, fastest first
+    backoff: float = 1.0  # m, length of the back-off segments
+    dt: float = 0.1  # s, time step of the speed check
+
+    def __post_init__(self):
+        for k in ("horizon", "speed_horizon", "dt", "backoff"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"planner.predict_{k} must be > 0, got {getattr(self, k)!r}")
+        for k in ("window_before", "window_after", "margin", "sigmas", "accel"):
+            if getattr(self, k) < 0:
+                raise ValueError(f"planner.predict_{k} must be >= 0, got {getattr(self, k)!r}")
+
+
+def _arrays(tracks):
+    p = np.array([t.position for t in tracks], dtype=float).reshape(-1, 2)
+    v = np.array([t.velocity for t in tracks], dtype=float).reshape(-1, 2)
+    r = np.array([t.radius for t in tracks], dtype=float)
+    return p, v, r
+
+
+def blocked_in_time(points: np.ndarray, reach_time: np.ndarray, tracks, robot_radius: float,
+                    c: PredictionConfig) -> np.ndarray:
+    """(n,) bool: points a moving track is predicted to cover (grown by robot radius, margin and
+    ``sigmas`` stds) at some time in [t - window_before, t + window_after], t = ``reach_time``
+    (only points reached within ``horizon``)."""
+    out = np.zeros(len(points), dtype=bool)
+    use = np.isfinite(reach_time) & (reach_time <= c.horizon)
+    if not tracks or not use.any():
+        return out
+    x = points[use]
+    t = reach_time[use]
+    ta = np.clip(t - c.window_before, 0.0, c.horizon)[:, None]
+    tb = np.clip(t + c.window_after, 0.0, c.horizon)[:, None]
+    p, v, r = _arrays(tracks)
+    rel = x[:, None, :] - p[None, :, :]  # (n, k, 2)
+    vv = np.maximum(np.sum(v * v, axis=1), 1e-12)[None, :]
+    u = np.clip(np.sum(rel * v[None], axis=2) / vv, ta, tb)  # time of closest approach in window
+    d = np.hypot(*(rel - u[..., None] * v[None]).transpose(2, 0, 1))
+    sig = np.column_stack([tr.sigma(u[:, k], c.accel) for k, tr in enumerate(tracks)])
+    hit = d < robot_radius + r[None, :] + c.margin + c.sigmas * sig
+    out[use] = hit.any(axis=1)
+    return out
+
+
+def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig) -> np.ndarray:
+    """(K, T): distance from trajectory points (K, T, 2) at ``times`` (T,) to the nearest predicted
+    obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
+    if not tracks:
+        return np.full(traj.shape[:2], np.inf)
+    p, v, r = _arrays(tracks)
+    centres = p[None, :, :] + times[:, None, None] * v[None, :, :]  # (T, k, 2)
+    sig = np.column_stack([tr.sigma(times, c.accel) for tr in tracks])  # (T, k)
+    d = np.hypot(traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1])
+    return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)
+
+
+def along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points at arc lengths ``s`` along a polyline (held at its end)."""
+    if len(path) < 2:
+        return np.repeat(path[:1], len(s), axis=0)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    s = np.clip(s, 0.0, arc[-1])
+    return np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+
+
+@dataclass(frozen=True)
+class SpeedChoice:
+    factor: float  # fraction of V along the path (ignored when ``backoff`` is set)
+    clearance: float  # m, least predicted clearance beyond robot radius + margin of the choice
+    backoff: float | None = None  # rad, world heading to back off along, instead of the path
+
+
+def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
+                 c: PredictionConfig) -> SpeedChoice:
+    """The fastest safe fraction of ``speed`` along ``path``; if none is safe (an obstacle will
+    reach the robot even if it stands), the back-off direction with the most clearance when it
+    beats standing, else the speed with the most clearance."""
+    times = np.arange(1, int(round(c.speed_horizon / c.dt)) + 1) * c.dt
+    need = robot_radius + c.margin
+    if not tracks:
+        return SpeedChoice(1.0, np.inf)
+    trajs = np.stack([along(path, f * speed * times) for f in c.speeds])
+    clear = dynamic_clearance(trajs, times, tracks, c).min(axis=1) - need
+    for f, cl in zip(c.speeds, clear, strict=True):
+        if cl >= 0:
+            return SpeedChoice(f, float(cl))
+    best = int(np.argmax(clear))
+    o = path[0]
+    ang = np.linspace(-np.pi, np.pi, 16, endpoint=False)
+    dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+    s = np.minimum(speed * times, c.backoff)
+    trajs_b = o[None, None, :] + s[None, :, None] * dirs[:, None, :]
+    clear_b = dynamic_clearance(trajs_b, times, tracks, c).min(axis=1) - need
+    if len(static_hits):  # the segment must keep the robot's circle off every static hit
+        rel = static_hits - o
+        u = np.clip(rel @ dirs.T, 0.0, c.backoff)  # (m, 16) along each direction
+        perp = np.hypot(rel[:, None, 0] - u * dirs[None, :, 0], rel[:, None, 1] - u * dirs[None, :, 1])
+        clear_b[perp.min(axis=0) < robot_radius + 0.1] = -np.inf
+    kb = int(np.argmax(clear_b))
+    if clear_b[kb] > clear[best] + 0.05:
+        return SpeedChoice(0.0, float(clear_b[kb]), float(ang[kb]))
+    return SpeedChoice(c.speeds[best], float(clear[best]))

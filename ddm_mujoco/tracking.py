@@ -1,0 +1,295 @@
+"""Tracking moving obstacles from the lidar scans alone (never from MuJoCo's ground truth).
+
+Every scan:
+
+1. **Segments**: the scan's hits, in beam order, split where consecutive hits are farther apart
+   than ``segment_gap`` (plus the beam spacing at that range) or a beam has no valid hit.
+2. **Discs**: each compact segment (extent up to ``2 max_radius``) becomes a disc: an algebraic
+   circle fit of its points when the fit is sound (radius within bounds, centre beyond the points
+   as seen from the lidar, small residual), else the disc whose near side is the segment. Long or
+   badly fitting segments are structure (walls) and are not tracked.
+3. **Motion evidence**: a segment counts as moving in this scan when enough of its hits lie where
+   an earlier scan (``motion_window`` older) saw free space: walls and static obstacles stay where
+   they were, and surfaces that newly come into view were hidden before, so neither gives evidence.
+4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
+   distance, within a gate that grows with the track's uncertainty and radius.
+5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
+   radius estimate smoothed; tracks not seen for ``max_unseen`` seconds die.
+
+A track is *moving* once it has shown motion evidence in ``evidence_cycles`` scans and its speed
+is significant; the planners use only moving tracks. Static tracks are reported at rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .lidar import Scan
+from .localgrid import seen_free
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    segment_gap: float = 0.25  # m, consecutive hits farther apart than this (+ beam spacing) split
+    max_radius: float = 3.0  # m, larger discs are structure
+    min_points: int = 3  # hits a segment needs to be tracked
+    fit_residual: float = 0.04  # m, RMS residual above which the circle fit is not trusted
+    gate: float = 0.8  # m, association gate (plus 3 sigma and half the radius)
+    process_noise: float = 0.5  # m/s^2 per sqrt(s), white-acceleration noise of the filter
+    measurement_noise: float = 0.05  # m, std of a disc centre measurement
+    max_unseen: float = 1.5  # s without a match before a track dies
+    motion_window: float = 0.5  # s, age of the earlier scan for motion evidence
+    motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
+    motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
+    evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
+    min_speed: float = 0.2  # m/s, slower tracks are not moving
+    max_speed: float = 4.0  # m/s, faster is an association error: the track restarts
+
+    def __post_init__(self):
+        for k in ("segment_gap", "max_radius", "fit_residual", "gate", "process_noise",
+                  "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"tracking.{k} must be > 0, got {getattr(self, k)!r}")
+        if not 0 < self.motion_fraction <= 1:
+            raise ValueError(f"tracking.motion_fraction must be in (0, 1], got {self.motion_fraction!r}")
+        for k in ("min_points", "evidence_cycles"):
+            if getattr(self, k) < 1:
+                raise ValueError(f"tracking.{k} must be >= 1, got {getattr(self, k)!r}")
+        if self.min_speed < 0:
+            raise ValueError(f"tracking.min_speed must be >= 0, got {self.min_speed!r}")
+
+
+@dataclass(frozen=True)
+class Track:
+    """One tracked obstacle, as the planners see it (world frame)."""
+
+    id: int
+    position: np.ndarray  # (2,) m, disc centre
+    velocity: np.ndarray  # (2,) m/s (zero for a static track)
+    radius: float  # m
+    covariance: np.ndarray  # (4, 4) of x, y, vx, vy (m, m/s)
+    age: float  # s since the track started
+    moving: bool
+    seen: float  # s, time of the last matched scan
+    filter_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the filter's, m/s
+
+    @property
+    def speed(self) -> float:
+        return float(np.hypot(*self.velocity))
+
+    def predict(self, tau) -> np.ndarray:
+        """Centres (len(tau), 2) at ``tau`` seconds after the last scan (constant velocity)."""
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))
+        return self.position[None, :] + tau[:, None] * self.velocity[None, :]
+
+    def sigma(self, tau, q: float = 0.0) -> np.ndarray:
+        """Position std (m) of the prediction at ``tau`` s: from the covariance, plus the
+        white-acceleration growth ``q^2 tau^3 / 3`` per axis."""
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))
+        P = self.covariance
+        var = (P[0, 0] + P[1, 1] + 2 * tau * (P[0, 2] + P[1, 3]) + tau**2 * (P[2, 2] + P[3, 3])) / 2
+        return np.sqrt(np.maximum(var, 0.0) + q**2 * tau**3 / 3)
+
+
+@dataclass(frozen=True)
+class Segment:
+    points: np.ndarray  # (m, 2) world hits in beam order
+    centre: np.ndarray  # (2,) disc centre
+    radius: float  # m
+    moving_evidence: bool
+
+
+def segments(scan: Scan, config: TrackerConfig) -> list[np.ndarray]:
+    """Index arrays of the beams of each segment (hits only, in beam order, wrap-around joined)."""
+    ok = scan.hit & scan.valid
+    n = len(ok)
+    x, y, yaw = scan.origin
+    a = yaw + scan.angles
+    r = np.where(ok, scan.ranges, np.nan)
+    px, py = x + r * np.cos(a), y + r * np.sin(a)
+    step = abs(float(scan.angles[1] - scan.angles[0])) if n > 1 else 0.0
+    gap = np.hypot(np.diff(px), np.diff(py))
+    limit = config.segment_gap + 2.5 * step * np.fmin(r[:-1], r[1:])
+    joined = ok[:-1] & ok[1:] & (gap <= limit)
+    idx = np.flatnonzero(ok)
+    if not idx.size:
+        return []
+    out = np.split(idx, np.flatnonzero(~joined[idx[:-1]]) + 1)
+    full_ring = (scan.angles[-1] - scan.angles[0]) + step >= 2 * np.pi - 1e-9
+    if full_ring and len(out) > 1 and out[0][0] == 0 and out[-1][-1] == n - 1:
+        j = np.hypot(px[0] - px[-1], py[0] - py[-1]) <= config.segment_gap + 2.5 * step * min(r[0], r[-1])
+        if j:
+            out[0] = np.concatenate([out.pop(), out[0]])
+    return out
+
+
+def fit_disc(pts: np.ndarray, origin, config: TrackerConfig) -> tuple[np.ndarray, float] | None:
+    """The disc a segment is the near side of: (centre, radius), or None for structure."""
+    centroid = pts.mean(axis=0)
+    extent = float(np.hypot(*(pts[-1] - pts[0])))
+    if extent > 2 * config.max_radius:
+        return None
+    o = np.asarray(origin[:2], dtype=float)
+    if len(pts) >= 4:
+        q = pts - centroid
+        A = np.column_stack([2 * q, np.ones(len(q))])
+        b = np.sum(q * q, axis=1)
+        sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+        c = sol[:2]
+        rad = float(np.sqrt(max(sol[2] + c @ c, 0.0)))
+        centre = centroid + c
+        res = float(np.sqrt(np.mean((np.hypot(*(pts - centre).T) - rad) ** 2)))
+        beyond = np.hypot(*(centre - o)) > np.hypot(*(centroid - o))
+        if 0.02 <= rad <= config.max_radius and beyond and res <= config.fit_residual:
+            return centre, rad
+        if rad > config.max_radius and res <= config.fit_residual and extent > config.max_radius:
+            return None  # a straight run: a wall
+        if res > config.fit_residual * 3 and extent > 1.0:
+            return None  # a corner or a bend: structure
+    rad = max(extent / 2, 0.05)
+    near = pts[np.argmin(np.hypot(*(pts - o).T))]
+    u = near - o
+    u = u / max(float(np.hypot(*u)), 1e-9)
+    return near + u * rad, rad
+
+
+def _cv(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = dt
+    g = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]) * q**2
+    Q = np.zeros((4, 4))
+    Q[np.ix_([0, 2], [0, 2])] = g
+    Q[np.ix_([1, 3], [1, 3])] = g
+    return F, Q
+
+
+_H = np.eye(2, 4)
+
+
+class Tracker:
+    """Multi-target tracker over successive scans. ``update(scan)`` returns the confirmed tracks."""
+
+    def __init__(self, config: TrackerConfig | None = None):
+        self.config = config or TrackerConfig()
+        self._x = np.zeros((0, 4))
+        self._P = np.zeros((0, 4, 4))
+        self._radius = np.zeros(0)
+        self._id = np.zeros(0, dtype=int)
+        self._born = np.zeros(0)
+        self._seen = np.zeros(0)
+        self._hits = np.zeros(0, dtype=int)
+        self._evidence = np.zeros(0, dtype=int)
+        self._next_id = 0
+        self._history: list[Scan] = []
+        self._time: float | None = None
+        self.tracks: tuple[Track, ...] = ()
+
+    def _before(self, scan: Scan) -> Scan | None:
+        h = self._history
+        h.append(scan)
+        w = self.config.motion_window
+        while len(h) > 1 and scan.time - h[1].time >= w:
+            h.pop(0)
+        return h[0] if scan.time - h[0].time >= w else None
+
+    def detect(self, scan: Scan) -> list[Segment]:
+        c = self.config
+        before = self._before(scan)
+        x, y, yaw = scan.origin
+        out = []
+        for idx in segments(scan, c):
+            if len(idx) < c.min_points:
+                continue
+            a = yaw + scan.angles[idx]
+            pts = np.column_stack([x + scan.ranges[idx] * np.cos(a), y + scan.ranges[idx] * np.sin(a)])
+            disc = fit_disc(pts, scan.origin, c)
+            if disc is None:
+                continue
+            ev = False
+            if before is not None:
+                dist, free = seen_free(before, pts)
+                newly = (dist < free - c.motion_tol) & (dist < before.max_range)
+                ev = bool(newly.mean() >= c.motion_fraction)
+            out.append(Segment(pts, disc[0], disc[1], ev))
+        return out
+
+    def update(self, scan: Scan) -> tuple[Track, ...]:
+        c = self.config
+        t = scan.time
+        dets = self.detect(scan)
+        dt = 0.0 if self._time is None else max(t - self._time, 0.0)
+        self._time = t
+        if len(self._x) and dt > 0:  # predict every track to this scan
+            F, Q = _cv(dt, c.process_noise)
+            self._x = self._x @ F.T
+            self._P = F @ self._P @ F.T + Q
+        m = len(dets)
+        k = len(self._x)
+        assigned = np.full(m, -1)
+        if m and k:
+            z = np.array([d.centre for d in dets])
+            rd = np.array([d.radius for d in dets])
+            D = np.hypot(z[:, None, 0] - self._x[None, :, 0], z[:, None, 1] - self._x[None, :, 1])
+            sig = np.sqrt(np.maximum(self._P[:, 0, 0] + self._P[:, 1, 1], 0.0) / 2)
+            gate = c.gate + 3 * sig[None, :] + 0.5 * np.maximum(rd[:, None], self._radius[None, :])
+            cost = np.where(D <= gate, D, 1e6)
+            rows, cols = linear_sum_assignment(cost)
+            ok = cost[rows, cols] < 1e6
+            assigned[rows[ok]] = cols[ok]
+        R = np.eye(2) * c.measurement_noise**2
+        for i in np.flatnonzero(assigned >= 0):
+            j = assigned[i]
+            d = dets[i]
+            P = self._P[j]
+            S = _H @ P @ _H.T + R
+            K = P @ _H.T @ np.linalg.inv(S)
+            self._x[j] = self._x[j] + K @ (d.centre - self._x[j, :2])
+            self._P[j] = (np.eye(4) - K @ _H) @ P
+            self._radius[j] = 0.7 * self._radius[j] + 0.3 * d.radius
+            self._seen[j] = t
+            self._hits[j] += 1
+            self._evidence[j] += int(d.moving_evidence)
+            if np.hypot(*self._x[j, 2:]) > c.max_speed:  # a wrong match: start over from here
+                self._x[j] = [*d.centre, 0.0, 0.0]
+                self._P[j] = self._initial_P(d.radius)
+                self._born[j] = t
+                self._hits[j] = 1
+        new = [i for i in range(m) if assigned[i] < 0]
+        if new:
+            self._x = np.vstack([self._x, [[*dets[i].centre, 0.0, 0.0] for i in new]])
+            self._P = np.concatenate([self._P, np.stack([self._initial_P(dets[i].radius) for i in new])])
+            self._radius = np.concatenate([self._radius, [dets[i].radius for i in new]])
+            self._id = np.concatenate([self._id, np.arange(self._next_id, self._next_id + len(new))])
+            self._next_id += len(new)
+            self._born = np.concatenate([self._born, np.full(len(new), t)])
+            self._seen = np.concatenate([self._seen, np.full(len(new), t)])
+            self._hits = np.concatenate([self._hits, np.ones(len(new), dtype=int)])
+            self._evidence = np.concatenate([self._evidence, [int(dets[i].moving_evidence) for i in new]])
+        alive = t - self._seen <= c.max_unseen
+        for name in ("_x", "_P", "_radius", "_id", "_born", "_seen", "_hits", "_evidence"):
+            setattr(self, name, getattr(self, name)[alive])
+        self.tracks = self._report(t)
+        return self.tracks
+
+    def _initial_P(self, radius: float) -> np.ndarray:
+        s = self.config.measurement_noise + 0.05 * radius
+        return np.diag([s**2, s**2, 1.5**2, 1.5**2])
+
+    def _report(self, t: float) -> tuple[Track, ...]:
+        c = self.config
+        out = []
+        for j in range(len(self._x)):
+            if self._hits[j] < 2:
+                continue
+            v = self._x[j, 2:].copy()
+            sp = float(np.hypot(*v))
+            sv = float(np.sqrt(max(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2))
+            moving = bool(self._evidence[j] >= c.evidence_cycles and sp > max(c.min_speed, sv))
+            out.append(Track(id=int(self._id[j]), position=self._x[j, :2].copy(),
+                             velocity=v if moving else np.zeros(2), radius=float(self._radius[j]),
+                             covariance=self._P[j].copy(), age=float(t - self._born[j]), moving=moving,
+                             seen=float(self._seen[j]), filter_velocity=v))
+        return tuple(out)

@@ -1,0 +1,117 @@
+"""Tracker accuracy against MuJoCo's ground truth (the obstacle scripts), per scenario.
+
+For every planning cycle, each moving obstacle that the scan sees (at least 3 beams end on it) is
+matched with the nearest moving track (within its radius + 0.5 m). Reported: how often a seen
+obstacle has a moving track (recall), position and velocity errors of matched tracks, the velocity
+error once an obstacle has been in view for 1 s, identity switches, and "false movers": moving
+tracks with no moving obstacle near them, and the fastest track (of any kind) away from movers.
+
+    python scripts/bench_tracking.py [--scenario paper-dynamic --family patrol ...] [--seeds 0-4]
+
+Writes docs/bench_tracking.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ddm_mujoco.bench import parse_seeds  # noqa: E402
+from ddm_mujoco.families import generate  # noqa: E402
+from ddm_mujoco.localgrid import scan_points  # noqa: E402
+from ddm_mujoco.scenario import builtin_path, load_scenario  # noqa: E402
+from ddm_mujoco.sim import run_episode  # noqa: E402
+
+
+def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
+    truth = []
+
+    def on_cycle(ph, plan):  # ground truth at the scan's instant (the state has not moved since)
+        truth.append((ph.time, ph.scripts.pos.copy(), ph.scripts.vel.copy(), ph.scripts.radius.copy(),
+                      scan_points(ph.scan())))
+
+    ep = run_episode(sc, seed=seed, planner=planner, keep_plans=True, on_cycle=on_cycle)
+    first_seen: dict[int, float] = {}
+    last_id: dict[int, int] = {}
+    vel_err, pos_err, vel_err_1s, recall = [], [], [], []
+    switches = 0
+    false_movers = 0
+    static_speed = 0.0
+    cycles = 0
+    for (t, tracks), (_, pos, vel, rad, hits) in zip(ep.tracks, truth, strict=True):
+        cycles += 1
+        movers = [tr for tr in tracks if tr.moving]
+        for k in range(len(pos)):
+            d_hits = np.hypot(*(hits - pos[k]).T) - rad[k] if len(hits) else np.zeros(0)
+            if np.count_nonzero(np.abs(d_hits) < 0.05) < 3:
+                first_seen.pop(k, None)
+                continue
+            first_seen.setdefault(k, t)
+            cand = [tr for tr in movers if np.hypot(*(tr.position - pos[k])) < rad[k] + 0.5]
+            recall.append(bool(cand))
+            if not cand:
+                continue
+            tr = min(cand, key=lambda c: np.hypot(*(c.position - pos[k])))
+            e = float(np.hypot(*(tr.velocity - vel[k])))
+            vel_err.append(e)
+            pos_err.append(float(np.hypot(*(tr.position - pos[k]))))
+            if t - first_seen[k] >= 1.0 - 1e-9:
+                vel_err_1s.append(e)
+            if k in last_id and last_id[k] != tr.id:
+                switches += 1
+            last_id[k] = tr.id
+        for tr in tracks:
+            near = len(pos) and np.min(np.hypot(*(pos - tr.position).T) - rad) < 0.7
+            if not near:
+                static_speed = max(static_speed, tr.speed)
+                false_movers += int(tr.moving)
+
+    def q(v, p):
+        return float(np.percentile(v, p)) if v else None
+
+    return {"scenario": sc.name, "seed": seed, "cycles": cycles, "outcome": ep.metrics["outcome"],
+            "recall": float(np.mean(recall)) if recall else None,
+            "pos_err_p50": q(pos_err, 50), "vel_err_p50": q(vel_err, 50), "vel_err_p95": q(vel_err, 95),
+            "vel_err_1s_p50": q(vel_err_1s, 50), "vel_err_1s_p95": q(vel_err_1s, 95),
+            "id_switches": switches, "false_moving_track_cycles": false_movers,
+            "max_speed_away_from_movers": static_speed}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scenario", action="append", default=None)
+    ap.add_argument("--family", action="append", default=None)
+    ap.add_argument("--seeds", default="0-2")
+    ap.add_argument("--out", default="docs/bench_tracking.json")
+    args = ap.parse_args()
+    seeds = parse_seeds(args.seeds)
+    cases = []
+    for name in args.scenario or ([] if args.family else ["paper-dynamic", "paper-static"]):
+        sc = load_scenario(builtin_path(name))
+        cases += [(sc, s) for s in (seeds if name != "paper-static" else seeds[:1])]
+    for fam in args.family or []:
+        cases += [(generate(fam, s), s) for s in seeds]
+    rows = [evaluate(sc, s) for sc, s in cases]
+    cols = ["scenario", "seed", "cycles", "outcome", "recall", "pos_err_p50", "vel_err_p50", "vel_err_p95",
+            "vel_err_1s_p50", "vel_err_1s_p95", "id_switches", "false_moving_track_cycles",
+            "max_speed_away_from_movers"]
+    print("| " + " | ".join(cols) + " |")
+    print("|" + " --- |" * len(cols))
+    for r in rows:
+        print("| " + " | ".join("-" if r[c] is None else (f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]))
+                                for c in cols) + " |")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
