@@ -110,7 +110,8 @@ def solvable(sc: Scenario, clearance: float, cell: float = SOLVABLE_CELL) -> boo
     label, _ = ndimage.label(free, structure=np.ones((3, 3)))
 
     def cell_of(p):
-        return (min(max(int((p[1] - y0) / cell), 0), len(ys) - 1), min(max(int((p[0] - x0) / cell), 0), len(xs) - 1))
+        row = min(max(int((p[1] - y0) / cell), 0), len(ys) - 1)
+        return row, min(max(int((p[0] - x0) / cell), 0), len(xs) - 1)
 
     a, b = label[cell_of(sc.start)], label[cell_of(sc.destination)]
     return bool(a) and a == b

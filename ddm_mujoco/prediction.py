@@ -101,15 +101,17 @@ def along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
 class SpeedChoice:
     factor: float  # fraction of V along the path (ignored when ``backoff`` is set)
     clearance: float  # m, least predicted clearance beyond robot radius + margin of the choice
-    backoff: float | None = None  # rad, world heading to back off along, instead of the path
+    backoff: tuple[float, float] | None = None  # (v m/s, omega rad/s) to back off with instead
 
 
 def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
-                 c: PredictionConfig) -> SpeedChoice:
-    """The fastest safe fraction of ``speed`` along ``path``; if none is safe (an obstacle will
-    reach the robot even if it stands), the back-off direction with the most clearance when it
-    beats standing, else the speed with the most clearance."""
-    times = np.arange(1, int(round(c.speed_horizon / c.dt)) + 1) * c.dt
+                 c: PredictionConfig, yaw: float = 0.0) -> SpeedChoice:
+    """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot); if none
+    is safe (an obstacle will reach the robot even if it stands), the unicycle command (forwards or
+    in reverse, straight or turning, held for ``speed_horizon``, stopping after ``backoff`` m) that
+    keeps the most predicted clearance and the robot's circle off every static hit, when it beats
+    standing; else the speed with the most clearance."""
+    times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
     need = robot_radius + c.margin
     if not tracks:
         return SpeedChoice(1.0, np.inf)
@@ -119,18 +121,24 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
         if cl >= 0:
             return SpeedChoice(f, float(cl))
     best = int(np.argmax(clear))
+    V, W = np.meshgrid([-speed, -0.5 * speed, 0.5 * speed, speed], [-2.0, -1.0, 0.0, 1.0, 2.0])
+    V, W = V.ravel(), W.ravel()
+    tt = np.minimum(times[None, :], c.backoff / np.abs(V)[:, None])  # each stops after ``backoff`` m
+    th = yaw + W[:, None] * tt
+    Ws = np.where(np.abs(W) < 1e-6, 1.0, W)[:, None]
+    straight = (np.abs(W) < 1e-6)[:, None]
     o = path[0]
-    ang = np.linspace(-np.pi, np.pi, 16, endpoint=False)
-    dirs = np.column_stack([np.cos(ang), np.sin(ang)])
-    s = np.minimum(speed * times, c.backoff)
-    trajs_b = o[None, None, :] + s[None, :, None] * dirs[:, None, :]
+    Vt = V[:, None]
+    X = o[0] + np.where(straight, Vt * tt * np.cos(yaw), Vt / Ws * (np.sin(th) - np.sin(yaw)))
+    Y = o[1] + np.where(straight, Vt * tt * np.sin(yaw), -Vt / Ws * (np.cos(th) - np.cos(yaw)))
+    trajs_b = np.stack([X, Y], axis=2)
     clear_b = dynamic_clearance(trajs_b, times, tracks, c).min(axis=1) - need
-    if len(static_hits):  # the segment must keep the robot's circle off every static hit
-        rel = static_hits - o
-        u = np.clip(rel @ dirs.T, 0.0, c.backoff)  # (m, 16) along each direction
-        perp = np.hypot(rel[:, None, 0] - u * dirs[None, :, 0], rel[:, None, 1] - u * dirs[None, :, 1])
-        clear_b[perp.min(axis=0) < robot_radius + 0.1] = -np.inf
+    if len(static_hits):  # the robot's circle must stay off every static hit
+        near = static_hits[np.hypot(*(static_hits - o).T) < c.backoff + robot_radius + 0.5]
+        if len(near):
+            d = np.hypot(X[..., None] - near[:, 0], Y[..., None] - near[:, 1]).min(axis=(1, 2))
+            clear_b[d < robot_radius + 0.05] = -np.inf
     kb = int(np.argmax(clear_b))
     if clear_b[kb] > clear[best] + 0.05:
-        return SpeedChoice(0.0, float(clear_b[kb]), float(ang[kb]))
+        return SpeedChoice(0.0, float(clear_b[kb]), (float(V[kb]), float(W[kb])))
     return SpeedChoice(c.speeds[best], float(clear[best]))

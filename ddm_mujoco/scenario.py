@@ -241,7 +241,8 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         if "speed_profile" in o:
             sp = o["speed_profile"]
             if not isinstance(sp, list) or not sp:
-                raise ScenarioError(f"{src}: {where}speed_profile must be a non-empty list of speeds, got {sp!r}")
+                raise ScenarioError(f"{src}: {where}speed_profile must be a non-empty list of speeds, "
+                                    f"got {sp!r}")
             kw["speed_profile"] = tuple(_num(v, where + "speed_profile", src, nonneg=True) for v in sp)
         for k in ("radius", "height", "turn_interval", "speed_interval"):
             if k in o:

@@ -133,7 +133,7 @@ def fit_disc(pts: np.ndarray, origin, config: TrackerConfig) -> tuple[np.ndarray
     if extent > 2 * config.max_radius:
         return None
     o = np.asarray(origin[:2], dtype=float)
-    if len(pts) >= 4:
+    if len(pts) >= 3:
         q = pts - centroid
         A = np.column_stack([2 * q, np.ones(len(q))])
         b = np.sum(q * q, axis=1)

@@ -25,11 +25,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ddm_mujoco.bench import parse_seeds  # noqa: E402
-from ddm_mujoco.families import generate  # noqa: E402
-from ddm_mujoco.localgrid import scan_points  # noqa: E402
-from ddm_mujoco.scenario import builtin_path, load_scenario  # noqa: E402
-from ddm_mujoco.sim import run_episode  # noqa: E402
+from ddm_mujoco.bench import parse_seeds
+from ddm_mujoco.families import generate
+from ddm_mujoco.localgrid import scan_points
+from ddm_mujoco.scenario import builtin_path, load_scenario
+from ddm_mujoco.sim import run_episode
 
 
 def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
@@ -106,9 +106,11 @@ def main() -> None:
             "max_speed_away_from_movers"]
     print("| " + " | ".join(cols) + " |")
     print("|" + " --- |" * len(cols))
+    def cell(v):
+        return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+
     for r in rows:
-        print("| " + " | ".join("-" if r[c] is None else (f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]))
-                                for c in cols) + " |")
+        print("| " + " | ".join(cell(r[c]) for c in cols) + " |")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(rows, indent=1))
 

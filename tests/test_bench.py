@@ -1,12 +1,15 @@
 """The sweep runner: a small 2-planner x 2-family x 5-seed sweep, error rows, and Ray parity."""
 
 import csv
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from ddm_mujoco import bench
 from ddm_mujoco.cli import main
-from ddm_mujoco.families import FAMILIES, generate
+from ddm_mujoco.families import FAMILIES, generate, solvable
+from ddm_mujoco.obstacles import ObstacleSpec
 
 
 def test_small_sweep_writes_results_and_summary(tmp_path):
@@ -25,14 +28,14 @@ def test_small_sweep_writes_results_and_summary(tmp_path):
 def test_a_failing_episode_is_an_error_row_and_the_sweep_goes_on(monkeypatch):
     import ddm_mujoco.families as fam
 
-    real = fam.generate
+    real = fam.generate_case
 
     def flaky(family, seed, planner="ddm"):
         if seed == 1:
             raise RuntimeError("boom")
         return real(family, seed, planner)
 
-    monkeypatch.setattr(fam, "generate", flaky)  # worker processes fork with the patch
+    monkeypatch.setattr(fam, "generate_case", flaky)  # worker processes fork with the patch
     rows = bench.run_sweep([("headon", "dwa", s) for s in (0, 1, 2)], jobs=2, progress=False)
     assert [r["outcome"] == "error" for r in rows] == [False, True, False]
     assert "boom" in rows[1]["error"]
@@ -55,7 +58,44 @@ def test_families_are_seeded_and_reproducible():
         assert a.obstacles == b.obstacles
         assert a.obstacles != c.obstacles or len(a.obstacles) == 0
         for o in a.obstacles:
-            assert 0.3 <= o.radius <= 2.5 and 0.0 <= o.speed <= 1.5
+            top = 1.7 * FAMILIES[fam].speed[1] if fam.startswith("dynabarn") else 1.5
+            assert 0.3 <= o.radius <= 2.5 and 0.0 <= o.max_speed <= top
+
+
+def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):
+    import ddm_mujoco.families as fam
+
+    need = 0.25 + fam.ROUTE_CLEARANCE
+    for seed in range(20):
+        sc, k = fam.generate_case("open-static", seed)
+        assert solvable(sc, need)
+    wall = tuple(ObstacleSpec(f"w{i}", (10.0, y), radius=0.6) for i, y in enumerate(np.arange(0.5, 40, 1.0)))
+    closed = replace(generate("open-static", 0), obstacles=wall)
+    assert not solvable(closed, need)  # a row of discs 1 m apart across the hall: no way through
+    assert solvable(replace(closed, obstacles=wall[:-3]), need)
+    first = generate("open-static", 5)
+    calls = []
+
+    def picky(sc, clearance):
+        calls.append(sc)
+        return len(calls) > 2  # the first two draws "close the way"
+
+    monkeypatch.setattr(fam, "solvable", picky)
+    sc, k = fam.generate_case("open-static", 5)
+    assert k == 2 and sc == calls[2] and sc.obstacles != first.obstacles
+
+
+@pytest.mark.parametrize("level, mean", [("easy", 0.5), ("medium", 1.0), ("hard", 1.5)])
+def test_dynabarn_worlds_follow_the_generator(level, mean):
+    for seed in range(10):
+        sc = generate(f"dynabarn-{level}", seed)
+        assert sc.robot == "jackal" and sc.map is None and 2 <= len(sc.obstacles) <= 6
+        for o in sc.obstacles:
+            assert o.radius == 0.5 and o.motion == "patrol" and o.moving
+            assert abs(np.mean(o.speed_profile) - mean) < 0.25 * mean
+            assert np.hypot(o.position[0] - sc.start[0], o.position[1] - sc.start[1]) > 2.5
+            ends = np.array([o.position, o.waypoints[-1]])
+            assert np.any(np.abs(ends) >= 4.99) or np.any(ends[:, 1] <= 0.01) or np.any(ends[:, 1] >= 9.99)
 
 
 def test_ray_executor_gives_the_same_rows_as_the_local_one():

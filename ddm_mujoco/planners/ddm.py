@@ -59,16 +59,6 @@ class DDMConfig:
 BACKING_OFF = "backing off"
 
 
-def backoff_command(heading: float, yaw: float, speed: float, k_turn: float = 2.0) -> tuple[float, float]:
-    """(v, omega) that moves the robot toward ``heading``: forwards when it lies ahead, in
-    reverse when it lies behind (no time lost turning round while a mover closes in)."""
-    err = float(np.arctan2(np.sin(heading - yaw), np.cos(heading - yaw)))
-    if abs(err) <= np.pi / 2:
-        return heading_to_unicycle(heading, yaw, speed)
-    back = float(np.arctan2(np.sin(err - np.pi), np.cos(err - np.pi)))  # rear's error
-    return -speed * float(np.cos(back)) ** 2, float(np.clip(k_turn * back, -2.0, 2.0))
-
-
 class DDMPlanner:
     def __init__(self, config: DDMConfig, robot_radius: float, name: str = "ddm",
                  footprint: Footprint | None = None):
@@ -141,12 +131,13 @@ class DDMPlanner:
         if self.config.speed_control and obs.movers:
             heading, speed, note = self._yield(obs, path, heading, note)
             if BACKING_OFF in note:
-                command = backoff_command(heading, obs.pose[2], speed)
+                command, heading, speed = heading, None, abs(heading[0])
         return Plan(heading=heading, speed=speed, grid=pts, goal=goal, path=path, failed=not reached,
                     note=note, command=command)
 
     def _yield(self, obs: Observation, path: np.ndarray, heading: float, note: str):
-        """Speed control against the moving tracks: (heading, speed, note)."""
+        """Speed control against the moving tracks: (heading, speed, note); when backing off,
+        ``heading`` is the (v, omega) command to send."""
         movers = obs.movers
         hits = obs.blockers
         if len(hits):  # the movers' own hits are where the tracks say they are
@@ -154,7 +145,8 @@ class DDMPlanner:
             for tr in movers:
                 near |= np.hypot(*(hits - tr.position).T) < tr.radius + 0.3
             hits = hits[~near]
-        ch = choose_speed(path, self.config.speed, movers, self.robot_radius, hits, self.prediction)
+        ch = choose_speed(path, self.config.speed, movers, self.robot_radius, hits, self.prediction,
+                          yaw=obs.pose[2])
         if ch.backoff is not None:
             return ch.backoff, self.config.speed, (note + "; " if note else "") + BACKING_OFF
         if ch.factor < 1.0:
@@ -189,10 +181,10 @@ class DDMPlanner:
         c = self.config
         if c.speed_control and obs.movers:  # threatened by a mover: back off if that is safer
             here = np.array([obs.pose[:2]], dtype=float)
-            heading, speed, note = self._yield(obs, here, 0.0, why)
+            heading, _, note = self._yield(obs, here, 0.0, why)
             if BACKING_OFF in note:
-                return Plan(heading=heading, speed=speed, grid=pts, failed=True, note=note,
-                            command=backoff_command(heading, obs.pose[2], speed))
+                return Plan(heading=None, speed=abs(heading[0]), grid=pts, failed=True, note=note,
+                            command=heading)
         if c.escape:
             hits = scan_points(obs.scan)
             xy = np.asarray(obs.pose[:2])

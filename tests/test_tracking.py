@@ -1,0 +1,199 @@
+"""Tracking from scans against MuJoCo's ground truth, and planning against the predictions."""
+
+import numpy as np
+import pytest
+
+from ddm_mujoco.lidar import raw_to_scan
+from ddm_mujoco.obstacles import ObstacleSpec
+from ddm_mujoco.physics import Physics
+from ddm_mujoco.planners.guard import rollout
+from ddm_mujoco.prediction import PredictionConfig, blocked_in_time, choose_speed, dynamic_clearance
+from ddm_mujoco.scenario import builtin_path, load_scenario
+from ddm_mujoco.sim import run_episode
+from ddm_mujoco.tracking import Track, Tracker, TrackerConfig, fit_disc, segments
+from ddm_mujoco.world import WorldSpec, build_world
+
+PERIOD = 0.25  # s between scans, as ddm plans
+
+
+def _standing_robot(obstacles, *, start=(0.0, 0.0, 0.0)):
+    model, info = build_world(WorldSpec(start=start, obstacles=tuple(obstacles)), 0)
+    return Physics(model, info, np.random.default_rng(0))
+
+
+def _scans(ph, seconds):
+    """(time, scan, true positions, true velocities) every PERIOD with the robot standing still."""
+    out = []
+    steps = round(PERIOD / ph.model.opt.timestep)
+    for _ in range(int(seconds / PERIOD)):
+        out.append((ph.time, ph.scan(), ph.scripts.pos.copy(), ph.scripts.vel.copy()))
+        ph.step(steps)
+    return out
+
+
+def _seen(scan, centre, radius):
+    """Beams that end on the disc's surface (what "in view" means)."""
+    x, y, yaw = scan.origin
+    a = yaw + scan.angles[scan.hit]
+    r = scan.ranges[scan.hit]
+    pts = np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+    return int(np.count_nonzero(np.abs(np.hypot(*(pts - centre).T) - radius) < 0.05))
+
+
+@pytest.mark.parametrize(("radius", "speed", "start", "heading"),
+                         [(2.5, 1.0, (-13.0, 4.0), 0.0), (0.3, 1.5, (11.0, -3.0), np.pi)])
+def test_velocity_error_within_a_second_of_coming_into_view(radius, speed, start, heading):
+    ob = ObstacleSpec("m", start, radius=radius, motion="linear", speed=speed, heading=heading)
+    ph = _standing_robot([ob])
+    tracker = Tracker()
+    first = None
+    errors = []
+    for t, scan, pos, vel in _scans(ph, 12.0):
+        tracks = tracker.update(scan)
+        if _seen(scan, pos[0], radius) < 3:
+            continue
+        first = t if first is None else first
+        if t - first < 1.0 - 1e-9:
+            continue
+        near = [tr for tr in tracks if np.hypot(*(tr.position - pos[0])) < radius + 0.5]
+        assert near, f"no track of the obstacle at t = {t:.2f} (in view since {first:.2f})"
+        tr = min(near, key=lambda c: np.hypot(*(c.position - pos[0])))
+        assert tr.moving
+        errors.append(float(np.hypot(*(tr.velocity - vel[0]))))
+        assert abs(tr.radius - radius) < 0.1 * radius + 0.05
+    assert first is not None and len(errors) >= 8
+    assert max(errors) <= 0.15, errors
+
+
+def test_static_hall_gives_no_moving_track():
+    """paper-static: walls and static obstacles of the hall map, the robot driving 180 s."""
+    sc = load_scenario(builtin_path("paper-static"))
+    ep = run_episode(sc, keep_plans=True)
+    assert ep.metrics["outcome"] == "success"
+    fastest = max((tr.speed for _, tracks in ep.tracks for tr in tracks), default=0.0)
+    moving = sum(tr.moving for _, tracks in ep.tracks for tr in tracks)
+    assert fastest <= 0.2 and moving == 0
+    assert sum(len(tracks) for _, tracks in ep.tracks) > 0  # it did track the static discs
+
+
+def test_crossing_obstacles_keep_their_identities():
+    """Two discs cross in front of the robot in opposite directions at different depths; the near
+    one hides the far one for a moment."""
+    obs = [ObstacleSpec("near", (-6.0, 4.0), radius=0.5, motion="linear", speed=1.0, heading=0.0),
+           ObstacleSpec("far", (6.0, 7.0), radius=0.5, motion="linear", speed=1.0, heading=np.pi)]
+    ph = _standing_robot(obs)
+    tracker = Tracker()
+    ids: list[set] = [set(), set()]
+    for _t, scan, pos, _vel in _scans(ph, 11.0):
+        tracks = tracker.update(scan)
+        for k in range(2):
+            if _seen(scan, pos[k], 0.5) < 3:
+                continue
+            near = [tr for tr in tracks if np.hypot(*(tr.position - pos[k])) < 0.6]
+            if near:
+                ids[k].add(min(near, key=lambda c: np.hypot(*(c.position - pos[k]))).id)
+    assert len(ids[0]) == 1 and len(ids[1]) == 1 and ids[0] != ids[1], ids
+
+
+def test_segments_and_disc_fit_are_exact_on_a_clean_arc():
+    angles = np.deg2rad(np.arange(360.0))
+    centre, r = np.array([5.0, 1.0]), 0.8
+    # Exact ranges to the disc (nearest intersection) and nothing else in range.
+    d = np.column_stack([np.cos(angles), np.sin(angles)])
+    b = d @ centre
+    disc = b**2 - (centre @ centre - r**2)
+    raw = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), -1.0)
+    raw = np.where(raw > 0, raw, -1.0)
+    scan = raw_to_scan(raw, angles, 10.0, 0.0, (0.0, 0.0, 0.0))
+    segs = segments(scan, TrackerConfig())
+    assert len(segs) == 1
+    idx = segs[0]
+    pts = np.column_stack([raw[idx] * np.cos(angles[idx]), raw[idx] * np.sin(angles[idx])])
+    c, rad = fit_disc(pts, (0.0, 0.0, 0.0), TrackerConfig())
+    assert np.hypot(*(c - centre)) < 1e-6 and abs(rad - r) < 1e-6
+
+
+def test_a_wall_is_structure_not_a_track():
+    angles = np.deg2rad(np.linspace(-60, 60, 121))
+    raw = 3.0 / np.cos(angles)  # the wall x = 3
+    scan = raw_to_scan(np.where(raw < 10, raw, -1.0), angles, 10.0, 0.0, (0.0, 0.0, 0.0))
+    tr = Tracker()
+    for k in range(6):
+        tracks = tr.update(raw_to_scan(scan.ranges, angles, 10.0, 0.25 * k, (0.0, 0.0, 0.0)))
+    assert tracks == ()
+
+
+def _track(p, v, r=0.5):
+    P = np.diag([0.0025, 0.0025, 0.0025, 0.0025])
+    return Track(0, np.array(p, float), np.array(v, float), r, P, 2.0, True, 0.0)
+
+
+def test_track_prediction_and_its_uncertainty_grow_with_time():
+    tr = _track((1.0, 2.0), (0.5, -1.0))
+    assert np.allclose(tr.predict([0.0, 2.0]), [[1.0, 2.0], [2.0, 0.0]])
+    s = tr.sigma([0.0, 1.0, 2.0])
+    assert s[0] == pytest.approx(0.05) and np.all(np.diff(s) > 0)
+
+
+def test_grid_points_in_a_crossers_way_are_blocked_at_arrival_time():
+    """A disc crossing at 1 m/s from (-6, 4) along y = 4, the robot at the origin at 1 m/s: it
+    reaches (0, 4) after 4 s, 1.5 m ahead of the disc (free); (-2, 4) after 4.5 s, when the disc is
+    there (blocked); (-4, 4) after 5.7 s, 3.7 m behind the disc (free)."""
+    c = PredictionConfig(horizon=6.0)
+    tr = _track((-6.0, 4.0), (1.0, 0.0))
+    pts = np.array([[0.0, 4.0], [-2.0, 4.0], [-4.0, 4.0], [0.0, -3.0]])
+    t = np.hypot(*pts.T) / 1.0
+    blocked = blocked_in_time(pts, t, [tr], 0.25, c)
+    assert blocked.tolist() == [False, True, False, False]
+    assert not blocked_in_time(pts, t, [], 0.25, c).any()
+    assert not blocked_in_time(pts, t, [tr], 0.25, PredictionConfig(horizon=2.0)).any()  # too far ahead
+
+
+def test_speed_choice_yields_to_a_crosser_and_backs_off_from_a_rammer():
+    c = PredictionConfig()
+    path = np.array([[0.0, 0.0], [4.0, 0.0]])
+    crosser = _track((1.5, -1.5), (0.0, 1.0))  # will be at (1.5, 0) in 1.5 s
+    ch = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), c)
+    assert ch.backoff is None and ch.factor < 1.0 and ch.clearance >= 0
+    free = choose_speed(path, 1.0, [_track((1.5, -5.0), (0.0, -1.0))], 0.25, np.zeros((0, 2)), c)
+    assert free.factor == 1.0
+    rammer = _track((3.0, 0.0), (-1.5, 0.0))  # comes straight at the robot
+    ch = choose_speed(path, 1.0, [rammer], 0.25, np.zeros((0, 2)), c)
+    times = np.arange(1, 21) * c.dt
+    stand = dynamic_clearance(np.zeros((1, 20, 2)), times, [rammer], c).min() - 0.25 - c.margin
+    assert ch.backoff is not None and ch.clearance > stand + 0.05
+    v, w = ch.backoff
+    end = rollout((0.0, 0.0, 0.0), v, w, 1.0, 10)[-1]
+    assert end[0] < 0.0  # away from it
+    wall = np.column_stack([np.linspace(-3, 3, 61), np.full(61, -0.45)])  # a wall beside the robot
+    ch2 = choose_speed(path, 1.0, [rammer], 0.25, wall, c)
+    if ch2.backoff is not None:  # never into the wall
+        poses = rollout((0.0, 0.0, 0.0), *ch2.backoff, 1.0, 10)
+        assert np.min(np.hypot(poses[:, None, 0] - wall[:, 0], poses[:, None, 1] - wall[:, 1])) > 0.25
+
+
+def test_mover_metrics_are_exact_for_a_pass_by():
+    """A 0.5 m disc passes the standing 0.25 m robot 1 m from its centre at 1 m/s: least clearance
+    1 - 0.5 - 0.25 = 0.25 m; closer than 0.3 m while sqrt(x^2 + 1) < 1.05, i.e. 0.640 s."""
+    ob = ObstacleSpec("m", (-3.0, 1.0), radius=0.5, motion="linear", speed=1.0, heading=0.0)
+    ph = _standing_robot([ob])
+    ph.step(round(6.0 / ph.model.opt.timestep))
+    assert ph.min_mover_clearance == pytest.approx(0.25, abs=0.01)
+    assert ph.time_near_movers == pytest.approx(2 * np.sqrt(1.05**2 - 1), abs=0.02)
+    assert ph.monitor.count == 0
+
+
+def test_robot_yields_to_a_crossing_obstacle(tmp_path):
+    """A disc timed to cross the robot's line where the robot will be: the default ddm waits or
+    steers behind it and reaches the goal without touching it."""
+    f = tmp_path / "yield.toml"
+    f.write_text('name = "yield"\nstart = [0, 0, 0]\ndestination = [16, 0]\ntime_limit = 60\n'
+                 "[[obstacles]]\nname = \"c\"\nposition = [8, -7]\nradius = 0.8\nmotion = \"linear\"\n"
+                 "speed = 1.0\nheading = 1.5707963\n")
+    sc = load_scenario(f)
+    ep = run_episode(sc, keep_plans=True)
+    m = ep.metrics
+    assert m["outcome"] == "success" and m["collisions"] == 0
+    assert m["min_mover_clearance"] > 0.2
+    assert any(tr.moving for _, tracks in ep.tracks for tr in tracks)
+
