@@ -1,4 +1,5 @@
-"""Planning time per cycle against grid size, every planner in one run.
+"""Planning time per cycle against grid size, every planner in one run; and what tracking and
+prediction add per cycle at the paper's settings (``--tracking``).
 
 The robot stands at the start of paper-dynamic (hall map, its obstacles in view); one scan is
 taken and each planner plans from it at local-grid resolutions 1, 0.5, 0.25, 0.1 m (perception
@@ -20,13 +21,58 @@ import numpy as np
 
 from ddm_mujoco.localgrid import RouteTrack
 from ddm_mujoco.physics import Physics
-from ddm_mujoco.planners import Observation, make_planner
+from ddm_mujoco.planners import Observation, heading_to_unicycle, make_planner
 from ddm_mujoco.route import plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import ROUTE_MARGIN, world_of
+from ddm_mujoco.tracking import Tracker
 from ddm_mujoco.world import build_world
 
 PLANNERS = ("ddm", "ddm-paper", "astar", "dwa")
+
+
+def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> dict:
+    """Drive ``scenario`` with the default ddm for ``seconds``; every cycle time the tracker's update
+    and ddm's plan() with and without prediction + speed control on the same observation."""
+    sc = load_scenario(builtin_path(scenario))
+    model, info = build_world(world_of(sc))
+    ph = Physics(model, info, np.random.default_rng(0))
+    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, info.robot_radius + ROUTE_MARGIN))
+    on = make_planner("ddm", {}, info.planning_radius, 1.0)
+    off = make_planner("ddm", {"predict": False, "speed_control": False}, info.planning_radius, 1.0)
+    tracker = Tracker()
+    t_track, t_on, t_off, n_movers = [], [], [], []
+    steps = round(0.25 / model.opt.timestep)
+    s_robot = 0.0
+    while ph.time < seconds:
+        scan = ph.scan()
+        t0 = time.perf_counter()
+        tracks = tracker.update(scan)
+        t_track.append(time.perf_counter() - t0)
+        pose = ph.pose()
+        _, s = route.project(np.array(pose[:2]), s_min=s_robot - 2.0, s_max=s_robot + 5.0)
+        s_robot = float(s[0])
+        fwd, _, w = ph.body_velocity()
+        obs = Observation(scan, pose, route, s_robot, sc.destination, ph.time, (fwd, w), None, tracks)
+        t0 = time.perf_counter()
+        off.plan(obs)
+        t_off.append(time.perf_counter() - t0)
+        obs = Observation(scan, pose, route, s_robot, sc.destination, ph.time, (fwd, w), None, tracks)
+        t0 = time.perf_counter()
+        p = on.plan(obs)
+        t_on.append(time.perf_counter() - t0)
+        n_movers.append(sum(t.moving for t in tracks))
+        v, w = p.command if p.command is not None else heading_to_unicycle(p.heading, pose[2], p.speed)
+        ph.set_unicycle(v, w)
+        ph.step(steps)
+    ms = {k: 1e3 * float(np.median(v)) for k, v in (("tracker", t_track), ("ddm_predict", t_on),
+                                                     ("ddm_no_predict", t_off))}
+    with_movers = [i for i, n in enumerate(n_movers) if n]
+    extra = [1e3 * (t_on[i] - t_off[i]) for i in with_movers]
+    return {"scenario": scenario, "cycles": len(t_track), "cycles_with_moving_tracks": len(with_movers),
+            "tracker_ms_median": ms["tracker"], "tracker_ms_p95": 1e3 * float(np.percentile(t_track, 95)),
+            "ddm_ms_median": ms["ddm_predict"], "ddm_no_predict_ms_median": ms["ddm_no_predict"],
+            "prediction_extra_ms_median_when_movers": float(np.median(extra)) if extra else 0.0}
 
 
 def main() -> None:
@@ -35,7 +81,17 @@ def main() -> None:
     ap.add_argument("--out", default="bench_scaling.json")
     ap.add_argument("--plot", default="bench_scaling.png")
     ap.add_argument("--budget", type=float, default=20.0, help="max seconds of timing per cell")
+    ap.add_argument("--tracking", action="store_true", help="only the tracking/prediction cost table")
+    ap.add_argument("--tracking-out", default="bench_tracking_cost.json")
     a = ap.parse_args()
+    cost = tracking_cost()
+    print("tracking + prediction at the paper's settings (paper-dynamic, 120 s, ddm):")
+    for k, v in cost.items():
+        print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}")
+    with open(a.tracking_out, "w") as f:
+        json.dump(cost, f, indent=2)
+    if a.tracking:
+        return
     sc = load_scenario(builtin_path("paper-dynamic"))
     model, info = build_world(world_of(sc))
     ph = Physics(model, info, np.random.default_rng(0))
