@@ -126,6 +126,23 @@ def _run_ray(cases, address, progress) -> list[dict]:
             ray.shutdown()
 
 
+def read_results(path: Path) -> list[dict]:
+    """Rows of a results.csv back as typed values (for summaries of finished sweeps)."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            row: dict = {}
+            for k, v in r.items():
+                if k in ("family", "planner", "outcome", "error"):
+                    row[k] = v
+                elif k == "success":
+                    row[k] = v == "True"
+                else:
+                    row[k] = None if v == "" else float(v)
+            out.append(row)
+    return out
+
+
 def write_results(rows: Iterable[dict], path: Path) -> None:
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
@@ -158,6 +175,8 @@ def summarize(rows: list[dict]) -> list[dict]:
                 "time_to_goal": _mean(r["time_to_goal"] for r in succ),
                 "path_ratio": _mean(r["path_length"] / r["route_length"] for r in succ),
                 "min_clearance": _mean(r["min_clearance"] for r in ok),
+                "min_mover_clearance": _mean(r.get("min_mover_clearance") for r in ok),
+                "time_near_movers": _mean(r.get("time_near_movers") for r in ok),
                 "plan_ms_p50": _mean(r["plan_ms_p50"] for r in ok),
                 "plan_ms_p95": _mean(r["plan_ms_p95"] for r in ok),
             })
@@ -172,14 +191,16 @@ def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
     if command:
         lines += [f"`{command}`", ""]
     lines += ["| family | planner | n | success | collision | timeout | stuck | errors | "
-              "time to goal s | path / route | min clearance m | plan ms p50 | plan ms p95 |",
-              "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+              "time to goal s | path / route | min clearance m | min mover clearance m | "
+              "s near movers | plan ms p50 | plan ms p95 |",
+              "| --- | --- |" + " ---: |" * 13]
     for s in summary:
         lines.append(
             f"| {s['family']} | {s['planner']} | {s['episodes']} | {s['success']:.2f} | "
             f"{s['collision']:.2f} | {s['timeout']:.2f} | {s['stuck']:.2f} | {s['errors']} | "
             f"{f(s['time_to_goal'], '{:.1f}')} | {f(s['path_ratio'], '{:.2f}')} | "
-            f"{f(s['min_clearance'], '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
+            f"{f(s['min_clearance'], '{:.2f}')} | {f(s.get('min_mover_clearance'), '{:.2f}')} | "
+            f"{f(s.get('time_near_movers'), '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
             f"{f(s['plan_ms_p95'], '{:.2f}')} |")
     path.write_text("\n".join(lines) + "\n")
 
