@@ -126,23 +126,6 @@ def _run_ray(cases, address, progress) -> list[dict]:
             ray.shutdown()
 
 
-def read_results(path: Path) -> list[dict]:
-    """Rows of a results.csv back as typed values (for summaries of finished sweeps)."""
-    out = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            row: dict = {}
-            for k, v in r.items():
-                if k in ("family", "planner", "outcome", "error"):
-                    row[k] = v
-                elif k == "success":
-                    row[k] = v == "True"
-                else:
-                    row[k] = None if v == "" else float(v)
-            out.append(row)
-    return out
-
-
 def write_results(rows: Iterable[dict], path: Path) -> None:
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")

@@ -86,9 +86,15 @@ class ContactMonitor:
         if info.static_discs.size:
             d = min(d, float(np.min(np.hypot(*(info.static_discs[:, :2] - xy).T)
                                     - info.static_discs[:, 2])))
-        if len(mover_xy):
-            d = min(d, float(np.min(np.hypot(*(np.asarray(mover_xy) - xy).T) - self._mover_radii)))
-        return d - info.robot_radius
+        return min(d - info.robot_radius, self.mover_clearance(xy, mover_xy))
+
+    def mover_clearance(self, robot_xy, mover_xy) -> float:
+        """Footprint-to-surface distance (m) to the nearest moving obstacle (inf without any)."""
+        if not len(mover_xy):
+            return np.inf
+        xy = np.asarray(robot_xy, dtype=float).reshape(1, 2)
+        d = np.hypot(*(np.asarray(mover_xy) - xy).T) - self._mover_radii
+        return float(np.min(d)) - self.info.robot_radius
 
     def update_clearance(self, robot_xy, mover_xy, time: float) -> float:
         """Compute the clearance and keep its minimum over the run."""

@@ -26,11 +26,11 @@ from . import constants as C
 from .maps import load_map
 from .obstacles import ObstacleSpec
 from .scenario import Scenario
+from .sim import ROUTE_MARGIN
+from .world import preset_planning_radius
 
 SOLVABLE_CELL = 0.1  # m, cell size of the solvability check
 MAX_DRAWS = 50  # draws of one case before the family is declared unsatisfiable
-ROBOT_RADIUS = {"diffbot": 0.25, "jackal": 0.254}  # m, planning radius of each preset
-ROUTE_CLEARANCE = 0.25  # m beyond the robot radius (sim.ROUTE_MARGIN)
 DYNABARN_ARENA = (-5.0, 0.0, 5.0, 10.0)  # x0, y0, x1, y1 of the arena, m
 # The local planner at arena scale; the tracks' predictions replace the moving margin here (measured:
 # dynabarn-medium / -hard success 0.80 / 0.45 with a 0.5 m moving margin, 0.85 / 0.55 without).
@@ -85,7 +85,7 @@ def generate_case(family: str, seed: int, planner: str = "ddm") -> tuple[Scenari
     for k in range(MAX_DRAWS):
         key = [zlib.crc32(family.encode()), seed] + ([k] if k else [])
         sc = _draw(f, seed, planner, np.random.default_rng(key))
-        if solvable(sc, ROBOT_RADIUS[f.robot] + ROUTE_CLEARANCE):
+        if solvable(sc, preset_planning_radius(f.robot) + ROUTE_MARGIN):
             return sc, k
     raise RuntimeError(f"family {family!r}, seed {seed}: no solvable case in {MAX_DRAWS} draws")
 

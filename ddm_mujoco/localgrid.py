@@ -9,6 +9,7 @@ component connected to it is kept.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,22 @@ def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarr
     return (dist < free - tol) & (dist < before.max_range)
 
 
+class ScanHistory:
+    """Earlier scans, for telling moving hits apart: ``push(scan)`` keeps it and returns the newest
+    scan at least ``window`` seconds older (None until there is one)."""
+
+    def __init__(self, window: float):
+        self.window = window
+        self._scans: deque[Scan] = deque()  # oldest first
+
+    def push(self, scan: Scan) -> Scan | None:
+        h = self._scans
+        h.append(scan)
+        while len(h) > 1 and scan.time - h[1].time >= self.window:
+            h.popleft()
+        return h[0] if scan.time - h[0].time >= self.window else None
+
+
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
                resolution: float, perception: float, inflation: float,
                moving_margin: float = 0.0, before: Scan | None = None,
@@ -139,12 +156,15 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     pts = np.vstack([[x, y], P])
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).
-    if len(pts) > 1:
+    if len(pts) > 1 and blocked is None:
         pts = _connected(pts, res)
-    if blocked is not None and len(pts) > 1:
+    elif len(pts) > 1:  # the grid-path lengths give the connected component too (finite ones)
         tree = cKDTree(pts)
         A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix").tocsr()
-        drop = blocked(pts, dijkstra(A, directed=False, indices=0))
+        length = dijkstra(A, directed=False, indices=0)
+        reached = np.isfinite(length)
+        pts, length = pts[reached], length[reached]
+        drop = blocked(pts, length)
         drop[0] = False
         if drop.any():
             pts = _connected(pts[~drop], res)

@@ -38,7 +38,6 @@ class Physics:
         self._clear_last = -np.inf
         self._clear_at = -np.inf
         # The same for moving obstacles alone: their least clearance and the time spent near them.
-        self._mover_radii = np.array([o.radius for o in info.moving], dtype=float)
         self._mover_last = -np.inf
         self._mover_at = -np.inf
         self.min_mover_clearance = np.inf
@@ -101,10 +100,7 @@ class Physics:
                 self._clear_at = t
             if self._mocap.size and (self._mover_last - self._closing * (t - self._mover_at)
                                      < max(self.min_mover_clearance, NEAR_MOVER) + CLEARANCE_TOL):
-                x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
-                p = self.scripts.pos
-                dm = float(np.min(np.hypot(p[:, 0] - x, p[:, 1] - y) - self._mover_radii))
-                dm -= self.info.robot_radius
+                dm = self.monitor.mover_clearance(d.qpos[self._qadr:self._qadr + 2], self.scripts.pos)
                 self._mover_last, self._mover_at = dm, t
                 self.min_mover_clearance = min(self.min_mover_clearance, dm)
                 if dm < NEAR_MOVER:

@@ -6,9 +6,11 @@ Three uses, shared by the planners:
   time the robot would get there (graph distance from the robot / V), over a window around that
   time, with a margin that grows with the prediction's uncertainty. Grid & Goal drops them.
 * :func:`choose_speed`: the fastest fraction of V at which the robot can follow its local path for
-  ``horizon`` seconds without coming closer than the margin to any predicted obstacle; when even
-  standing still is not safe, the best "back off" direction (straight segments away from the
-  threat, clear of the static hits).
+  ``speed_horizon`` seconds without coming closer than the margin to any predicted obstacle; when
+  even standing still is not safe, the best "back off" command (unicycle roll-outs forwards and in
+  reverse, clear of the static hits).
+* :func:`static_hits`: the hits that are not the moving tracks' own (those are where the tracks
+  say they are).
 * :func:`dynamic_clearance`: clearance of sampled trajectories (K, T, 2) to the predicted obstacles,
   for roll-out planners (``dwa``).
 
@@ -21,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .kinematics import arcs
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,18 @@ class PredictionConfig:
         for k in ("window_before", "window_after", "margin", "sigmas", "accel"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.predict_{k} must be >= 0, got {getattr(self, k)!r}")
+
+
+MOVER_HIT_SLACK = 0.3  # m beyond a track's radius within which a hit is the track's own
+
+
+def static_hits(hits: np.ndarray, movers) -> np.ndarray:
+    """``hits`` (M, 2) less those within a moving track's radius + ``MOVER_HIT_SLACK``."""
+    for tr in movers:
+        if not len(hits):
+            break
+        hits = hits[np.hypot(*(hits - tr.position).T) >= tr.radius + MOVER_HIT_SLACK]
+    return hits
 
 
 def _arrays(tracks):
@@ -124,13 +140,8 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     V, W = np.meshgrid([-speed, -0.5 * speed, 0.5 * speed, speed], [-2.0, -1.0, 0.0, 1.0, 2.0])
     V, W = V.ravel(), W.ravel()
     tt = np.minimum(times[None, :], c.backoff / np.abs(V)[:, None])  # each stops after ``backoff`` m
-    th = yaw + W[:, None] * tt
-    Ws = np.where(np.abs(W) < 1e-6, 1.0, W)[:, None]
-    straight = (np.abs(W) < 1e-6)[:, None]
     o = path[0]
-    Vt = V[:, None]
-    X = o[0] + np.where(straight, Vt * tt * np.cos(yaw), Vt / Ws * (np.sin(th) - np.sin(yaw)))
-    Y = o[1] + np.where(straight, Vt * tt * np.sin(yaw), -Vt / Ws * (np.cos(th) - np.cos(yaw)))
+    X, Y, _ = arcs((o[0], o[1], yaw), V, W, tt)
     trajs_b = np.stack([X, Y], axis=2)
     clear_b = dynamic_clearance(trajs_b, times, tracks, c).min(axis=1) - need
     if len(static_hits):  # the robot's circle must stay off every static hit

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .lidar import Scan
-from .localgrid import seen_free
+from .localgrid import ScanHistory, newly_occupied
 
 
 @dataclass(frozen=True)
@@ -183,21 +183,13 @@ class Tracker:
         self._hits = np.zeros(0, dtype=int)
         self._evidence = np.zeros(0, dtype=int)
         self._next_id = 0
-        self._history: list[Scan] = []
+        self._history = ScanHistory(self.config.motion_window)
         self._time: float | None = None
         self.tracks: tuple[Track, ...] = ()
 
-    def _before(self, scan: Scan) -> Scan | None:
-        h = self._history
-        h.append(scan)
-        w = self.config.motion_window
-        while len(h) > 1 and scan.time - h[1].time >= w:
-            h.pop(0)
-        return h[0] if scan.time - h[0].time >= w else None
-
     def detect(self, scan: Scan) -> list[Segment]:
         c = self.config
-        before = self._before(scan)
+        before = self._history.push(scan)
         x, y, yaw = scan.origin
         out = []
         for idx in segments(scan, c):
@@ -210,9 +202,7 @@ class Tracker:
                 continue
             ev = False
             if before is not None:
-                dist, free = seen_free(before, pts)
-                newly = (dist < free - c.motion_tol) & (dist < before.max_range)
-                ev = bool(newly.mean() >= c.motion_fraction)
+                ev = bool(newly_occupied(pts, before, c.motion_tol).mean() >= c.motion_fraction)
             out.append(Segment(pts, disc[0], disc[1], ev))
         return out
 

@@ -108,6 +108,14 @@ class WorldInfo:
         return max(self.robot_box) if self.robot_box else self.robot_radius
 
 
+def preset_planning_radius(robot: str) -> float:
+    """m: a robot preset's planning radius (``WorldInfo.planning_radius``) read from its MJCF."""
+    g = mujoco.MjSpec.from_file(str(C.robot_xml_path(robot))).geom(C.CHASSIS_GEOM)
+    if g.type == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(max(g.size[0], g.size[1]))
+    return float(g.size[0])
+
+
 def _yaw_quat(yaw: float) -> list[float]:
     return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
 

@@ -57,6 +57,7 @@ def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> di
         t0 = time.perf_counter()
         off.plan(obs)
         t_off.append(time.perf_counter() - t0)
+        # A fresh Observation: its cached blockers/movers must not make the second plan cheaper.
         obs = Observation(scan, pose, route, s_robot, sc.destination, ph.time, (fwd, w), None, tracks)
         t0 = time.perf_counter()
         p = on.plan(obs)

@@ -65,7 +65,7 @@ def test_families_are_seeded_and_reproducible():
 def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):
     import ddm_mujoco.families as fam
 
-    need = 0.25 + fam.ROUTE_CLEARANCE
+    need = 0.25 + fam.ROUTE_MARGIN
     for seed in range(20):
         sc, k = fam.generate_case("open-static", seed)
         assert solvable(sc, need)

@@ -27,9 +27,9 @@ class Observation:
     # covariance); the planners use the moving ones to predict where they will be.
     tracks: tuple = ()
 
-    @property
+    @cached_property
     def movers(self) -> tuple:
-        """The tracks that move."""
+        """The tracks that move (computed once)."""
         return tuple(t for t in self.tracks if t.moving)
 
     @cached_property

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..diffusion import diffusion_coordinates
-from ..localgrid import build_grid, scan_points
+from ..localgrid import ScanHistory, build_grid, scan_points
 from ..pathfinder import find_path
-from ..prediction import PredictionConfig, blocked_in_time, choose_speed
+from ..prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
 from .base import Observation, Plan, heading_to_unicycle, route_heading
 from .guard import Footprint, guard
 
@@ -66,7 +65,7 @@ class DDMPlanner:
         self.robot_radius = config.footprint or robot_radius
         self.name = name
         self.footprint = footprint or Footprint(self.robot_radius)
-        self._history: deque = deque()  # earlier scans, oldest first
+        self._history = ScanHistory(config.motion_window)
         self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin)
 
     @property
@@ -74,17 +73,9 @@ class DDMPlanner:
         """m: how far from every hit the planner keeps its grid (the mapping route uses it too)."""
         return self.robot_radius + self.config.margin
 
-    def _before(self, scan):
-        """The newest scan at least ``motion_window`` old (None until there is one)."""
-        h = self._history
-        h.append(scan)
-        while len(h) > 1 and scan.time - h[1].time >= self.config.motion_window:
-            h.popleft()
-        return h[0] if scan.time - h[0].time >= self.config.motion_window else None
-
     def local_grid(self, obs: Observation):
         c = self.config
-        before = self._before(obs.scan) if c.moving_margin > 0 else None
+        before = self._history.push(obs.scan) if c.moving_margin > 0 else None
         movers = obs.movers if c.predict else ()
         blocked = None
         if movers:
@@ -126,32 +117,24 @@ class DDMPlanner:
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         d = path[self._carrot(path, obs)] - path[0]
-        heading, speed, note = float(np.arctan2(d[1], d[0])), self.config.speed, reason
-        command = None
-        if self.config.speed_control and obs.movers:
-            heading, speed, note = self._yield(obs, path, heading, note)
-            if BACKING_OFF in note:
-                command, heading, speed = heading, None, abs(heading[0])
-        return Plan(heading=heading, speed=speed, grid=pts, goal=goal, path=path, failed=not reached,
-                    note=note, command=command)
+        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts, goal=goal,
+                    path=path, failed=not reached, note=reason)
+        return self._yield(obs, plan) if self.config.speed_control and obs.movers else plan
 
-    def _yield(self, obs: Observation, path: np.ndarray, heading: float, note: str):
-        """Speed control against the moving tracks: (heading, speed, note); when backing off,
-        ``heading`` is the (v, omega) command to send."""
-        movers = obs.movers
-        hits = obs.blockers
-        if len(hits):  # the movers' own hits are where the tracks say they are
-            near = np.zeros(len(hits), dtype=bool)
-            for tr in movers:
-                near |= np.hypot(*(hits - tr.position).T) < tr.radius + 0.3
-            hits = hits[~near]
-        ch = choose_speed(path, self.config.speed, movers, self.robot_radius, hits, self.prediction,
-                          yaw=obs.pose[2])
+    def _yield(self, obs: Observation, plan: Plan) -> Plan:
+        """Speed control against the moving tracks: ``plan`` slowed down along its path, or
+        replaced by a back-off command (when ``plan`` has no path: from where the robot stands)."""
+        path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
+        ch = choose_speed(path, self.config.speed, obs.movers, self.robot_radius,
+                          static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2])
+        sep = "; " if plan.note else ""
         if ch.backoff is not None:
-            return ch.backoff, self.config.speed, (note + "; " if note else "") + BACKING_OFF
+            return replace(plan, heading=None, speed=abs(ch.backoff[0]), command=ch.backoff,
+                           note=plan.note + sep + BACKING_OFF)
         if ch.factor < 1.0:
-            note = (note + "; " if note else "") + f"yielding at {ch.factor:.2f} V"
-        return heading, ch.factor * self.config.speed, note
+            return replace(plan, speed=ch.factor * self.config.speed,
+                           note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
+        return plan
 
     def _carrot(self, path: np.ndarray, obs: Observation) -> int:
         """Index of the path point to steer at (see ``lookahead``)."""
@@ -180,11 +163,9 @@ class DDMPlanner:
         hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
         c = self.config
         if c.speed_control and obs.movers:  # threatened by a mover: back off if that is safer
-            here = np.array([obs.pose[:2]], dtype=float)
-            heading, _, note = self._yield(obs, here, 0.0, why)
-            if BACKING_OFF in note:
-                return Plan(heading=None, speed=abs(heading[0]), grid=pts, failed=True, note=note,
-                            command=heading)
+            p = self._yield(obs, Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why))
+            if p.command is not None:
+                return p
         if c.escape:
             hits = scan_points(obs.scan)
             xy = np.asarray(obs.pose[:2])

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics import arcs
 from ..localgrid import build_grid
-from ..prediction import PredictionConfig, dynamic_clearance
+from ..prediction import PredictionConfig, dynamic_clearance, static_hits
 from .base import Observation, Plan
 
 
@@ -90,17 +91,10 @@ class DWAPlanner:
                          min(c.max_omega, w0 + c.acc_omega * c.period), c.n_omega)
         V, W = (a.ravel() for a in np.meshgrid(vs, ws))
         t = np.arange(1, round(c.horizon / c.sim_dt) + 1) * c.sim_dt
-        TH = th + W[:, None] * t[None, :]
-        straight = np.abs(W) < 1e-6
-        Wsafe = np.where(straight, 1.0, W)
-        X = np.where(straight[:, None], x + V[:, None] * t * np.cos(th),
-                     x + (V / Wsafe)[:, None] * (np.sin(TH) - np.sin(th)))
-        Y = np.where(straight[:, None], y + V[:, None] * t * np.sin(th),
-                     y - (V / Wsafe)[:, None] * (np.cos(TH) - np.cos(th)))
+        X, Y, TH = arcs(pose, V, W, t)
         reach = c.speed * c.horizon + self.robot_radius + c.clearance_cap
         near = hits[np.hypot(hits[:, 0] - x, hits[:, 1] - y) < reach] if len(hits) else hits
-        for tr in movers:
-            near = near[np.hypot(*(near - tr.position).T) >= tr.radius + 0.3]
+        near = static_hits(near, movers)
         if len(near) or movers:
             d = np.full(X.shape, np.inf)
             if len(near):

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics import arcs
+
 
 @dataclass(frozen=True)
 class Footprint:
@@ -45,12 +47,10 @@ def touches(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) ->
 def rollout(pose, v: float, w: float, horizon: float, steps: int) -> np.ndarray:
     """Unicycle poses (steps, 3) at horizon/steps, 2 horizon/steps, ..., horizon."""
     t = np.linspace(horizon / steps, horizon, steps)
-    x, y, th = pose
+    X, Y, TH = arcs(pose, [v], [w], t)
     if abs(w) < 1e-6:
-        return np.column_stack([x + v * t * np.cos(th), y + v * t * np.sin(th), np.full(steps, th)])
-    th_t = th + w * t
-    return np.column_stack([x + v / w * (np.sin(th_t) - np.sin(th)),
-                            y - v / w * (np.cos(th_t) - np.cos(th)), th_t])
+        TH = np.full((1, steps), float(pose[2]))
+    return np.column_stack([X[0], Y[0], TH[0]])
 
 
 def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: float = 0.5,
