@@ -7,8 +7,8 @@ Three uses, shared by the planners:
   time, with a margin that grows with the prediction's uncertainty. Grid & Goal drops them.
 * :func:`choose_speed`: the fastest fraction of V at which the robot can follow its local path for
   ``speed_horizon`` seconds without coming closer than the margin to any predicted obstacle; when
-  even standing still is not safe, the best "back off" command (unicycle roll-outs forwards and in
-  reverse, clear of the static hits).
+  none is, the evasion (the path's speeds and unicycle arcs forwards and in reverse, clear of the
+  static hits) with the least predicted conflict, sooner conflicts weighing more.
 * :func:`static_hits`: the hits that are not the moving tracks' own (those are where the tracks
   say they are).
 * :func:`dynamic_clearance`: clearance of sampled trajectories (K, T, 2) to the predicted obstacles,
@@ -113,43 +113,135 @@ def along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
 
 
+FOLLOW_AHEAD = 0.5  # m: the roll-out steers at the path point this far beyond its progress
+K_TURN, MAX_OMEGA = 2.0, 2.0  # the Move law's gain (1/s) and turn-rate limit (rad/s), as in base
+
+
+def _move(x, y, th, err, speeds, dt):
+    """One Euler step of the Move law (``base.heading_to_unicycle``): turn toward the target at
+    K_TURN * err, drive at speed * cos^2(err), not at all beyond 90 degrees of error."""
+    v = speeds * np.maximum(np.cos(err), 0.0) ** 2
+    return (x + v * np.cos(th) * dt, y + v * np.sin(th) * dt,
+            th + np.clip(K_TURN * err, -MAX_OMEGA, MAX_OMEGA) * dt, v)
+
+
+def _wrap(a):
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def follow(path: np.ndarray, pose, speeds: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """(K, T, 2): where the robot is at ``times`` (T,) when it follows ``path`` at each of
+    ``speeds`` (K,) m/s with the Move law (toward the path point ``FOLLOW_AHEAD`` beyond its
+    progress): a robot facing away from its path turns before it moves."""
+    speeds = np.asarray(speeds, dtype=float)
+    K = len(speeds)
+    x, y, th = np.full(K, float(pose[0])), np.full(K, float(pose[1])), np.full(K, float(pose[2]))
+    s = np.zeros(K)
+    end = path[-1]
+    out = np.empty((K, len(times), 2))
+    t_prev = 0.0
+    for j, t in enumerate(times):
+        tgt = along(path, s + FOLLOW_AHEAD)
+        dx, dy = tgt[:, 0] - x, tgt[:, 1] - y
+        err = np.where(np.hypot(dx, dy) > 1e-6, _wrap(np.arctan2(dy, dx) - th), 0.0)
+        sp = np.where(np.hypot(end[0] - x, end[1] - y) > 0.05, speeds, 0.0)
+        x, y, th, v = _move(x, y, th, err, sp, t - t_prev)
+        s = s + v * (t - t_prev)
+        t_prev = t
+        out[:, j, 0], out[:, j, 1] = x, y
+    return out
+
+
+def steer(pose, headings: np.ndarray, speeds: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """(K, T, 2): the robot under the Move law toward fixed world ``headings`` (K,) rad at
+    ``speeds`` (K,) m/s (it turns, then drives)."""
+    headings = np.asarray(headings, dtype=float)
+    speeds = np.asarray(speeds, dtype=float)
+    K = len(headings)
+    x, y, th = np.full(K, float(pose[0])), np.full(K, float(pose[1])), np.full(K, float(pose[2]))
+    out = np.empty((K, len(times), 2))
+    t_prev = 0.0
+    for j, t in enumerate(times):
+        x, y, th, _ = _move(x, y, th, _wrap(headings - th), speeds, t - t_prev)
+        t_prev = t
+        out[:, j, 0], out[:, j, 1] = x, y
+    return out
+
+
 @dataclass(frozen=True)
 class SpeedChoice:
-    factor: float  # fraction of V along the path (ignored when ``backoff`` is set)
+    factor: float  # fraction of V along the path (ignored when ``heading`` or ``command`` is set)
     clearance: float  # m, least predicted clearance beyond robot radius + margin of the choice
-    backoff: tuple[float, float] | None = None  # (v m/s, omega rad/s) to back off with instead
+    heading: float | None = None  # rad (world): evade by turning this way and driving ...
+    speed: float = 0.0  # ... at this speed, m/s
+    command: tuple[float, float] | None = None  # (v m/s, omega rad/s): evade in reverse instead
+
+    @property
+    def evading(self) -> bool:
+        return self.heading is not None or self.command is not None
+
+
+EVADE_HEADINGS = 16  # directions (evenly spaced) the robot may turn to and drive off in
+EVADE_SPEEDS = (1.0, 0.5)  # fractions of V for driving off
+ARC_SPEEDS = (-1.0, -0.5, 0.5, 1.0)  # fractions of V of held arcs (in reverse for <= ``backoff`` m) ...
+ARC_TURNS = (-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0)  # ... with these turn rates, rad/s
+CONTACT_WEIGHT = 10.0  # cost per metre of predicted overlap of the real discs (beyond the margin)
+CLEARANCE_CAP = 0.5  # m: among conflict-free evasions, more clearance than this buys nothing
+
+
+def conflict_cost(clear: np.ndarray, times: np.ndarray, margin: float, tau: float = 1.0) -> np.ndarray:
+    """(K,) cost of trajectories from their predicted clearance (K, T) beyond robot radius +
+    margin: the margin's and the real discs' overlap (the latter ``CONTACT_WEIGHT`` times), each
+    discounted by exp(-t / ``tau``) (a conflict sooner is worse than one later, which the next
+    cycles can still avoid); 0 for a conflict-free trajectory."""
+    w = np.exp(-times / tau)[None, :]
+    over = np.maximum(-clear, 0.0) + CONTACT_WEIGHT * np.maximum(-clear - margin, 0.0)
+    return (w * over).sum(axis=1)
 
 
 def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
                  c: PredictionConfig, yaw: float = 0.0) -> SpeedChoice:
-    """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot); if none
-    is safe (an obstacle will reach the robot even if it stands), the unicycle command (forwards or
-    in reverse, straight or turning, held for ``speed_horizon``, stopping after ``backoff`` m) that
-    keeps the most predicted clearance and the robot's circle off every static hit, when it beats
-    standing; else the speed with the most clearance."""
+    """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot, heading
+    ``yaw``; rolled out with :func:`follow`, so a robot that must turn first is seen to). If none
+    is safe over ``speed_horizon``, the evasion with the least :func:`conflict_cost` among the
+    path's speeds, turning to one of ``EVADE_HEADINGS`` directions and driving off
+    (:func:`steer`), and reversing for at most ``backoff`` m (the robot may not see behind), each
+    keeping the robot's circle off every static hit; ties (several conflict-free) go to the most
+    clearance (up to ``CLEARANCE_CAP``), then to the end nearest the path's end."""
     times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
     need = robot_radius + c.margin
     if not tracks:
         return SpeedChoice(1.0, np.inf)
-    trajs = np.stack([along(path, f * speed * times) for f in c.speeds])
-    clear = dynamic_clearance(trajs, times, tracks, c).min(axis=1) - need
-    for f, cl in zip(c.speeds, clear, strict=True):
+    o = path[0]
+    pose = (float(o[0]), float(o[1]), float(yaw))
+    trajs = follow(path, pose, speed * np.asarray(c.speeds), times)
+    clear = dynamic_clearance(trajs, times, tracks, c) - need
+    for f, cl in zip(c.speeds, clear.min(axis=1), strict=True):
         if cl >= 0:
             return SpeedChoice(f, float(cl))
-    best = int(np.argmax(clear))
-    V, W = np.meshgrid([-speed, -0.5 * speed, 0.5 * speed, speed], [-2.0, -1.0, 0.0, 1.0, 2.0])
-    V, W = V.ravel(), W.ravel()
-    tt = np.minimum(times[None, :], c.backoff / np.abs(V)[:, None])  # each stops after ``backoff`` m
-    o = path[0]
-    X, Y, _ = arcs((o[0], o[1], yaw), V, W, tt)
-    trajs_b = np.stack([X, Y], axis=2)
-    clear_b = dynamic_clearance(trajs_b, times, tracks, c).min(axis=1) - need
+    H, F = np.meshgrid(np.arange(EVADE_HEADINGS) * 2 * np.pi / EVADE_HEADINGS, EVADE_SPEEDS)
+    H, F = H.ravel(), F.ravel()
+    RV, RW = np.meshgrid(speed * np.asarray(ARC_SPEEDS), ARC_TURNS)
+    RV, RW = RV.ravel(), RW.ravel()
+    tt = np.where(RV[:, None] < 0, np.minimum(times[None, :], c.backoff / np.abs(RV)[:, None]),
+                  times[None, :])  # in reverse it stops after ``backoff`` m
+    X, Y, _ = arcs(pose, RV, RW, tt)
+    cand = np.concatenate([trajs, steer(pose, H, speed * F, times), np.stack([X, Y], axis=2)])
+    cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs):], times, tracks, c) - need])
+    cost = conflict_cost(cl_all, times, c.margin)
     if len(static_hits):  # the robot's circle must stay off every static hit
-        near = static_hits[np.hypot(*(static_hits - o).T) < c.backoff + robot_radius + 0.5]
+        near = static_hits[np.hypot(*(static_hits - o).T) < speed * c.speed_horizon + robot_radius + 0.5]
         if len(near):
-            d = np.hypot(X[..., None] - near[:, 0], Y[..., None] - near[:, 1]).min(axis=(1, 2))
-            clear_b[d < robot_radius + 0.05] = -np.inf
-    kb = int(np.argmax(clear_b))
-    if clear_b[kb] > clear[best] + 0.05:
-        return SpeedChoice(0.0, float(clear_b[kb]), (float(V[kb]), float(W[kb])))
-    return SpeedChoice(c.speeds[best], float(clear[best]))
+            ev = cand[len(trajs):]
+            d = np.hypot(ev[..., None, 0] - near[:, 0], ev[..., None, 1] - near[:, 1]).min(axis=(1, 2))
+            cost[len(trajs):][d < robot_radius + 0.05] = np.inf
+    lo = cl_all.min(axis=1)
+    to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
+    k = int(np.lexsort((to_end, -np.minimum(lo, CLEARANCE_CAP), cost))[0])
+    if k < len(trajs):
+        return SpeedChoice(c.speeds[k], float(lo[k]))
+    k -= len(trajs)
+    if k < len(H):
+        return SpeedChoice(0.0, float(lo[k + len(trajs)]), heading=float(H[k]), speed=float(speed * F[k]))
+    kb = k - len(H)
+    return SpeedChoice(0.0, float(lo[-len(RV) + kb]), command=(float(RV[kb]), float(RW[kb])))

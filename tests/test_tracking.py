@@ -3,11 +3,18 @@
 import numpy as np
 import pytest
 
+from ddm_mujoco.kinematics import arcs
 from ddm_mujoco.lidar import raw_to_scan
 from ddm_mujoco.obstacles import ObstacleSpec
 from ddm_mujoco.physics import Physics
-from ddm_mujoco.planners.guard import rollout
-from ddm_mujoco.prediction import PredictionConfig, blocked_in_time, choose_speed, dynamic_clearance
+from ddm_mujoco.prediction import (
+    PredictionConfig,
+    blocked_in_time,
+    choose_speed,
+    dynamic_clearance,
+    follow,
+    steer,
+)
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
 from ddm_mujoco.tracking import Track, Tracker, TrackerConfig, fit_disc, segments
@@ -149,27 +156,43 @@ def test_grid_points_in_a_crossers_way_are_blocked_at_arrival_time():
     assert not blocked_in_time(pts, t, [tr], 0.25, PredictionConfig(horizon=2.0)).any()  # too far ahead
 
 
-def test_speed_choice_yields_to_a_crosser_and_backs_off_from_a_rammer():
+def _evasion(ch, speed=1.0, pose=(0.0, 0.0, 0.0)):
+    """(T, 2) roll-out of an evading choice over the speed check's horizon."""
+    c = PredictionConfig()
+    times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
+    if ch.heading is not None:
+        return steer(pose, [ch.heading], [ch.speed], times)[0]
+    v, w = ch.command
+    tt = np.minimum(times, c.backoff / abs(v)) if v < 0 else times
+    X, Y, _ = arcs(pose, [v], [w], tt[None, :])
+    return np.column_stack([X[0], Y[0]])
+
+
+def test_speed_choice_yields_to_a_crosser_and_evades_a_rammer():
     c = PredictionConfig()
     path = np.array([[0.0, 0.0], [4.0, 0.0]])
     crosser = _track((1.5, -1.5), (0.0, 1.0))  # will be at (1.5, 0) in 1.5 s
     ch = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), c)
-    assert ch.backoff is None and ch.factor < 1.0 and ch.clearance >= 0
+    assert not ch.evading and ch.factor < 1.0 and ch.clearance >= 0
     free = choose_speed(path, 1.0, [_track((1.5, -5.0), (0.0, -1.0))], 0.25, np.zeros((0, 2)), c)
-    assert free.factor == 1.0
-    rammer = _track((3.0, 0.0), (-1.5, 0.0))  # comes straight at the robot
-    ch = choose_speed(path, 1.0, [rammer], 0.25, np.zeros((0, 2)), c)
+    assert free.factor == 1.0 and not free.evading
+    rammer = _track((3.0, 0.0), (-1.5, 0.0))  # comes straight at the robot along its path
     times = np.arange(1, 21) * c.dt
-    stand = dynamic_clearance(np.zeros((1, 20, 2)), times, [rammer], c).min() - 0.25 - c.margin
-    assert ch.backoff is not None and ch.clearance > stand + 0.05
-    v, w = ch.backoff
-    end = rollout((0.0, 0.0, 0.0), v, w, 1.0, 10)[-1]
-    assert end[0] < 0.0  # away from it
+    need = 0.25 + c.margin
+    stand = dynamic_clearance(np.zeros((1, 20, 2)), times, [rammer], c).min() - need
+    ch = choose_speed(path, 1.0, [rammer], 0.25, np.zeros((0, 2)), c)
+    assert ch.evading
+    traj = _evasion(ch)
+    got = dynamic_clearance(traj[None], times, [rammer], c).min() - need
+    assert got == pytest.approx(ch.clearance) and got > stand + 0.5  # out of its way
+    # A robot facing away from its path turns before it moves: the roll-out says so.
+    back = follow(path, (0.0, 0.0, np.pi), np.array([1.0]), times)[0]
+    assert np.hypot(*back[2]) < 0.05 and back[-1, 0] > 0.3
     wall = np.column_stack([np.linspace(-3, 3, 61), np.full(61, -0.45)])  # a wall beside the robot
     ch2 = choose_speed(path, 1.0, [rammer], 0.25, wall, c)
-    if ch2.backoff is not None:  # never into the wall
-        poses = rollout((0.0, 0.0, 0.0), *ch2.backoff, 1.0, 10)
-        assert np.min(np.hypot(poses[:, None, 0] - wall[:, 0], poses[:, None, 1] - wall[:, 1])) > 0.25
+    if ch2.evading:  # never into the wall
+        traj = _evasion(ch2)
+        assert np.min(np.hypot(traj[:, None, 0] - wall[:, 0], traj[:, None, 1] - wall[:, 1])) > 0.25
 
 
 def test_mover_metrics_are_exact_for_a_pass_by():

@@ -38,7 +38,7 @@ class DDMConfig:
     # when the robot would get there (paper: no prediction) ...
     predict: bool = False
     # ... and drive at the fastest fraction of V that keeps clear of the predictions along the
-    # local path, backing off when even standing is not (paper: always V)
+    # local path, evading when none is (paper: always V)
     speed_control: bool = False
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
@@ -55,7 +55,7 @@ class DDMConfig:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
 
 
-BACKING_OFF = "backing off"
+EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
 
 
 class DDMPlanner:
@@ -103,7 +103,9 @@ class DDMPlanner:
             v, w = p.command
         else:
             v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
-        v, w, changed = guard(self.footprint, obs.pose, v, w, obs.blockers)
+        # An evasion was chosen against the movers' predictions: only the static hits bind it.
+        pts = static_hits(obs.blockers, obs.movers) if p.note.endswith(EVADING) else obs.blockers
+        v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
         return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
 
     def _plan(self, obs: Observation) -> Plan:
@@ -128,9 +130,10 @@ class DDMPlanner:
         ch = choose_speed(path, self.config.speed, obs.movers, self.robot_radius,
                           static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2])
         sep = "; " if plan.note else ""
-        if ch.backoff is not None:
-            return replace(plan, heading=None, speed=abs(ch.backoff[0]), command=ch.backoff,
-                           note=plan.note + sep + BACKING_OFF)
+        if ch.evading:
+            speed = ch.speed if ch.command is None else abs(ch.command[0])
+            return replace(plan, heading=ch.heading, speed=speed, command=ch.command,
+                           note=plan.note + sep + EVADING)
         if ch.factor < 1.0:
             return replace(plan, speed=ch.factor * self.config.speed,
                            note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
@@ -162,9 +165,9 @@ class DDMPlanner:
         toward the route (the loop supplies that direction). With ``escape``: drive away from the
         hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
         c = self.config
-        if c.speed_control and obs.movers:  # threatened by a mover: back off if that is safer
+        if c.speed_control and obs.movers:  # threatened by a mover: evade if that is safer
             p = self._yield(obs, Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why))
-            if p.command is not None:
+            if p.note.endswith(EVADING):
                 return p
         if c.escape:
             hits = scan_points(obs.scan)
