@@ -1,7 +1,9 @@
 """``ddm-mujoco bench``: sweeps of planners x scenario families x seeds, in parallel worker
 processes (or as Ray tasks on an existing cluster), into ``results.csv`` and ``summary.md``.
 
-A failed episode (an exception) becomes an error row with its message; the sweep goes on.
+A failed episode (an exception, a timeout, a worker that died twice) becomes an error row with its
+message; the sweep goes on. The CLI runs sweeps through :mod:`ddm_mujoco.sweep`, which journals
+every row as it finishes and can resume.
 """
 
 from __future__ import annotations
@@ -10,10 +12,11 @@ import csv
 import math
 import os
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
+
+from .sweep import DEFAULT_TIMEOUT, run_cases
 
 COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
            "path_length", "route_length", "min_clearance", "min_mover_clearance", "time_near_movers",
@@ -23,15 +26,20 @@ COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "tim
 TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
 
 
-def run_case(family: str, planner: str, seed: int) -> dict:
-    """One episode as a flat row (never raises)."""
+def run_case(family: str, planner: str, seed: int, params: dict | None = None) -> dict:
+    """One episode as a flat row (never raises). ``params``: planner parameters on top of the
+    family's (keys of a scenario's ``[planner]``)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from dataclasses import replace
+
     from .families import generate_case
     from .sim import run_episode
 
     row = {"family": family, "planner": planner, "seed": seed}
     try:
         sc, rejected = generate_case(family, seed, planner)
+        if params:
+            sc = replace(sc, planner_params={**sc.planner_params, **params})
         row["rejected_draws"] = rejected
         m = run_episode(sc).metrics
         if m.get("error"):
@@ -63,67 +71,31 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+def error_row(case: tuple, message: str) -> dict:
+    """The row of a bench case that did not finish (timed out, its worker died)."""
+    return {"family": case[0], "planner": case[1], "seed": case[2], "outcome": "error",
+            "success": False, "error": message}
+
+
 def run_sweep(cases: list[tuple[str, str, int]], *, jobs: int = 0, executor: str = "local",
-              ray_address: str | None = None, progress: bool = True) -> list[dict]:
-    """Run every (family, planner, seed) case; rows come back in the order of ``cases``."""
-    if executor == "ray":
-        return _run_ray(cases, ray_address, progress)
-    if executor != "local":
-        raise ValueError(f"unknown executor {executor!r}; valid: local, ray")
-    return parallel_map(run_case, cases, jobs=jobs, progress=progress,
-                        on_error=lambda c, e: {"family": c[0], "planner": c[1], "seed": c[2],
-                                               "outcome": "error", "success": False, "error": e})
-
-
-def parallel_map(fn, cases: list[tuple], *, jobs: int = 0, progress: bool = True,
-                 on_error=None) -> list[dict]:
-    """``fn(*case)`` for every case in worker processes; results in the order of ``cases``. A
-    worker that dies gives ``on_error(case, message)`` instead of stopping the rest."""
-    jobs = jobs or os.cpu_count() or 1
+              ray_address: str | None = None, progress: bool = True,
+              timeout: float | None = DEFAULT_TIMEOUT) -> list[dict]:
+    """Run every (family, planner, seed) case in memory (``sweep.run_sweep_to`` journals them);
+    rows come back in the order of ``cases``."""
     rows: list[dict | None] = [None] * len(cases)
-    bar = _bar(len(cases), progress)
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        futs = {ex.submit(fn, *c): i for i, c in enumerate(cases)}
-        for fut in as_completed(futs):
-            i = futs[fut]
-            try:
-                rows[i] = fut.result()
-            except Exception as e:
-                msg = f"{type(e).__name__}: {e}"
-                rows[i] = on_error(cases[i], msg) if on_error else {"error": msg}
-            bar.update(1)
-    bar.close()
+    run_cases(run_case, cases, rows.__setitem__, error_row, executor=executor, jobs=jobs,
+              timeout=timeout, ray_address=ray_address, progress=progress)
     return [r for r in rows if r is not None]
 
 
-def _bar(total: int, on: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="episode", disable=not on, desc="bench")
-
-
-def _run_ray(cases, address, progress) -> list[dict]:
-    try:
-        import ray
-    except ImportError as e:
-        raise RuntimeError('the ray executor needs the extra: pip install -e ".[ray]"') from e
-    started = False
-    if not ray.is_initialized():
-        ray.init(address=address) if address else ray.init()
-        started = True
-    try:
-        task = ray.remote(num_cpus=1)(run_case)
-        refs = [task.remote(*c) for c in cases]
-        bar = _bar(len(refs), progress)
-        pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            bar.update(len(done))
-        bar.close()
-        return ray.get(refs)
-    finally:
-        if started:
-            ray.shutdown()
+def parallel_map(fn, cases: list[tuple], *, jobs: int = 0, progress: bool = True,
+                 on_error=None, timeout: float | None = DEFAULT_TIMEOUT) -> list[dict]:
+    """``fn(*case)`` for every case in worker processes; results in the order of ``cases``. A
+    case whose worker dies (twice) or times out gives ``on_error(case, message)``."""
+    rows: list[dict | None] = [None] * len(cases)
+    run_cases(fn, cases, rows.__setitem__, on_error or (lambda c, e: {"error": e}), jobs=jobs,
+              timeout=timeout, progress=progress)
+    return [r for r in rows if r is not None]
 
 
 def write_results(rows: Iterable[dict], path: Path) -> None:
@@ -224,6 +196,14 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
             "nav_metric": w.nav_metric(ok, m["time_to_goal"]), "outcome": m["outcome"],
             "collisions": m["collisions"], "plan_ms_p50": m["plan_time_ms"]["p50"],
             "grid_points_mean": m["grid_points"]["mean"], "wall_time": m["wall_time"], "error": ""}
+
+
+def barn_error_row(case: tuple, message: str) -> dict:
+    """The row of a BARN case that did not finish (timed out, its worker died)."""
+    path, planner, run, route, robot = case[:5]
+    return {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route,
+            "robot": robot, "outcome": "error", "success": False, "collided": False, "timeout": False,
+            "nav_metric": 0.0, "error": message}
 
 
 def barn_summary(rows: list[dict]) -> list[dict]:

@@ -33,12 +33,63 @@ def _parse_set(items) -> dict:
     return out
 
 
+class _Usage(Exception):
+    """Bad command-line input: printed as an error, exit status 2."""
+
+
+def _planner_set(items) -> dict:
+    """``--set planner.KEY=VALUE`` items as planner parameters (SystemExit 2 naming a bad key)."""
+    from .scenario import PLANNER_KEYS
+
+    params = {}
+    for k, v in _parse_set(items).items():
+        if not k.startswith("planner."):
+            raise _Usage(f"--set takes planner.KEY=VALUE, got {k!r}")
+        params[k[len("planner."):]] = v
+    bad = sorted(set(params) - PLANNER_KEYS)
+    if bad:
+        raise _Usage(f"--set: unknown planner parameter(s) {', '.join(bad)}; "
+                     f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+    return params
+
+
+def _durable(args, out, sweep, fn, error_row, write_outputs, cmd: str) -> int:
+    """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.sweep` (journal, resume, timeouts)."""
+    from .sweep import SweepError, run_sweep_to
+
+    try:
+        rows, complete = run_sweep_to(out, sweep, fn, error_row, write_outputs, resume=args.resume,
+                                      force=args.force, retry_errors=args.retry_errors, command=cmd,
+                                      executor=args.executor, jobs=args.jobs,
+                                      timeout=args.episode_timeout or None,
+                                      ray_address=args.ray_address, progress=not args.quiet)
+    except SweepError as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"ddm-mujoco: interrupted; the finished episodes are in {out} "
+              f"(finish with --resume)", file=sys.stderr)
+        return 130
+    if not complete:
+        print(f"ddm-mujoco: {len(sweep.cases) - len(rows)} case(s) without a row", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    """The command as typed (for summaries and the manifest)."""
+    import shlex
+
+    return "ddm-mujoco " + " ".join(map(shlex.quote, args.argv))
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .bench import parse_seeds, run_sweep, summarize, write_results, write_summary
+    from .bench import error_row, parse_seeds, run_case, summarize, write_results, write_summary
     from .families import FAMILIES
     from .planners import PLANNERS
+    from .sweep import Sweep
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     families = [f.strip() for f in args.family.split(",") if f.strip()]
@@ -49,28 +100,36 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 2
     try:
         seeds = parse_seeds(args.seeds)
+        params = _planner_set(args.set)
     except ValueError as e:
         print(f"ddm-mujoco: error: --seeds: {e}", file=sys.stderr)
         return 2
+    except _Usage as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cases = [(f, p, s) for f in families for p in planners for s in seeds]
-    rows = run_sweep(cases, jobs=args.jobs, executor=args.executor, ray_address=args.ray_address,
-                     progress=not args.quiet)
-    write_results(rows, out / "results.csv")
-    summary = summarize(rows)
-    cmd = "ddm-mujoco bench " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
-    write_summary(summary, out / "summary.md", cmd)
-    print((out / "summary.md").read_text())
-    return 0
+    cases = [(f, p, s, params) if params else (f, p, s) for f in families for p in planners for s in seeds]
+    sweep = Sweep("bench", {"planners": planners, "families": families, "seeds": seeds, "set": params},
+                  cases)
+    cmd = _command_line(args)
+
+    def write_outputs(rows):
+        write_results(rows, out / "results.csv")
+        write_summary(summarize(rows), out / "summary.md", cmd)
+
+    rc = _durable(args, out, sweep, run_case, error_row, write_outputs, cmd)
+    if rc in (0, 1):
+        print((out / "summary.md").read_text())
+    return rc
 
 
 def _cmd_barn(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .barn import ROUTE_MODES, BarnError, check_planner_params, world_files
-    from .bench import parallel_map, run_barn_case, write_barn
+    from .barn import ROUTE_MODES, BarnError, world_files
+    from .bench import barn_error_row, run_barn_case, write_barn
     from .planners import PLANNERS
+    from .sweep import Sweep
 
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     bad = [p for p in planners if p not in PLANNERS]
@@ -80,29 +139,27 @@ def _cmd_barn(args: argparse.Namespace) -> int:
         return 2
     try:
         files = world_files(args.data, args.worlds)
-    except BarnError as e:
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-        return 2
-    params = {}
-    for k, v in _parse_set(args.set).items():
-        if not k.startswith("planner."):
-            print(f"ddm-mujoco: error: barn --set takes planner.KEY=VALUE, got {k!r}", file=sys.stderr)
-            return 2
-        params[k[len("planner."):]] = v
-    try:
-        check_planner_params(params)
-    except BarnError as e:
+        params = _planner_set(args.set)
+    except (BarnError, _Usage) as e:
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     vdir = str(out / "videos") if args.video else None
     cases = [(str(f), p, k, args.route, args.robot, vdir, params)
              for p in planners for f in files for k in range(args.runs)]
-    rows = parallel_map(run_barn_case, cases, jobs=args.jobs, progress=not args.quiet)
-    cmd = "ddm-mujoco barn " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else ""
-    print(write_barn(rows, out, cmd))
-    return 0
+    sweep = Sweep("barn", {"planners": planners, "worlds": [Path(f).name for f in files],
+                           "runs": args.runs, "route": args.route, "robot": args.robot,
+                           "video": bool(args.video), "set": params}, cases)
+    cmd = _command_line(args)
+    text = []
+
+    def write_outputs(rows):
+        text[:] = [write_barn(rows, out, cmd)]
+
+    rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs, cmd)
+    if rc in (0, 1) and text:
+        print(text[0])
+    return rc
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -237,8 +294,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
     b.add_argument("--executor", default="local", choices=["local", "ray"])
     b.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
+    b.add_argument("--set", action="append", metavar="planner.KEY=VALUE",
+                   help="planner parameter for every episode (repeatable)")
     b.add_argument("--out", default="bench_out")
     b.add_argument("--quiet", action="store_true")
+    _sweep_args(b)
     b.set_defaults(func=_cmd_bench)
     bn = sub.add_parser("barn", help="run BARN worlds (data read from --data, never copied)")
     bn.add_argument("--data", required=True, help="folder of world_NNN.json files")
@@ -253,8 +313,11 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
     bn.add_argument("--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4")
     bn.add_argument("--jobs", type=int, default=0)
+    bn.add_argument("--executor", default="local", choices=["local", "ray"])
+    bn.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
     bn.add_argument("--out", default="barn_out")
     bn.add_argument("--quiet", action="store_true")
+    _sweep_args(bn)
     bn.set_defaults(func=_cmd_barn)
     rp = sub.add_parser("report", help="write report.html in run folders")
     rp.add_argument("dirs", nargs="+")
@@ -285,6 +348,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    from .sweep import DEFAULT_TIMEOUT
+
+    p.add_argument("--resume", action="store_true",
+                   help="finish the sweep in --out: run only the cases without a row")
+    p.add_argument("--retry-errors", action="store_true", help="with --resume: rerun error rows too")
+    p.add_argument("--force", action="store_true", help="overwrite the sweep in an existing --out")
+    p.add_argument("--episode-timeout", type=float, default=DEFAULT_TIMEOUT, metavar="S",
+                   help=f"wall seconds before an episode becomes an error row (0: none; "
+                        f"default {DEFAULT_TIMEOUT:g})")
+
+
 def _choose_gl(args: argparse.Namespace) -> None:
     """MUJOCO_GL must be set before mujoco is imported: EGL (unless the user chose another
     backend) for runs that render, and rendering switched off entirely for everything else, so
@@ -298,7 +373,9 @@ def _choose_gl(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     _choose_gl(args)
     try:
         return args.func(args)
