@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -29,7 +28,6 @@ TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_m
 def run_case(family: str, planner: str, seed: int, params: dict | None = None) -> dict:
     """One episode as a flat row (never raises). ``params``: planner parameters on top of the
     family's (keys of a scenario's ``[planner]``)."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from dataclasses import replace
 
     from .families import generate_case
@@ -168,7 +166,6 @@ BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collide
 def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal",
                   video_dir: str | None = None, params: dict | None = None) -> dict:
     """One BARN episode as a row of results.csv (never raises)."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .barn import barn_scenario, load_barn_world
     from .sim import run_episode
 

@@ -2,13 +2,8 @@
 
 from __future__ import annotations
 
-import os
-
-# One BLAS thread: the planner's matrices are small, and on 2 cores OpenBLAS's thread pool makes
-# eigensolves 10x slower at random (measured). Must be set before numpy is imported.
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
+import os
 import sys
 
 

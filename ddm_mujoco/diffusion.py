@@ -78,13 +78,26 @@ def diffusion_coordinates(
     r: int | None = None,
     method: str = "fast",
     max_points: int = DEFAULT_MAX_POINTS,
+    blas=None,
 ) -> np.ndarray:
     """Diffusion coordinates ``H`` (shape ``(n, r_eff)``, ``r_eff <= r``) of 2-D grid points.
 
     ``sigma`` is the kernel variance (m^2, eq. 1), ``t`` the number of diffusion steps (default n/2),
-    ``r`` the dimension (default 0.1 n). Raises ``ValueError`` on bad input.
+    ``r`` the dimension (default 0.1 n). ``blas``: a ``threadpoolctl.ThreadpoolController`` to
+    reuse across calls (see :func:`one_blas_thread`). Raises ``ValueError`` on bad input.
     """
-    return diffusion_map(points, sigma=sigma, t=t, r=r, method=method, max_points=max_points).H
+    return diffusion_map(points, sigma=sigma, t=t, r=r, method=method, max_points=max_points,
+                         blas=blas).H
+
+
+def one_blas_thread(controller=None):
+    """A context in which BLAS runs on one thread. The fast method's kernels are small (a few
+    hundred points): on 2 cores OpenBLAS's thread pool made them 5-10x slower, at random
+    (measured), so the library limits them itself instead of relying on OPENBLAS_NUM_THREADS.
+    Building a controller inspects the loaded libraries (~0.2 ms); pass one to reuse it."""
+    from threadpoolctl import ThreadpoolController
+
+    return (controller or ThreadpoolController()).limit(limits=1, user_api="blas")
 
 
 def diffusion_map(
@@ -95,6 +108,7 @@ def diffusion_map(
     r: int | None = None,
     method: str = "fast",
     max_points: int = DEFAULT_MAX_POINTS,
+    blas=None,
 ) -> DiffusionMap:
     """Like :func:`diffusion_coordinates`, returning eigenvalues, t and r as well."""
     pts = check_points(points)
@@ -111,11 +125,13 @@ def diffusion_map(
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
     if method == "dense":
         lam, S, d = _dense_eigenpairs(pts, s, r)
-    elif n <= SMALL_LIMIT:
-        lam, S, d = _dense_eigenpairs(pts, s, r)
-        lam, S = _negligible_dropped(lam, S, t)
     else:
-        lam, S, d = _krylov_eigenpairs(pts, s, t, r)
+        with one_blas_thread(blas):
+            if n <= SMALL_LIMIT:
+                lam, S, d = _dense_eigenpairs(pts, s, r)
+                lam, S = _negligible_dropped(lam, S, t)
+            else:
+                lam, S, d = _krylov_eigenpairs(pts, s, t, r)
     V = S / np.sqrt(d)[:, None]
     H = V * np.power(lam, t)[None, :]
     return DiffusionMap(H=H, eigenvalues=lam, t=t, r=r, method=method)

@@ -104,11 +104,13 @@ def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: Prediction
     return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)
 
 
-def along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Points at arc lengths ``s`` along a polyline (held at its end)."""
+def along(path: np.ndarray, s: np.ndarray, arc: np.ndarray | None = None) -> np.ndarray:
+    """Points at arc lengths ``s`` along a polyline (held at its end); ``arc``: the polyline's
+    cumulative arc lengths, when the caller has them."""
     if len(path) < 2:
         return np.repeat(path[:1], len(s), axis=0)
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    if arc is None:
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
     s = np.clip(s, 0.0, arc[-1])
     return np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
 
@@ -138,10 +140,11 @@ def follow(path: np.ndarray, pose, speeds: np.ndarray, times: np.ndarray) -> np.
     x, y, th = np.full(K, float(pose[0])), np.full(K, float(pose[1])), np.full(K, float(pose[2]))
     s = np.zeros(K)
     end = path[-1]
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) if len(path) > 1 else None
     out = np.empty((K, len(times), 2))
     t_prev = 0.0
     for j, t in enumerate(times):
-        tgt = along(path, s + FOLLOW_AHEAD)
+        tgt = along(path, s + FOLLOW_AHEAD, arc)
         dx, dy = tgt[:, 0] - x, tgt[:, 1] - y
         err = np.where(np.hypot(dx, dy) > 1e-6, _wrap(np.arctan2(dy, dx) - th), 0.0)
         sp = np.where(np.hypot(end[0] - x, end[1] - y) > 0.05, speeds, 0.0)

@@ -37,7 +37,8 @@ def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> di
     sc = load_scenario(builtin_path(scenario))
     model, info = build_world(world_of(sc))
     ph = Physics(model, info, np.random.default_rng(0))
-    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, info.robot_radius + ROUTE_MARGIN))
+    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, info.robot_radius + ROUTE_MARGIN)
+                          if sc.map is not None else np.array([sc.start[:2], sc.destination]))
     on = make_planner("ddm", {}, info.planning_radius, 1.0)
     off = make_planner("ddm", {"predict": False, "speed_control": False}, info.planning_radius, 1.0)
     tracker = Tracker()
@@ -73,7 +74,10 @@ def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> di
     return {"scenario": scenario, "cycles": len(t_track), "cycles_with_moving_tracks": len(with_movers),
             "tracker_ms_median": ms["tracker"], "tracker_ms_p95": 1e3 * float(np.percentile(t_track, 95)),
             "ddm_ms_median": ms["ddm_predict"], "ddm_no_predict_ms_median": ms["ddm_no_predict"],
-            "prediction_extra_ms_median_when_movers": float(np.median(extra)) if extra else 0.0}
+            "prediction_extra_ms_median_when_movers": float(np.median(extra)) if extra else 0.0,
+            "prediction_extra_ms_p95_when_movers": float(np.percentile(extra, 95)) if extra else 0.0,
+            "ddm_ms_median_when_movers": float(np.median([1e3 * t_on[i] for i in with_movers]))
+            if with_movers else 0.0}
 
 
 def main() -> None:
@@ -84,11 +88,16 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=20.0, help="max seconds of timing per cell")
     ap.add_argument("--tracking", action="store_true", help="only the tracking/prediction cost table")
     ap.add_argument("--tracking-out", default="bench_tracking_cost.json")
+    ap.add_argument("--tracking-scenario", action="append",
+                    help="built-in scenario(s) to drive for the tracking cost (default paper-dynamic)")
+    ap.add_argument("--tracking-seconds", type=float, default=120.0)
     a = ap.parse_args()
-    cost = tracking_cost()
-    print("tracking + prediction at the paper's settings (paper-dynamic, 120 s, ddm):")
-    for k, v in cost.items():
-        print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}")
+    costs = [tracking_cost(a.tracking_seconds, name) for name in a.tracking_scenario or ["paper-dynamic"]]
+    cost = costs[0] if len(costs) == 1 else {"scenarios": costs}
+    for c in costs:
+        print(f"tracking + prediction at the paper's settings ({c['scenario']}, ddm):")
+        for k, v in c.items():
+            print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}")
     with open(a.tracking_out, "w") as f:
         json.dump(cost, f, indent=2)
     if a.tracking:

@@ -86,3 +86,21 @@ def test_one_real_world_loads_and_runs():
 
     m = run_episode(barn_scenario(w)).metrics
     assert m["outcome"] == "success" and m["collisions"] == 0  # as in docs/barn/results.csv
+
+
+def test_a_barn_sweep_is_journaled_and_never_overwritten(tmp_path, capsys):
+    synthetic_world(tmp_path, 3)
+    out = tmp_path / "o"
+    args = ["barn", "--data", str(tmp_path), "--worlds", "3", "--planner", "straight", "--quiet",
+            "--out", str(out)]
+    assert main(args) == 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert len(rows) == 1 and len((out / "results.jsonl").read_text().splitlines()) == 1
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["kind"] == "barn" and manifest["settings"]["worlds"] == ["world_003.json"]
+    assert main(args) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main([*args, "--runs", "2", "--resume"]) == 2
+    assert "runs: recorded 1, now 2" in capsys.readouterr().err
+    assert main([*args, "--runs", "2", "--force"]) == 0
+    assert len(list(csv.DictReader(open(out / "results.csv")))) == 2

@@ -6,6 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
+from threadpoolctl import ThreadpoolController
 
 from ..diffusion import diffusion_coordinates
 from ..localgrid import ScanHistory, build_grid, scan_points
@@ -67,6 +68,7 @@ class DDMPlanner:
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history = ScanHistory(config.motion_window)
         self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin)
+        self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
 
     @property
     def clearance(self) -> float:
@@ -91,7 +93,7 @@ class DDMPlanner:
         c = self.config
         n = len(pts)
         H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
-                                  r=min(n, max(2, int(c.r_factor * n))))
+                                  r=min(n, max(2, int(c.r_factor * n))), blas=self._blas)
         res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
         return res.path, res.success, res.reason
 
