@@ -4,7 +4,7 @@ motion (static, random, linear crossing, head-on, patrol, DynaBARN curves) and m
 corridor, the paper's hall, an open arena).
 
 Only solvable cases are generated: a draw whose static obstacles leave no path with the robot's
-route clearance (radius + ``sim.ROUTE_MARGIN``) between start and destination is rejected and the
+route clearance (radius + the scenario's ``route_margin``) between start and destination is rejected and the
 case drawn again from the next generator of the seed (:func:`generate_case` says how many were).
 
 The ``dynabarn-*`` families follow the DynaBARN generator (Nair, Xiao et al., "DynaBARN:
@@ -26,7 +26,6 @@ from . import constants as C
 from .maps import load_map
 from .obstacles import ObstacleSpec
 from .scenario import Scenario
-from .sim import ROUTE_MARGIN
 from .world import preset_planning_radius
 
 SOLVABLE_CELL = 0.1  # m, cell size of the solvability check
@@ -85,7 +84,7 @@ def generate_case(family: str, seed: int, planner: str = "ddm") -> tuple[Scenari
     for k in range(MAX_DRAWS):
         key = [zlib.crc32(family.encode()), seed] + ([k] if k else [])
         sc = _draw(f, seed, planner, np.random.default_rng(key))
-        if solvable(sc, preset_planning_radius(f.robot) + ROUTE_MARGIN):
+        if solvable(sc, preset_planning_radius(f.robot) + sc.route_margin):
             return sc, k
     raise RuntimeError(f"family {family!r}, seed {seed}: no solvable case in {MAX_DRAWS} draws")
 

@@ -93,14 +93,72 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
         if not (0 <= c[0] < blocked.shape[0] and 0 <= c[1] < blocked.shape[1]):
             raise RouteError(f"{what} {tuple(p)} is outside the map")
         if blocked[c]:
-            raise RouteError(f"{what} {tuple(p)} is inside an obstacle (or within {clearance} m of one)")
+            raise RouteError(f"{what} {tuple(p)} is inside an obstacle (or within {clearance} m of one: "
+                             "robot radius + route.margin)")
         return c
 
-    cells = astar(blocked, cell(start_xy, "start"), cell(goal_xy, "destination"))
+    a, b = cell(start_xy, "start"), cell(goal_xy, "destination")
+    try:
+        cells = astar(blocked, a, b)
+    except RouteError:
+        raise RouteError(_why_unreachable(m, a, b, clearance)) from None
     pts = np.array([[ox + (q + 0.5) * res, oy + (r + 0.5) * res] for r, q in cells])
     pts[0] = start_xy
     pts[-1] = goal_xy
     return pts
+
+
+def cell_clearance(m: OccupancyMap) -> np.ndarray:
+    """(rows, cols) m: the largest route clearance each cell is free for (``inflate`` blocks a cell
+    for every clearance at least this)."""
+    padded = np.pad(~m.occupied, 1, constant_values=False)
+    return distance_transform_edt(padded)[1:-1, 1:-1] * m.resolution - 0.5 * m.resolution
+
+
+def widest_way(m: OccupancyMap, a: tuple[int, int], b: tuple[int, int]):
+    """The largest clearance with which cells ``a`` and ``b`` are joined through 8-connected free
+    cells, and the bottleneck's cell (row, col): midway between the parts around ``a`` and ``b``
+    where they come closest at any larger clearance. (None, None) when they are not joined."""
+    from scipy.ndimage import label
+
+    c = cell_clearance(m)
+    eight = np.ones((3, 3), dtype=bool)
+
+    def joined(th):
+        lab, _ = label(c > th, structure=eight)
+        return lab[a] != 0 and lab[a] == lab[b], lab
+
+    levels = np.unique(c[~m.occupied])
+    lo, hi = 0, len(levels) - 1
+    if not len(levels) or not joined(levels[0] - 1e-9)[0]:
+        return None, None
+    while lo < hi:  # largest k with joined(levels[k] - 1e-9)
+        mid = (lo + hi + 1) // 2
+        if joined(levels[mid] - 1e-9)[0]:
+            lo = mid
+        else:
+            hi = mid - 1
+    best = float(levels[lo])
+    _, lab = joined(best + 1e-9)  # just too tight: the parts around a and b fall apart
+    part_a = (lab == lab[a]) if lab[a] else np.zeros_like(c, dtype=bool)
+    part_b = (lab == lab[b]) if lab[b] else np.zeros_like(c, dtype=bool)
+    part_a[a] = part_b[b] = True
+    d, (ri, ci) = distance_transform_edt(~part_b, return_indices=True)
+    k = np.unravel_index(np.argmin(np.where(part_a, d, np.inf)), c.shape)  # where the parts come closest
+    return best, ((k[0] + ri[k]) // 2, (k[1] + ci[k]) // 2)
+
+
+def _why_unreachable(m: OccupancyMap, a, b, clearance: float) -> str:
+    best, at = widest_way(m, a, b)
+    res, (ox, oy) = m.resolution, m.origin
+    if best is None:
+        return (f"the destination is not reachable from the start on map {m.name!r} at all (no free "
+                "path joins them)")
+    where = f" near ({ox + (at[1] + 0.5) * res:.2f}, {oy + (at[0] + 0.5) * res:.2f})"
+    return (f"the destination is not reachable with the route clearance {clearance:.2f} m (robot radius "
+            f"+ route.margin) on map {m.name!r}: the widest way there keeps {best:.2f} m from the "
+            f"walls (a passage about {2 * best + res:.2f} m wide{where}); lower route.margin by "
+            f"{clearance - best:.2f} m or more, or use a smaller robot")
 
 
 def path_length(pts: np.ndarray) -> float:

@@ -21,7 +21,9 @@ from .tracking import TrackerConfig
 
 TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
             "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",
-            "faults", "mapping", "tracking"}
+            "faults", "mapping", "tracking", "route"}
+ROUTE_KEYS = {"margin"}
+ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path (route.margin)
 FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
               "delay_cycles"}
 TRACKING_KEYS = set(TrackerConfig.__dataclass_fields__)
@@ -70,7 +72,12 @@ class Scenario:
     # Route mode ``mapping``: no prior map; A* replanned every cycle on an occupancy grid the
     # robot builds from its own scans (the map, if any, still makes the walls).
     mapping: bool = False
+    route_margin: float = ROUTE_MARGIN  # m beyond the robot radius kept free by the global path
     source: str = "<scenario>"
+
+    def __post_init__(self):
+        if not self.route_margin >= 0:
+            raise ValueError(f"route.margin must be >= 0 m, got {self.route_margin!r}")
 
 
 def _suggest(key: str, valid) -> str:
@@ -201,6 +208,9 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         raise ScenarioError(f"{src}: planner.period must be >= 0.05 s, got {params['period']}")
     if params.get("perception", 10.0) < params.get("neighbour_radius", 2.0):
         raise ScenarioError(f"{src}: planner.perception must be >= planner.neighbour_radius")
+    rtab = _table(data, "route", src)
+    _check_keys(rtab, ROUTE_KEYS, "route.", src)
+    route_margin = _num(rtab.get("margin", ROUTE_MARGIN), "route.margin", src, nonneg=True)
     ftab = _table(data, "faults", src)
     _check_keys(ftab, FAULT_KEYS, "faults.", src)
     fkw = {}
@@ -292,7 +302,8 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
             planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
             tracking=tracking,
-            mapping=_bool(data.get("mapping", False), "mapping", src), source=src,
+            mapping=_bool(data.get("mapping", False), "mapping", src), route_margin=route_margin,
+            source=src,
         )
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None

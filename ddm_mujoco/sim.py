@@ -20,7 +20,6 @@ from .scenario import Scenario
 from .tracking import Tracker
 from .world import LidarConfig, WorldSpec, build_world
 
-ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path
 SAMPLE = 0.05  # s between trajectory samples and goal checks
 PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
 MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
@@ -56,7 +55,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     if sc.route is not None:
         route_pts = np.array(sc.route, dtype=float)
     elif sc.map is not None:
-        route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + ROUTE_MARGIN)
+        route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + sc.route_margin)
     else:
         route_pts = np.array([start_xy, dest])
     route = RouteTrack.of(route_pts)

@@ -24,7 +24,7 @@ from ddm_mujoco.physics import Physics
 from ddm_mujoco.planners import Observation, heading_to_unicycle, make_planner
 from ddm_mujoco.route import plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import ROUTE_MARGIN, world_of
+from ddm_mujoco.sim import world_of
 from ddm_mujoco.tracking import Tracker
 from ddm_mujoco.world import build_world
 
@@ -37,7 +37,8 @@ def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> di
     sc = load_scenario(builtin_path(scenario))
     model, info = build_world(world_of(sc))
     ph = Physics(model, info, np.random.default_rng(0))
-    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, info.robot_radius + ROUTE_MARGIN)
+    clearance = info.robot_radius + sc.route_margin
+    route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, clearance)
                           if sc.map is not None else np.array([sc.start[:2], sc.destination]))
     on = make_planner("ddm", {}, info.planning_radius, 1.0)
     off = make_planner("ddm", {"predict": False, "speed_control": False}, info.planning_radius, 1.0)
@@ -107,7 +108,7 @@ def main() -> None:
     ph = Physics(model, info, np.random.default_rng(0))
     ph.step(int(20.0 / model.opt.timestep))  # let the obstacles move into place
     route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination,
-                                     info.robot_radius + ROUTE_MARGIN))
+                                     info.robot_radius + sc.route_margin))
     scan = ph.scan()
     obs = Observation(scan, ph.pose(), route, 0.0, sc.destination, ph.time, (0.0, 0.0))
     rows = []

@@ -10,6 +10,7 @@ from ddm_mujoco import bench
 from ddm_mujoco.cli import main
 from ddm_mujoco.families import FAMILIES, generate, solvable
 from ddm_mujoco.obstacles import ObstacleSpec
+from ddm_mujoco.scenario import ROUTE_MARGIN
 
 
 def test_small_sweep_writes_results_and_summary(tmp_path):
@@ -65,7 +66,7 @@ def test_families_are_seeded_and_reproducible():
 def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):
     import ddm_mujoco.families as fam
 
-    need = 0.25 + fam.ROUTE_MARGIN
+    need = 0.25 + ROUTE_MARGIN
     for seed in range(20):
         sc, k = fam.generate_case("open-static", seed)
         assert solvable(sc, need)

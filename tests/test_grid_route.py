@@ -175,3 +175,49 @@ def test_a_crash_mid_run_keeps_what_was_simulated_with_the_error():
     m = ep.metrics
     assert m["complete"] is False and m["outcome"] == "incomplete"
     assert "simulated planner bug" in m["error"] and m["sim_time"] > 0
+
+
+def _door_map(gap_cells: int):
+    """10 x 6 m at 0.1 m: a wall across x = 5 with a door of ``gap_cells`` cells centred on y = 3."""
+    rows = []
+    lo = 30 - gap_cells // 2
+    for r in range(60):
+        row = ["."] * 100
+        if not lo <= r < lo + gap_cells:
+            row[50] = "#"
+        rows.append("".join(row))
+    return parse_map("resolution: 0.1\n---\n" + "\n".join(rows[::-1]) + "\n")
+
+
+def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_opens_it(tmp_path):
+    from ddm_mujoco.route import widest_way
+    from ddm_mujoco.scenario import ScenarioError
+
+    door = _door_map(8)  # a 0.8 m door: the robot's centre can keep 0.4 m from both jambs
+    with pytest.raises(RouteError) as e:
+        plan_route(door, (2.0, 3.0), (8.0, 3.0), 0.25 + 0.25)  # robot radius + the default margin
+    msg = str(e.value)
+    assert "0.35 m from the walls" in msg and "about 0.80 m wide" in msg and "route.margin" in msg
+    import re
+
+    x, y = map(float, re.search(r"near \(([-\d.]+), ([-\d.]+)\)", msg).groups())
+    assert abs(x - 5.05) <= 0.1 and abs(y - 3.0) <= 0.1  # the doorway
+    best, at = widest_way(door, (30, 20), (30, 80))
+    assert best == pytest.approx(0.35) and at[1] == 50  # cell-centre clearance: 0.4 - half a cell
+    r = plan_route(door, (2.0, 3.0), (8.0, 3.0), 0.25 + 0.1)  # route.margin = 0.1 fits
+    assert door.clearance(r).min() >= 0.35 - 1e-9
+    closed = _door_map(0)
+    with pytest.raises(RouteError, match="at all"):
+        plan_route(closed, (2.0, 3.0), (8.0, 3.0), 0.1)
+    (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n'
+                                     '[route]\nmargin = -0.1\n')
+    with pytest.raises(ScenarioError, match=r"route\.margin"):
+        load_scenario(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n'
+                                     '[route]\nmargn = 0.1\n')
+    with pytest.raises(ScenarioError, match="did you mean 'margin'"):
+        load_scenario(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n')
+    sc = load_scenario(tmp_path / "s.toml", {"route.margin": 0.1})
+    assert sc.route_margin == 0.1
+
