@@ -21,6 +21,8 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
+from dataclasses import replace
+
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -92,14 +94,24 @@ def main() -> None:
     ap.add_argument("--family", action="append", default=None)
     ap.add_argument("--seeds", default="0-2")
     ap.add_argument("--out", default="docs/bench_tracking.json")
+    ap.add_argument("--set", action="append", default=[], metavar="tracking.KEY=VALUE",
+                    help="a tracker parameter for every episode (e.g. tracking.process_noise=0.5)")
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
+    tkw = {}
+    for item in args.set:
+        k, v = item.split("=", 1)
+        if not k.startswith("tracking."):
+            raise SystemExit(f"--set takes tracking.KEY=VALUE, got {item!r}")
+        tkw[k[len("tracking."):]] = float(v)
     cases = []
     for name in args.scenario or ([] if args.family else ["paper-dynamic", "paper-static"]):
         sc = load_scenario(builtin_path(name))
         cases += [(sc, s) for s in (seeds if name != "paper-static" else seeds[:1])]
     for fam in args.family or []:
         cases += [(generate(fam, s), s) for s in seeds]
+    if tkw:
+        cases = [(replace(sc, tracking=replace(sc.tracking, **tkw)), s) for sc, s in cases]
     rows = [evaluate(sc, s) for sc, s in cases]
     cols = ["scenario", "seed", "cycles", "outcome", "recall", "pos_err_p50", "vel_err_p50", "vel_err_p95",
             "vel_err_1s_p50", "vel_err_1s_p95", "id_switches", "false_moving_track_cycles",
@@ -111,6 +123,20 @@ def main() -> None:
 
     for r in rows:
         print("| " + " | ".join(cell(r[c]) for c in cols) + " |")
+    groups = {}
+    for r in rows:
+        groups.setdefault(r["scenario"].split("#")[0], []).append(r)
+    if any(len(g) > 1 for g in groups.values()):  # several seeds: the mean over episodes
+        agg = ["recall", "vel_err_p50", "vel_err_p95", "vel_err_1s_p95"]
+        print("\n| scenario | episodes | " + " | ".join(f"mean {c}" for c in agg)
+              + " | id switches | false-mover cycles |")
+        print("|" + " --- |" * (len(agg) + 4))
+        for name, g in groups.items():
+            means = [np.mean([r[c] for r in g if r[c] is not None]) for c in agg]
+            switches = sum(r["id_switches"] for r in g)
+            false = sum(r["false_moving_track_cycles"] for r in g)
+            print(f"| {name} | {len(g)} | " + " | ".join(f"{m:.3f}" for m in means)
+                  + f" | {switches} | {false} |")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(rows, indent=1))
 
