@@ -78,20 +78,35 @@ def _command_line(args: argparse.Namespace) -> str:
     return "ddm-mujoco " + " ".join(map(shlex.quote, args.argv))
 
 
+def _bad_planner(names) -> bool:
+    """Print why a planner name cannot be built (built-in, module:Class, file.py:Class or an
+    installed plug-in); whether one could not."""
+    from .planners import PluginError, check_planner
+
+    for name in names:
+        try:
+            check_planner(name)
+        except PluginError as e:
+            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+            return True
+    return False
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .bench import error_row, parse_seeds, run_case, summarize, write_results, write_summary
     from .families import FAMILIES
-    from .planners import PLANNERS
     from .sweep import Sweep
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     families = [f.strip() for f in args.family.split(",") if f.strip()]
-    bad = [p for p in planners if p not in PLANNERS] + [f for f in families if f not in FAMILIES]
+    bad = [f for f in families if f not in FAMILIES]
     if bad:
-        print(f"ddm-mujoco: error: unknown planner or family {bad}; planners: "
-              f"{', '.join(PLANNERS)}; families: {', '.join(FAMILIES)}", file=sys.stderr)
+        print(f"ddm-mujoco: error: unknown family {bad}; families: {', '.join(FAMILIES)}",
+              file=sys.stderr)
+        return 2
+    if _bad_planner(planners):
         return 2
     try:
         seeds = parse_seeds(args.seeds)
@@ -123,14 +138,14 @@ def _cmd_barn(args: argparse.Namespace) -> int:
 
     from .barn import ROUTE_MODES, BarnError, world_files
     from .bench import barn_error_row, run_barn_case, write_barn
-    from .planners import PLANNERS
     from .sweep import Sweep
 
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
-    bad = [p for p in planners if p not in PLANNERS]
-    if bad or args.route not in ROUTE_MODES or args.runs < 1:
-        print(f"ddm-mujoco: error: planners must be among {', '.join(PLANNERS)}, route among "
-              f"{', '.join(ROUTE_MODES)}, runs >= 1", file=sys.stderr)
+    if args.route not in ROUTE_MODES or args.runs < 1:
+        print(f"ddm-mujoco: error: route must be among {', '.join(ROUTE_MODES)}, runs >= 1",
+              file=sys.stderr)
+        return 2
+    if _bad_planner(planners):
         return 2
     try:
         files = world_files(args.data, args.worlds)
@@ -173,6 +188,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_list(args: argparse.Namespace) -> int:
     from .scenario import builtin_names, builtin_path, load_scenario
 
+    if args.planners:
+        from .planners import planner_names
+
+        for name, where in planner_names():
+            print(f"{name:18s} {where}")
+        return 0
     for name in builtin_names():
         print(f"{name:18s} {load_scenario(builtin_path(name)).description}")
     return 0
@@ -182,16 +203,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .outputs import plot_trajectory, write_json_atomic, write_trajectory
-    from .planners import PLANNERS
+    from .planners import PluginError, check_planner
     from .scenario import ScenarioError, builtin_path, load_scenario
     from .sim import run_episode
 
     try:
         path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
         sc = load_scenario(path, _parse_set(args.set))
-        if args.planner and args.planner not in PLANNERS:
-            raise ScenarioError(f"unknown planner {args.planner!r}; valid: {', '.join(PLANNERS)}")
-    except ScenarioError as e:
+        check_planner(args.planner or sc.planner)
+    except (ScenarioError, PluginError) as e:
         if args.debug:
             raise
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
@@ -273,17 +293,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ddm-mujoco")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ddm-mujoco",
         description="Dynamic Diffusion Maps local planning for a mobile robot in MuJoCo",
     )
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("plan-demo", help="plan on a disc grid with obstacles (planner core only)")
     d.add_argument("--resolution", type=float, default=1.0, help="grid resolution, m")
     d.set_defaults(func=_cmd_plan_demo)
     b = sub.add_parser("bench", help="sweep planners x scenario families x seeds")
-    b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa")
+    b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa",
+                   help="comma-separated: built-in, installed plug-ins, module:Class, file.py:Class")
     b.add_argument("--family", default="open-random", help="family name(s), comma-separated")
     b.add_argument("--seeds", default="0-9", help="e.g. 0-49 or 1,4,7")
     b.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
@@ -317,13 +348,17 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("report", help="write report.html in run folders")
     rp.add_argument("dirs", nargs="+")
     rp.set_defaults(func=_cmd_report)
-    ls = sub.add_parser("list", help="list the built-in scenarios")
+    ls = sub.add_parser("list", help="list the built-in scenarios (--planners: the planners)")
+    ls.add_argument("--planners", action="store_true",
+                    help="the built-in planners and the installed plug-ins (entry points)")
     ls.set_defaults(func=_cmd_list)
     r = sub.add_parser("run", help="run a scenario (default: paper-dynamic)")
     r.add_argument("scenario", nargs="?", default="paper-dynamic")
     r.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
     r.add_argument("--seed", type=int, default=None)
-    r.add_argument("--planner", default=None, help="ddm, ddm-paper or straight")
+    r.add_argument("--planner", default=None,
+                   help="ddm, ddm-paper, astar, dwa, straight, an installed plug-in (list --planners), "
+                        "module:Class or path/to/file.py:Class")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
     r.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")

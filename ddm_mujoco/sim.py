@@ -12,7 +12,7 @@ import numpy as np
 from .faults import SensorFaults
 from .localgrid import RouteTrack, scan_points
 from .physics import Physics
-from .planners import DEFAULT_PERIOD, Observation, Plan, heading_to_unicycle, make_planner
+from .planners import Observation, Plan, heading_to_unicycle, make_planner, planning_period
 from .planners.base import route_heading
 from .planners.guard import Footprint
 from .route import path_length, plan_route
@@ -69,7 +69,7 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
                               start_xy, dest, bounds=sc.map.bounds if sc.map is not None else None)
     tracker = Tracker(sc.tracking)
     faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
-    period = float(sc.planner_params.get("period", DEFAULT_PERIOD[pname]))
+    period = planning_period(pname, pl, sc.planner_params)
     dt = model.opt.timestep
     steps = max(1, round(period / dt))
     sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)

@@ -218,9 +218,10 @@ class Sweep:
 def run_cases(fn: Callable, cases: list, on_row: Callable[[int, dict], None],
               error_row: Callable[[tuple, str], dict], *, executor: str = "local", jobs: int = 0,
               timeout: float | None = DEFAULT_TIMEOUT, retries: int = RETRIES,
-              ray_address: str | None = None, progress: bool = True) -> None:
+              ray_address: str | None = None, progress: bool = True, stop=None) -> None:
     """``fn(*case)`` for every case; ``on_row(i, row)`` as each finishes (any order), with
-    ``error_row(case, message)`` for a case that timed out or whose worker died."""
+    ``error_row(case, message)`` for a case that timed out or whose worker died. ``stop()``
+    true: raise KeyboardInterrupt at the next chance (an interrupt that Python dropped)."""
     from tqdm import tqdm
 
     bar = tqdm(total=len(cases), unit="episode", disable=not progress, desc="sweep")
@@ -231,9 +232,10 @@ def run_cases(fn: Callable, cases: list, on_row: Callable[[int, dict], None],
 
     try:
         if executor == "local":
-            _local(fn, cases, done, error_row, jobs or os.cpu_count() or 1, timeout, retries)
+            _local(fn, cases, done, error_row, jobs or os.cpu_count() or 1, timeout, retries,
+                   stop or (lambda: False))
         elif executor == "ray":
-            _ray(fn, cases, done, error_row, timeout, retries, ray_address)
+            _ray(fn, cases, done, error_row, timeout, retries, ray_address, stop or (lambda: False))
         else:
             raise ValueError(f"unknown executor {executor!r}; valid: local, ray")
     finally:
@@ -251,13 +253,15 @@ def _child(fn, case, conn) -> None:
     conn.close()
 
 
-def _local(fn, cases, done, error_row, jobs, timeout, retries) -> None:
+def _local(fn, cases, done, error_row, jobs, timeout, retries, stop) -> None:
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     queue = list(range(len(cases)))
     tries = [0] * len(cases)
     running: dict[int, tuple] = {}  # case index -> (process, connection, start time)
     try:
         while queue or running:
+            if stop():
+                raise KeyboardInterrupt
             while queue and len(running) < jobs:
                 i = queue.pop(0)
                 r, w = ctx.Pipe(duplex=False)
@@ -266,6 +270,8 @@ def _local(fn, cases, done, error_row, jobs, timeout, retries) -> None:
                 w.close()
                 tries[i] += 1
                 running[i] = (p, r, time.monotonic())
+                if stop():  # an interrupt dropped inside the fork
+                    raise KeyboardInterrupt
             wait_s = None
             if timeout:
                 wait_s = max(0.0, min(t0 + timeout for _, _, t0 in running.values()) - time.monotonic())
@@ -305,7 +311,7 @@ def _local(fn, cases, done, error_row, jobs, timeout, retries) -> None:
             r.close()
 
 
-def _ray(fn, cases, done, error_row, timeout, retries, address) -> None:
+def _ray(fn, cases, done, error_row, timeout, retries, address, stop) -> None:
     try:
         import ray
     except ImportError as e:
@@ -320,6 +326,8 @@ def _ray(fn, cases, done, error_row, timeout, retries, address) -> None:
         width = max(1, int(ray.cluster_resources().get("CPU", 1)))
         queue = list(range(len(cases)))
         while queue or pending:
+            if stop():
+                raise KeyboardInterrupt
             while queue and len(pending) < width:
                 i = queue.pop(0)
                 pending[task.remote(*cases[i])] = (i, time.monotonic())
@@ -353,19 +361,30 @@ def run_sweep_to(out: Path, sweep: Sweep, fn: Callable, error_row: Callable, wri
     re-raised as KeyboardInterrupt). Returns the rows and whether every case has one."""
     journal, todo = sweep.prepare(out, resume=resume, force=force, retry_errors=retry_errors,
                                   command=command)
-    previous = signal.getsignal(signal.SIGTERM)
+    # Ctrl-C and SIGTERM stop the sweep. The handler also leaves a flag that the executors check:
+    # an exception raised inside os.fork()'s at-fork hooks is printed and dropped by Python
+    # (measured: 3 of 6 SIGINTs were lost that way while a worker was being forked).
+    stopped = []
 
-    def on_term(signum, frame):
+    def on_signal(signum, frame):
+        stopped.append(signum)
         raise KeyboardInterrupt
 
+    signals = [signal.SIGTERM]
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when run with it ignored
+        signals.append(signal.SIGINT)
     in_main = _is_main_thread()
+    previous = {sig: signal.getsignal(sig) for sig in signals}
     if in_main:
-        signal.signal(signal.SIGTERM, on_term)
+        for sig in signals:
+            signal.signal(sig, on_signal)
     try:
-        run_cases(fn, todo, lambda i, row: journal.append(todo[i], row), error_row, **executor)
+        run_cases(fn, todo, lambda i, row: journal.append(todo[i], row), error_row,
+                  stop=lambda: bool(stopped), **executor)
     finally:
         if in_main:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, h in previous.items():
+                signal.signal(sig, h)
         rows = sweep.rows(journal)
         write_outputs(rows)
         complete = sweep.finish(out, journal)

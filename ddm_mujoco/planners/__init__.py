@@ -2,7 +2,8 @@
 
 ``ddm-paper``: the paper to the letter (T = 1 s, 1 m grid, t = n/2, r = 0.1 n, R = 2 m, a margin
 of 0.25 m around hits). ``ddm``: the product default (see the README for what it changes).
-``straight``: follows the global path blindly.
+``straight``: follows the global path blindly. Any other name is a plug-in (see
+:mod:`ddm_mujoco.planners.plugins`: ``module:Class``, ``file.py:Class`` or an installed entry point).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from .base import Observation, Plan, heading_to_unicycle
 from .ddm import DDMConfig, DDMPlanner
 from .dwa import DWAConfig, DWAPlanner
 from .guard import Footprint
+from .plugins import PLUGIN_PERIOD, LocalPlanner, PlannerContext, PluginError, installed, make_plugin
 from .straight import StraightConfig, StraightPlanner
 
 PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
@@ -28,7 +30,7 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float,
     """``robot_radius``: the circle the planner keeps free; ``footprint``: the robot's outline
     for the footprint guard (``planner.guard``; without it the guard uses that circle)."""
     if name not in PLANNERS:
-        raise ValueError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}")
+        return make_plugin(name, PlannerContext(name, robot_radius, speed, footprint, dict(params)))
     if name == "straight":
         keep = {k: v for k, v in params.items() if k in ("lookahead",)}
         return StraightPlanner(StraightConfig(speed=speed, **keep))
@@ -44,5 +46,29 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float,
     return cls(DDMConfig(speed=speed, **base), robot_radius, name=name, footprint=footprint)
 
 
-__all__ = ["DEFAULT_PERIOD", "PLANNERS", "Observation", "Plan", "heading_to_unicycle",
-           "make_planner"]
+def planning_period(name: str, planner, params: dict) -> float:
+    """s between plans: the scenario's ``planner.period``, else the planner's default (a plug-in's
+    ``period`` attribute, else ``PLUGIN_PERIOD``)."""
+    if "period" in params:
+        return float(params["period"])
+    if name in DEFAULT_PERIOD:
+        return DEFAULT_PERIOD[name]
+    return float(getattr(planner, "period", PLUGIN_PERIOD))
+
+
+def check_planner(name: str) -> None:
+    """Raise :class:`PluginError` (a ValueError) naming the problem unless ``name`` can be built."""
+    if name not in PLANNERS:
+        from .plugins import load_factory
+
+        load_factory(name)
+
+
+def planner_names() -> list[tuple[str, str]]:
+    """(name, where it comes from) of the built-in planners and the installed plug-ins."""
+    return [(n, "built-in") for n in PLANNERS] + [(n, ep.value) for n, ep in sorted(installed().items())]
+
+
+__all__ = ["DEFAULT_PERIOD", "PLANNERS", "LocalPlanner", "Observation", "Plan", "PlannerContext",
+           "PluginError", "check_planner", "heading_to_unicycle", "make_planner", "planner_names",
+           "planning_period"]

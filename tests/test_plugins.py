@@ -1,0 +1,88 @@
+"""Planners from outside the package: module:Class, file.py:Class and installed entry points,
+through run, bench and barn (examples/potential_field.py is the plug-in)."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from ddm_mujoco.cli import main
+from ddm_mujoco.planners import LocalPlanner, PlannerContext, PluginError, make_planner, planning_period
+from ddm_mujoco.planners import plugins as plugins_mod
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PF = f"{EXAMPLES / 'potential_field.py'}:PotentialField"
+
+
+def test_a_file_plugin_runs_and_keeps_its_period(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "empty", "--planner", PF, "--no-video", "--quiet", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["outcome"] == "success" and m["collisions"] == 0 and m["planner"] == PF
+    assert m["planning_period"] == 0.25
+    pl = make_planner(PF, {}, 0.3, 1.0)
+    assert isinstance(pl, LocalPlanner) and planning_period(PF, pl, {"period": 0.5}) == 0.5
+
+
+def test_a_module_plugin_runs_in_bench_and_barn(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLES))  # forked workers inherit it
+    name = "potential_field:PotentialField"
+    out = tmp_path / "b"
+    assert main(["bench", "--planners", f"straight,{name}", "--family", "open-static", "--seeds", "0-1",
+                 "--jobs", "2", "--quiet", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert [r["planner"] for r in rows] == ["straight", "straight", name, name]
+    assert all(r["outcome"] in ("success", "collision", "timeout", "stuck") for r in rows)
+    from test_barn import synthetic_world
+
+    synthetic_world(tmp_path, 3)
+    assert main(["barn", "--data", str(tmp_path), "--worlds", "3", "--planner", name, "--quiet",
+                 "--out", str(tmp_path / "o")]) == 0
+    (row,) = csv.DictReader(open(tmp_path / "o" / "results.csv"))
+    assert row["planner"] == name and row["outcome"] != "error"
+
+
+class _FakeEntryPoint:
+    def __init__(self, name, value, obj):
+        self.name, self.value, self._obj = name, value, obj
+
+    def load(self):
+        return self._obj
+
+
+def test_an_installed_plugin_is_listed_and_runs_by_name(tmp_path, monkeypatch, capsys):
+    from potential_field import PotentialField  # examples/ is on sys.path (fixture below)
+
+    fake = [_FakeEntryPoint("potential-field", "my_pkg.pf:PotentialField", PotentialField)]
+    monkeypatch.setattr(plugins_mod, "entry_points",
+                        lambda group: fake if group == plugins_mod.ENTRY_POINT_GROUP else [])
+    assert main(["list", "--planners"]) == 0
+    listed = capsys.readouterr().out
+    assert "potential-field" in listed and "my_pkg.pf:PotentialField" in listed and "ddm " in listed
+    out = tmp_path / "run"
+    assert main(["run", "empty", "--planner", "potential-field", "--no-video", "--quiet",
+                 "--out", str(out)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["outcome"] == "success"
+
+
+@pytest.fixture(autouse=True)
+def _examples_on_path(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+
+
+def test_bad_plugin_names_are_clear_errors(tmp_path, capsys):
+    for name, says in [("nosuch", "unknown planner 'nosuch'"),
+                       ("no_such_module_xyz:Planner", "cannot import module"),
+                       (f"{EXAMPLES / 'potential_field.py'}:Nope", "has no 'Nope'"),
+                       ("missing/file.py:P", "not found")]:
+        assert main(["run", "empty", "--planner", name, "--no-video", "--quiet",
+                     "--out", str(tmp_path / "x")]) == 2
+        assert says in capsys.readouterr().err
+    with pytest.raises(PluginError, match="no plan"):
+        make_planner("builtins:repr", {}, 0.3, 1.0)  # builds a str
+    with pytest.raises(PluginError, match="building it from a PlannerContext failed"):
+        make_planner(f"{EXAMPLES / 'potential_field.py'}:PlannerContext", {}, 0.3, 1.0)
+    with pytest.raises(PluginError, match="not a class or callable"):
+        make_planner(f"{EXAMPLES / 'potential_field.py'}:__doc__", {}, 0.3, 1.0)
+    assert PlannerContext("x", 0.3, 1.0).params == {}
