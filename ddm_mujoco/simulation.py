@@ -1,0 +1,317 @@
+"""The closed loop as an object you step (the paper's Fig. 1): Route once; then every planning
+period: Sensors -> (your planner) -> Move, the robot driven by its wheel motors for one period of
+physics time.
+
+    sim = Simulation.from_name("paper-dynamic", seed=0)
+    obs = sim.reset()
+    while not sim.done:
+        obs, info = sim.step(sim.planner.plan(obs))   # or a (v, omega) pair, or your own Plan
+    print(sim.metrics())
+
+``sim.planner`` is the scenario's planner (built for this robot); a command can come from anywhere.
+``run_episode`` (:mod:`ddm_mujoco.sim`) is this loop with timing, hooks and a video.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .faults import SensorFaults
+from .localgrid import RouteTrack, scan_points
+from .physics import Physics
+from .planners import Observation, Plan, heading_to_unicycle, make_planner, planning_period
+from .planners.base import route_heading
+from .planners.guard import Footprint
+from .planners.plugins import PlannerContext
+from .route import path_length, plan_route
+from .scenario import Scenario, builtin_path, load_scenario
+from .tracking import Tracker
+from .world import LidarConfig, WorldSpec, build_world
+
+SAMPLE = 0.05  # s between trajectory samples and goal checks
+PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
+MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
+
+
+def world_of(sc: Scenario) -> WorldSpec:
+    return WorldSpec(map=sc.map, start=sc.start, obstacles=sc.obstacles, timestep=sc.timestep,
+                     lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range),
+                     robot=sc.robot)
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What one step did."""
+
+    time: float  # s of simulated time at its end
+    command: tuple[float, float]  # (v m/s, omega rad/s) the wheels were driven with
+    collisions: int  # collision events so far
+    outcome: str | None  # "success", "timeout", "stuck" once the episode has ended, else None
+
+
+class Simulation:
+    """One episode of a scenario, stepped one planning period at a time."""
+
+    def __init__(self, scenario: Scenario, *, seed: int | None = None, planner=None, video=None,
+                 video_path=None, progress=None):
+        """``planner``: a planner name (default: the scenario's) or a planner object.
+        ``video`` (``render.VideoConfig``) with ``video_path`` records an mp4 (closed by
+        :meth:`close`); ``progress(t)`` is called at every trajectory sample."""
+        self.scenario = scenario
+        self.seed = scenario.seed if seed is None else seed
+        self._planner_arg = planner
+        self.planner_name = planner if isinstance(planner, str) else (
+            scenario.planner if planner is None else type(planner).__name__)
+        self._video, self._video_path, self._progress = video, video_path, progress
+        self._started = False
+
+    @classmethod
+    def from_name(cls, name: str, *, overrides: dict | None = None, **kw) -> Simulation:
+        """A built-in scenario (``ddm-mujoco list``), with ``--set``-style ``overrides``."""
+        return cls(load_scenario(builtin_path(name), overrides), **kw)
+
+    # -- the episode ------------------------------------------------------------------------
+    def reset(self) -> Observation:
+        """Build the world, plan the route, and return the first observation."""
+        sc, seed = self.scenario, self.seed
+        model, info = build_world(world_of(sc), seed)
+        self.model, self.info = model, info
+        start_xy = np.array(sc.start[:2])
+        self.destination = dest = np.array(sc.destination, dtype=float)
+        if sc.route is not None:
+            route_pts = np.array(sc.route, dtype=float)
+        elif sc.map is not None:
+            route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + sc.route_margin)
+        else:
+            route_pts = np.array([start_xy, dest])
+        self._route_pts = route_pts
+        self.route = RouteTrack.of(route_pts)
+        self.physics = Physics(model, info, np.random.default_rng(seed))  # (after the route: a bad
+        # route raises before there is anything to report)
+        self.footprint = Footprint(info.robot_radius, info.robot_box)
+        arg = self._planner_arg
+        self.planner = make_planner(self.planner_name, sc.planner_params, info.planning_radius, sc.speed,
+                                    footprint=self.footprint) if arg is None or isinstance(arg, str) else arg
+        self.mapper = self._route_first = None
+        if sc.mapping:
+            from .mapping import MappingConfig, MappingRoute
+
+            lethal = getattr(self.planner, "clearance", info.robot_inscribed)
+            self.mapper = MappingRoute(MappingConfig(lethal=lethal), start_xy, dest,
+                                       bounds=sc.map.bounds if sc.map is not None else None)
+        self.tracker = Tracker(sc.tracking)
+        self.faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
+        self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
+        dt = model.opt.timestep
+        self._steps = max(1, round(self.period / dt))
+        video = self._video
+        sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)
+        self._sub = max(1, round(sample / dt))
+        self.recorder = None
+        if video is not None:
+            from .render import VideoRecorder
+
+            self.recorder = VideoRecorder(model, self._video_path, video, route=route_pts,
+                                          bounds=sc.map.bounds if sc.map is not None else None,
+                                          title=f"{sc.name} / {self.planner_name} / seed {seed}")
+        self._traj, self._tracks = [], []
+        self.plan_ms, self.grid_points, self.failures = [], [], 0
+        self._s_robot = 0.0
+        self._s_next = None  # route progress at the end of the last step (the pose has not moved)
+        self.outcome = None
+        self._best_left, self._best_at = self.route.length, 0.0  # least route left so far, and when
+        self._t_wall = time.perf_counter()
+        self._started = True
+        self.observation = self._observe()
+        return self.observation
+
+    @property
+    def done(self) -> bool:
+        return self.outcome is not None
+
+    @property
+    def time(self) -> float:
+        return float(self.physics.time)
+
+    def planner_context(self) -> PlannerContext:
+        """What a plug-in planner for this robot is built from (after :meth:`reset`)."""
+        sc = self.scenario
+        return PlannerContext(self.planner_name, self.info.planning_radius, sc.speed, self.footprint,
+                              dict(sc.planner_params))
+
+    def _observe(self) -> Observation:
+        ph = self.physics
+        pose = ph.pose()
+        scan = ph.scan()
+        if self.faults is not None:
+            scan = self.faults.apply(scan)
+        seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
+        memory = None
+        if self.mapper is not None:  # a new route from the robot, on the map with this scan in it
+            self.route = route = self.mapper.update(scan, pose)
+            self._route_first = route if self._route_first is None else self._route_first
+            self._s_next = 0.0
+            memory = self.mapper.occupied_points(pose, MEMORY_RADIUS, scan)
+            if self.recorder is not None:
+                self.recorder.set_route(route.points)
+            if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: new count
+                self._best_left, self._best_at = route.length, ph.time
+        if self._s_next is None:
+            _, s_p = self.route.project(np.array(pose[:2]), s_min=self._s_robot - 2.0,
+                                        s_max=self._s_robot + 5.0)
+            self._s_next = float(s_p[0])
+        self._s_robot, self._s_next = self._s_next, None
+        fwd, _, yaw_rate = ph.body_velocity()
+        dest = self.destination
+        return Observation(scan, pose, self.route, self._s_robot, (float(dest[0]), float(dest[1])),
+                           ph.time, (fwd, yaw_rate), memory, seen)
+
+    def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:
+        """Drive one planning period with ``command``: a :class:`Plan` (heading + speed, turned
+        into wheel speeds by the Move law, or its ``command``), or a ``(v, omega)`` pair (m/s,
+        rad/s). Returns the next observation (None once the episode has ended) and what happened.
+        ``plan_ms``: the planner's time for this command (kept in the metrics and trajectory)."""
+        if not self._started:
+            raise RuntimeError("Simulation.step before reset()")
+        if self.done:
+            raise RuntimeError(f"the episode has ended ({self.outcome}); reset() starts a new one")
+        ph, sc, obs = self.physics, self.scenario, self.observation
+        if isinstance(command, Plan):
+            p = command
+            self.plan_ms.append(plan_ms)
+            self.grid_points.append(len(p.grid))
+            self.failures += int(p.failed)
+            if p.command is not None:
+                v, w = p.command
+            else:  # with no heading the robot turns toward the route ahead
+                v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed,
+                                           fallback_heading=route_heading(obs))
+        else:
+            v, w = (float(c) for c in command)
+            p = Plan(heading=None, speed=abs(v), command=(v, w))
+            self.plan_ms.append(plan_ms)
+            self.grid_points.append(0)
+        goal = p.goal if p.goal is not None else (np.nan, np.nan)
+        ph.set_unicycle(v, w)
+        info = self.info
+        wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
+        rec = self.recorder
+        hits = scan_points(obs.scan) if rec is not None and rec.config.lidar_hits else None
+        dest = self.destination
+        steps, sub = self._steps, self._sub
+        for k in range(0, steps, sub):
+            ph.step(min(sub, steps - k))
+            x, y, yaw = ph.pose()
+            self._traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], self.plan_ms[-1]))
+            self._tracks.append(ph.mover_positions().copy())
+            if rec is not None:
+                status = f"{self.planner_name}: {ph.monitor.count} collisions"
+                rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status, tracks=obs.tracks)
+            if self._progress is not None:
+                self._progress(ph.time)
+            if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
+                self.outcome = "success"
+                break
+            if ph.time >= sc.time_limit - 1e-9:
+                self.outcome = "timeout"
+                break
+        if self.outcome is None:
+            route = self.route
+            _, s_now = route.project(np.array(ph.pose()[:2]), s_min=self._s_robot - 2.0,
+                                     s_max=self._s_robot + 5.0)
+            self._s_next = float(s_now[0])
+            left = route.length - self._s_next
+            if left < self._best_left - PROGRESS_STEP:
+                self._best_left, self._best_at = left, ph.time
+            elif ph.time - self._best_at > sc.stuck_time:
+                self.outcome = "stuck"
+        self.observation = None if self.done else self._observe()
+        return self.observation, StepInfo(float(ph.time), (float(v), float(w)), ph.monitor.count,
+                                          self.outcome)
+
+    def close(self) -> None:
+        """Close the video file (if any); safe to call twice."""
+        if getattr(self, "recorder", None) is not None:
+            self.recorder.close()
+
+    # -- results ----------------------------------------------------------------------------
+    @property
+    def trajectory(self) -> np.ndarray:
+        """(N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms per sample."""
+        return np.array(self._traj, dtype=float)
+
+    def metrics(self, *, interrupted: bool = False, error: str | None = None) -> dict:
+        """The episode's metrics (``metrics.json``); ``interrupted``: it stopped before its end
+        (Ctrl-C or ``error``), marked incomplete."""
+        ph, sc = self.physics, self.scenario
+        wall = time.perf_counter() - self._t_wall
+        self._ensure_sample()
+        traj_a = self.trajectory
+        mon = ph.monitor
+        outcome = "incomplete" if interrupted else self.outcome
+        reached = outcome == "success"
+        if mon.count and not interrupted:
+            outcome = "collision"
+        # Against the route (in ``mapping`` mode the first one, planned on the first scan).
+        route_m = self.route
+        if self.mapper is not None and self._route_first is not None:
+            route_m = self._route_first
+        d_route, _ = route_m.project(traj_a[:, 1:3])
+        pm = np.array(self.plan_ms or [0.0])
+        grid_n = self.grid_points or [0]
+        faults = self.faults
+        return {
+            "scenario": sc.name,
+            "planner": self.planner_name,
+            "seed": self.seed,
+            "outcome": outcome,
+            "success": outcome == "success",
+            "reached_goal": reached,
+            "collisions": mon.count,
+            "collision_events": [e.to_dict() for e in mon.events],
+            "time_to_goal": float(ph.time) if reached else None,
+            "path_length": path_length(traj_a[:, 1:3]),
+            "route_length": route_m.length,
+            "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
+            "max_route_deviation": float(d_route.max()),
+            # Moving obstacles alone (as CrowdNav reports them): least clearance, and seconds spent
+            # closer than physics.NEAR_MOVER to one.
+            "min_mover_clearance": float(ph.min_mover_clearance) if np.isfinite(ph.min_mover_clearance)
+            else None,
+            "time_near_movers": float(ph.time_near_movers),
+            "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
+                             "max": float(pm.max())},
+            "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},
+            "planner_failures": self.failures,
+            "cycles": len(self.plan_ms) or 1,
+            "planning_period": self.period,
+            "sim_time": float(ph.time),
+            "wall_time": wall,
+            "real_time_factor": float(ph.time) / wall if wall > 0 else None,
+            "video_frames": self.recorder.frames if self.recorder is not None else 0,
+            "sensor_faults": {"corrupted_readings": faults.corrupted, "frozen_cycles": faults.frozen_cycles}
+            if faults is not None else None,
+            "nan_in_state": bool(not np.all(np.isfinite(ph.data.qpos))
+                                 or not np.all(np.isfinite(traj_a[:, :6]))),
+            "complete": not interrupted,
+            "error": error,
+        }
+
+    def _ensure_sample(self) -> None:
+        if not self._traj:  # stopped before the first sample
+            x, y, yaw = self.physics.pose()
+            self._traj.append((self.physics.time, x, y, yaw, 0.0, 0.0, np.nan, np.nan, 0.0))
+            self._tracks.append(self.physics.mover_positions().copy())
+
+    @property
+    def obstacle_tracks(self) -> np.ndarray:
+        """(N, K, 2) moving obstacle centres at the trajectory's times (ground truth)."""
+        return np.array(self._tracks).reshape(len(self._tracks), -1, 2)
+
+    @property
+    def route_points(self) -> np.ndarray:
+        """The global path: the planned one, or in ``mapping`` mode the last one planned."""
+        return self.route.points if self.mapper is not None else self._route_pts
