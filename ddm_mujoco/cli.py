@@ -253,7 +253,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
                          video=video, video_path=video_path)
-    except RouteError as e:  # checked before the first physics step
+    except (RouteError, ValueError) as e:  # checked before the first physics step (route, speed, grid)
         if args.debug:
             raise
         print(f"ddm-mujoco: error: {sc.source}: {e}", file=sys.stderr)

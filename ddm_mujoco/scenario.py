@@ -305,5 +305,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             mapping=_bool(data.get("mapping", False), "mapping", src), route_margin=route_margin,
             source=src,
         )
+    except ScenarioError:  # already names the file
+        raise
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None

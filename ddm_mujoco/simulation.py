@@ -89,12 +89,17 @@ class Simulation:
             route_pts = np.array([start_xy, dest])
         self._route_pts = route_pts
         self.route = RouteTrack.of(route_pts)
-        self.physics = Physics(model, info, np.random.default_rng(seed))  # (after the route: a bad
-        # route raises before there is anything to report)
-        self.footprint = Footprint(info.robot_radius, info.robot_box)
         arg = self._planner_arg
+        self.footprint = Footprint(info.robot_radius, info.robot_box)
+        top = info.max_wheel_speed * info.wheel_radius
+        if sc.speed > top + 1e-9:
+            raise ValueError(f"robot.speed {sc.speed:g} m/s is more than the {sc.robot} "
+                             f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
+                             f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)")
         self.planner = make_planner(self.planner_name, sc.planner_params, info.planning_radius, sc.speed,
                                     footprint=self.footprint) if arg is None or isinstance(arg, str) else arg
+        # The physics last: a bad route, speed or planner raises before there is anything to report.
+        self.physics = Physics(model, info, np.random.default_rng(seed))
         self.mapper = self._route_first = None
         if sc.mapping:
             from .mapping import MappingConfig, MappingRoute

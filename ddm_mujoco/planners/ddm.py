@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from threadpoolctl import ThreadpoolController
 
-from ..diffusion import diffusion_coordinates
+from ..diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ..localgrid import ScanHistory, build_grid, scan_points
 from ..pathfinder import find_path
 from ..prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
@@ -54,6 +54,12 @@ class DDMConfig:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
+        n = np.pi * (self.perception / self.resolution) ** 2  # lattice points within perception
+        if n > DEFAULT_MAX_POINTS:
+            raise ValueError(f"planner.resolution {self.resolution:g} m within planner.perception "
+                             f"{self.perception:g} m makes ~{n:,.0f} grid points; the diffusion maps take "
+                             f"at most {DEFAULT_MAX_POINTS:,}: coarsen the resolution or shrink the "
+                             "perception")
 
 
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
