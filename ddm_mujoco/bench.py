@@ -25,17 +25,31 @@ COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "tim
 TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
 
 
+SCENARIO_FILE = "file:"  # a case's "family" that names a scenario file instead: file:PATH
+
+
+def case_family(family: str) -> str:
+    """The ``family`` column of a case: the family, or a scenario file's stem."""
+    return Path(family[len(SCENARIO_FILE):]).stem if family.startswith(SCENARIO_FILE) else family
+
+
 def run_case(family: str, planner: str, seed: int, params: dict | None = None) -> dict:
-    """One episode as a flat row (never raises). ``params``: planner parameters on top of the
-    family's (keys of a scenario's ``[planner]``)."""
+    """One episode as a flat row (never raises). ``family``: a family name, or ``file:PATH`` of a
+    scenario file (run with ``seed``: what the scenario randomises varies with it). ``params``:
+    planner parameters on top of the case's (keys of a scenario's ``[planner]``)."""
     from dataclasses import replace
 
     from .families import generate_case
+    from .scenario import load_scenario
     from .sim import run_episode
 
-    row = {"family": family, "planner": planner, "seed": seed}
+    row = {"family": case_family(family), "planner": planner, "seed": seed}
     try:
-        sc, rejected = generate_case(family, seed, planner)
+        if family.startswith(SCENARIO_FILE):
+            sc = replace(load_scenario(family[len(SCENARIO_FILE):]), planner=planner, seed=seed)
+            rejected = 0
+        else:
+            sc, rejected = generate_case(family, seed, planner)
         if params:
             sc = replace(sc, planner_params={**sc.planner_params, **params})
         row["rejected_draws"] = rejected
@@ -71,7 +85,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def error_row(case: tuple, message: str) -> dict:
     """The row of a bench case that did not finish (timed out, its worker died)."""
-    return {"family": case[0], "planner": case[1], "seed": case[2], "outcome": "error",
+    return {"family": case_family(case[0]), "planner": case[1], "seed": case[2], "outcome": "error",
             "success": False, "error": message}
 
 

@@ -95,12 +95,21 @@ def _bad_planner(names) -> bool:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .bench import error_row, parse_seeds, run_case, summarize, write_results, write_summary
+    from .bench import (
+        SCENARIO_FILE,
+        error_row,
+        parse_seeds,
+        run_case,
+        summarize,
+        write_results,
+        write_summary,
+    )
     from .families import FAMILIES
     from .sweep import Sweep
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
-    families = [f.strip() for f in args.family.split(",") if f.strip()]
+    family_arg = args.family if args.family is not None else ("" if args.scenario_file else "open-random")
+    families = [f.strip() for f in family_arg.split(",") if f.strip()]
     bad = [f for f in families if f not in FAMILIES]
     if bad:
         print(f"ddm-mujoco: error: unknown family {bad}; families: {', '.join(FAMILIES)}",
@@ -117,10 +126,21 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     except _Usage as e:
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2
+    files = []
+    for f in args.scenario_file or []:  # each loaded now: a bad file is exit 2 before any episode
+        from .scenario import ScenarioError, load_scenario
+
+        try:
+            load_scenario(f)
+        except ScenarioError as e:
+            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+            return 2
+        files.append(SCENARIO_FILE + str(Path(f).resolve()))
     out = Path(args.out)
-    cases = [(f, p, s, params) if params else (f, p, s) for f in families for p in planners for s in seeds]
-    sweep = Sweep("bench", {"planners": planners, "families": families, "seeds": seeds, "set": params},
-                  cases)
+    cases = [(f, p, s, params) if params else (f, p, s)
+             for f in families + files for p in planners for s in seeds]
+    sweep = Sweep("bench", {"planners": planners, "families": families, "scenario_files": files,
+                            "seeds": seeds, "set": params}, cases)
     cmd = _command_line(args)
 
     def write_outputs(rows):
@@ -315,7 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="sweep planners x scenario families x seeds")
     b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa",
                    help="comma-separated: built-in, installed plug-ins, module:Class, file.py:Class")
-    b.add_argument("--family", default="open-random", help="family name(s), comma-separated")
+    b.add_argument("--family", default=None,
+                   help="family name(s), comma-separated (default open-random unless --scenario-file)")
+    b.add_argument("--scenario-file", action="append", metavar="TOML",
+                   help="a scenario file to sweep over the seeds too (repeatable)")
     b.add_argument("--seeds", default="0-9", help="e.g. 0-49 or 1,4,7")
     b.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
     b.add_argument("--executor", default="local", choices=["local", "ray"])

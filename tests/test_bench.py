@@ -113,3 +113,22 @@ def test_ray_executor_gives_the_same_rows_as_the_local_one():
         return [{k: v for k, v in r.items() if k not in bench.TIMING} for r in rows]
 
     assert strip(local) == strip(remote)
+
+
+def test_bench_sweeps_a_scenario_file_over_seeds(tmp_path, capsys):
+    f = tmp_path / "walkers.toml"
+    f.write_text('name = "walkers"\nstart = [0.0, 0.0, 0.0]\ndestination = [20.0, 0.0]\n'
+                 'time_limit = 60.0\n[[obstacles]]\nposition = [10.0, 1.5]\nradius = 0.5\n'
+                 'motion = "random"\nspeed = 1.0\nregion = [4.0, -5.0, 16.0, 5.0]\n')
+    out = tmp_path / "b"
+    assert main(["bench", "--planners", "straight", "--scenario-file", str(f), "--family", "headon",
+                 "--seeds", "0-2", "--jobs", "2", "--quiet", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert [(r["family"], r["seed"]) for r in rows] == [("headon", "0"), ("headon", "1"), ("headon", "2"),
+                                                         ("walkers", "0"), ("walkers", "1"), ("walkers", "2")]
+    walkers = [r for r in rows if r["family"] == "walkers"]
+    assert all(r["outcome"] != "error" for r in walkers)
+    assert len({r["min_mover_clearance"] for r in walkers}) > 1  # the seed moves the walker differently
+    (tmp_path / "bad.toml").write_text('name = "x"\nstart = [0, 0, 0]\ndestination = [1, 1]\nspeeed = 1\n')
+    assert main(["bench", "--scenario-file", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "c")]) == 2
+    assert "bad.toml" in capsys.readouterr().err
