@@ -1,9 +1,11 @@
 """ddm_mujoco: Dynamic Diffusion Maps local planning for a mobile robot, simulated in MuJoCo.
 
-The planner core (``kernel``, ``diffusion``, ``pathfinder``) is pure numpy/scipy; the simulator
-(``world``, ``simulation``, ``sim``, ...) builds on MuJoCo. The public API is importable from here
-(``from ddm_mujoco import Simulation``); names load on first use, so importing the package does not
-import MuJoCo (the CLI chooses the OpenGL backend before that).
+Layers, bottom up (a module imports from its own layer and below): ``core`` (the paper's
+mathematics, numpy/scipy only), ``world`` (everything MuJoCo) and ``nav`` (from a scan to a
+command: route, Grid & Goal, tracking, prediction, planners), ``output`` and ``scenario``;
+``simulation`` (the loop as an object) and ``sim`` (``run_episode``); ``bench``; ``cli``. The
+public API is importable from here (``from ddm_mujoco import Simulation``); names load on first
+use, so importing the package does not import MuJoCo (the CLI chooses the OpenGL backend first).
 """
 
 from importlib import import_module
@@ -14,11 +16,11 @@ _API = {  # public name -> module that defines it
     "Simulation": "simulation", "StepInfo": "simulation",
     "run_episode": "sim", "Episode": "sim",
     "Scenario": "scenario", "load_scenario": "scenario", "builtin_names": "scenario",
-    "Observation": "planners", "Plan": "planners", "LocalPlanner": "planners",
-    "PlannerContext": "planners", "make_planner": "planners",
-    "diffusion_coordinates": "diffusion", "diffusion_map": "diffusion",
-    "find_path": "pathfinder", "Tracker": "tracking", "Track": "tracking",
-    "generate": "families", "FAMILIES": "families",
+    "Observation": "nav.planners", "Plan": "nav.planners", "LocalPlanner": "nav.planners",
+    "PlannerContext": "nav.planners", "make_planner": "nav.planners",
+    "diffusion_coordinates": "core.diffusion", "diffusion_map": "core.diffusion",
+    "find_path": "core.pathfinder", "Tracker": "nav.tracking", "Track": "nav.tracking",
+    "generate": "bench.families", "FAMILIES": "bench.families",
 }
 __all__ = ["__version__", *_API]
 

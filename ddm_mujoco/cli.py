@@ -8,7 +8,7 @@ import sys
 
 
 def _cmd_plan_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from ddm_mujoco.demo import run_demo
 
     return 0 if run_demo(resolution=args.resolution) else 1
 
@@ -34,7 +34,7 @@ class _Usage(Exception):
 
 def _planner_set(items) -> dict:
     """``--set planner.KEY=VALUE`` items as planner parameters (SystemExit 2 naming a bad key)."""
-    from .scenario import PLANNER_KEYS
+    from ddm_mujoco.scenario import PLANNER_KEYS
 
     params = {}
     for k, v in _parse_set(items).items():
@@ -49,8 +49,8 @@ def _planner_set(items) -> dict:
 
 
 def _durable(args, out, sweep, fn, error_row, write_outputs, cmd: str) -> int:
-    """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.sweep` (journal, resume, timeouts)."""
-    from .sweep import SweepError, run_sweep_to
+    """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.bench.sweep` (journal, resume, timeouts)."""
+    from ddm_mujoco.bench.sweep import SweepError, run_sweep_to
 
     try:
         rows, complete = run_sweep_to(out, sweep, fn, error_row, write_outputs, resume=args.resume,
@@ -81,7 +81,7 @@ def _command_line(args: argparse.Namespace) -> str:
 def _bad_planner(names) -> bool:
     """Print why a planner name cannot be built (built-in, module:Class, file.py:Class or an
     installed plug-in); whether one could not."""
-    from .planners import PluginError, check_planner
+    from ddm_mujoco.nav.planners import PluginError, check_planner
 
     for name in names:
         try:
@@ -95,7 +95,7 @@ def _bad_planner(names) -> bool:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .bench import (
+    from ddm_mujoco.bench.cases import (
         SCENARIO_FILE,
         error_row,
         parse_seeds,
@@ -104,8 +104,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         write_results,
         write_summary,
     )
-    from .families import FAMILIES
-    from .sweep import Sweep
+    from ddm_mujoco.bench.families import FAMILIES
+    from ddm_mujoco.bench.sweep import Sweep
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     family_arg = args.family if args.family is not None else ("" if args.scenario_file else "open-random")
@@ -128,7 +128,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 2
     files = []
     for f in args.scenario_file or []:  # each loaded now: a bad file is exit 2 before any episode
-        from .scenario import ScenarioError, load_scenario
+        from ddm_mujoco.scenario import ScenarioError, load_scenario
 
         try:
             load_scenario(f)
@@ -156,9 +156,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_barn(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .barn import ROUTE_MODES, BarnError, world_files
-    from .bench import barn_error_row, run_barn_case, write_barn
-    from .sweep import Sweep
+    from ddm_mujoco.bench.barn import ROUTE_MODES, BarnError, world_files
+    from ddm_mujoco.bench.cases import barn_error_row, run_barn_case, write_barn
+    from ddm_mujoco.bench.sweep import Sweep
 
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     if args.route not in ROUTE_MODES or args.runs < 1:
@@ -193,7 +193,7 @@ def _cmd_barn(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from ddm_mujoco.output.report import write_report
 
     rc = 0
     for d in args.dirs:
@@ -206,10 +206,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from .scenario import builtin_names, builtin_path, load_scenario
+    from ddm_mujoco.scenario import builtin_names, builtin_path, load_scenario
 
     if args.planners:
-        from .planners import planner_names
+        from ddm_mujoco.nav.planners import planner_names
 
         for name, where in planner_names():
             print(f"{name:18s} {where}")
@@ -222,10 +222,10 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .outputs import plot_trajectory, write_json_atomic, write_trajectory
-    from .planners import PluginError, check_planner
-    from .scenario import ScenarioError, builtin_path, load_scenario
-    from .sim import run_episode
+    from ddm_mujoco.nav.planners import PluginError, check_planner
+    from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
+    from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
+    from ddm_mujoco.sim import run_episode
 
     try:
         path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
@@ -258,7 +258,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     video = None
     video_path = None
     if not args.no_video:
-        from .render import VideoConfig
+        from ddm_mujoco.output.render import VideoConfig
 
         try:
             w, h = (int(v) for v in args.size.lower().split("x"))
@@ -268,7 +268,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"ddm-mujoco: error: video: {e}", file=sys.stderr)
             return 2
         video_path = Path(args.video) if args.video else out / "episode.mp4"
-    from .route import RouteError
+    from ddm_mujoco.nav.route import RouteError
 
     try:
         ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
@@ -290,7 +290,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     write_trajectory(out / "trajectory.csv", ep.trajectory)
     plot_trajectory(out / "trajectory.png", sc, ep)
     if args.report:
-        from .report import write_report
+        from ddm_mujoco.output.report import write_report
 
         write_report(out)
     m = ep.metrics
@@ -402,7 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _sweep_args(p: argparse.ArgumentParser) -> None:
-    from .sweep import DEFAULT_TIMEOUT
+    from ddm_mujoco.bench.sweep import DEFAULT_TIMEOUT
 
     p.add_argument("--resume", action="store_true",
                    help="finish the sweep in --out: run only the cases without a row")
@@ -435,7 +435,7 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         if "MUJOCO_GL" not in str(e) or getattr(args, "debug", False):
             raise
-        from .constants import GL_HELP
+        from ddm_mujoco.world.constants import GL_HELP
 
         print("ddm-mujoco: error: " + GL_HELP.format(gl=os.environ.get("MUJOCO_GL"), err=e),
               file=sys.stderr)

@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from .diffusion import diffusion_map
-from .pathfinder import find_path
+from ddm_mujoco.core.diffusion import diffusion_map
+from ddm_mujoco.core.pathfinder import find_path
 
 
 def disc_grid(radius: float, resolution: float, obstacles) -> np.ndarray:

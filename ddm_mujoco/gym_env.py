@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .scenario import Scenario, builtin_names, builtin_path, load_scenario
-from .simulation import Simulation
+from ddm_mujoco.scenario import Scenario, builtin_names, builtin_path, load_scenario
+from ddm_mujoco.simulation import Simulation
 
 COLLISION_PENALTY = 10.0  # per new collision event
 TIME_PENALTY = 0.01  # per step
@@ -55,7 +55,7 @@ class NavigationEnv(gym.Env):
         if family is None:
             self._scenario = load_scenario(builtin_path(scenario)) if isinstance(scenario, str) else scenario
         else:
-            from .families import generate
+            from ddm_mujoco.bench.families import generate
 
             self._scenario = generate(family, 0)
         sc = self._scenario
@@ -85,7 +85,7 @@ class NavigationEnv(gym.Env):
         if seed is None:  # draw one from the environment's generator (seeded by an earlier reset)
             seed = int(self.np_random.integers(0, 2**31 - 1))
         if self.family is not None:
-            from .families import generate
+            from ddm_mujoco.bench.families import generate
 
             self._scenario = generate(self.family, seed)
         if self.sim is not None:
@@ -147,7 +147,7 @@ class NavigationEnv(gym.Env):
 
 def env_ids() -> dict[str, dict]:
     """Registered id -> keyword arguments: every built-in scenario and every family."""
-    from .families import FAMILIES
+    from ddm_mujoco.bench.families import FAMILIES
 
     ids = {f"ddm_mujoco/{_camel(n)}-v0": {"scenario": n} for n in builtin_names()}
     ids.update({f"ddm_mujoco/{_camel(f)}-v0": {"family": f} for f in FAMILIES})

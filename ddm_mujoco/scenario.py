@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from . import constants as C
-from .faults import FaultConfig
-from .maps import MapError, OccupancyMap, load_map
-from .obstacles import MOTIONS, ObstacleSpec
-from .tracking import TrackerConfig
+from ddm_mujoco.nav.tracking import TrackerConfig
+from ddm_mujoco.world import constants as C
+from ddm_mujoco.world.faults import FaultConfig
+from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
+from ddm_mujoco.world.obstacles import MOTIONS, ObstacleSpec
 
 TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
             "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",

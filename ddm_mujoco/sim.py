@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .scenario import Scenario
-from .simulation import MEMORY_RADIUS, PROGRESS_STEP, SAMPLE, Simulation, world_of
+from ddm_mujoco.scenario import Scenario
+from ddm_mujoco.simulation import MEMORY_RADIUS, PROGRESS_STEP, SAMPLE, Simulation, world_of
 
 __all__ = ["MEMORY_RADIUS", "PROGRESS_STEP", "SAMPLE", "Episode", "run_episode", "world_of"]
 

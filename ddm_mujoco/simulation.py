@@ -19,17 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .faults import SensorFaults
-from .localgrid import RouteTrack, scan_points
-from .physics import Physics
-from .planners import Observation, Plan, heading_to_unicycle, make_planner, planning_period
-from .planners.base import route_heading
-from .planners.guard import Footprint
-from .planners.plugins import PlannerContext
-from .route import path_length, plan_route
-from .scenario import Scenario, builtin_path, load_scenario
-from .tracking import Tracker
-from .world import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
+from ddm_mujoco.nav.planners import Observation, Plan, heading_to_unicycle, make_planner, planning_period
+from ddm_mujoco.nav.planners.base import route_heading
+from ddm_mujoco.nav.planners.guard import Footprint
+from ddm_mujoco.nav.planners.plugins import PlannerContext
+from ddm_mujoco.nav.route import path_length, plan_route
+from ddm_mujoco.nav.tracking import Tracker
+from ddm_mujoco.scenario import Scenario, builtin_path, load_scenario
+from ddm_mujoco.world.build import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.world.faults import SensorFaults
+from ddm_mujoco.world.physics import Physics
 
 SAMPLE = 0.05  # s between trajectory samples and goal checks
 PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
@@ -102,7 +102,7 @@ class Simulation:
         self.physics = Physics(model, info, np.random.default_rng(seed))
         self.mapper = self._route_first = None
         if sc.mapping:
-            from .mapping import MappingConfig, MappingRoute
+            from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 
             lethal = getattr(self.planner, "clearance", info.robot_inscribed)
             self.mapper = MappingRoute(MappingConfig(lethal=lethal), start_xy, dest,
@@ -117,7 +117,7 @@ class Simulation:
         self._sub = max(1, round(sample / dt))
         self.recorder = None
         if video is not None:
-            from .render import VideoRecorder
+            from ddm_mujoco.output.render import VideoRecorder
 
             self.recorder = VideoRecorder(model, self._video_path, video, route=route_pts,
                                           bounds=sc.map.bounds if sc.map is not None else None,

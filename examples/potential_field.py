@@ -11,8 +11,8 @@ table when they are keys there (``speed``), otherwise from the class defaults.
 
 import numpy as np
 
-from ddm_mujoco.localgrid import scan_points
-from ddm_mujoco.planners import Observation, Plan, PlannerContext
+from ddm_mujoco.nav.localgrid import scan_points
+from ddm_mujoco.nav.planners import Observation, Plan, PlannerContext
 
 
 class PotentialField:

@@ -26,9 +26,9 @@ import time
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ddm_mujoco import diffusion
+from ddm_mujoco.core import diffusion
+from ddm_mujoco.core.diffusion import _normalized_dense, diffusion_coordinates
 from ddm_mujoco.demo import disc_grid
-from ddm_mujoco.diffusion import _normalized_dense, diffusion_coordinates
 
 
 def timed(fn, calls: int) -> dict:

@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ddm_mujoco.bench import parse_seeds
+from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.cli import _parse_set
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode

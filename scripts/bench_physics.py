@@ -13,11 +13,11 @@ import time
 import mujoco
 import numpy as np
 
-from ddm_mujoco.constants import map_path
-from ddm_mujoco.maps import load_map
-from ddm_mujoco.obstacles import ObstacleSpec
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.world import WorldSpec, build_world
+from ddm_mujoco.world.build import WorldSpec, build_world
+from ddm_mujoco.world.constants import map_path
+from ddm_mujoco.world.maps import load_map
+from ddm_mujoco.world.obstacles import ObstacleSpec
+from ddm_mujoco.world.physics import Physics
 
 
 def world(timestep: float) -> WorldSpec:

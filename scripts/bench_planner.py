@@ -19,8 +19,8 @@ import time
 import numpy as np
 from scipy.spatial.distance import cdist
 
+from ddm_mujoco.core.diffusion import diffusion_map
 from ddm_mujoco.demo import disc_grid
-from ddm_mujoco.diffusion import diffusion_map
 
 TARGETS_MS = {1.0: 2.0, 0.25: 50.0, 0.1: 500.0}
 TARGET_SPEEDUP = {1.0: 3.0, 0.25: 100.0}

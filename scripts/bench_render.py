@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ddm_mujoco.render import VideoConfig
+from ddm_mujoco.output.render import VideoConfig
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
 

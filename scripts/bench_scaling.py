@@ -19,14 +19,14 @@ import time
 
 import numpy as np
 
-from ddm_mujoco.localgrid import RouteTrack
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.planners import Observation, heading_to_unicycle, make_planner
-from ddm_mujoco.route import plan_route
+from ddm_mujoco.nav.localgrid import RouteTrack
+from ddm_mujoco.nav.planners import Observation, heading_to_unicycle, make_planner
+from ddm_mujoco.nav.route import plan_route
+from ddm_mujoco.nav.tracking import Tracker
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import world_of
-from ddm_mujoco.tracking import Tracker
-from ddm_mujoco.world import build_world
+from ddm_mujoco.world.build import build_world
+from ddm_mujoco.world.physics import Physics
 
 PLANNERS = ("ddm", "ddm-paper", "astar", "dwa")
 

@@ -27,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ddm_mujoco.bench import parse_seeds
-from ddm_mujoco.families import generate
-from ddm_mujoco.localgrid import scan_points
+from ddm_mujoco.bench.cases import parse_seeds
+from ddm_mujoco.bench.families import generate
+from ddm_mujoco.nav.localgrid import scan_points
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddm_mujoco.maps import format_map
+from ddm_mujoco.world.maps import format_map
 
 W, H = 105, 120
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ddm_mujoco.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
+from ddm_mujoco.bench.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
 from ddm_mujoco.cli import main
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn"

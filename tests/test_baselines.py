@@ -5,12 +5,12 @@ from helpers import index_of, u_shape
 from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import cKDTree
 
-from ddm_mujoco.localgrid import RouteTrack
-from ddm_mujoco.maps import parse_map
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.planners import Observation, make_planner
-from ddm_mujoco.planners.astar import grid_astar
-from ddm_mujoco.world import WorldSpec, build_world
+from ddm_mujoco.nav.localgrid import RouteTrack
+from ddm_mujoco.nav.planners import Observation, make_planner
+from ddm_mujoco.nav.planners.astar import grid_astar
+from ddm_mujoco.world.build import WorldSpec, build_world
+from ddm_mujoco.world.maps import parse_map
+from ddm_mujoco.world.physics import Physics
 
 
 def test_astar_finds_the_shortest_grid_path_around_a_u():

@@ -6,11 +6,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ddm_mujoco import bench
+from ddm_mujoco.bench import cases as bench
+from ddm_mujoco.bench.families import FAMILIES, generate, solvable
 from ddm_mujoco.cli import main
-from ddm_mujoco.families import FAMILIES, generate, solvable
-from ddm_mujoco.obstacles import ObstacleSpec
 from ddm_mujoco.scenario import ROUTE_MARGIN
+from ddm_mujoco.world.obstacles import ObstacleSpec
 
 
 def test_small_sweep_writes_results_and_summary(tmp_path):
@@ -27,7 +27,7 @@ def test_small_sweep_writes_results_and_summary(tmp_path):
 
 
 def test_a_failing_episode_is_an_error_row_and_the_sweep_goes_on(monkeypatch):
-    import ddm_mujoco.families as fam
+    import ddm_mujoco.bench.families as fam
 
     real = fam.generate_case
 
@@ -64,7 +64,7 @@ def test_families_are_seeded_and_reproducible():
 
 
 def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):
-    import ddm_mujoco.families as fam
+    import ddm_mujoco.bench.families as fam
 
     need = 0.25 + ROUTE_MARGIN
     for seed in range(20):

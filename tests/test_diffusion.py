@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.distance import cdist
 
-from ddm_mujoco import diffusion
-from ddm_mujoco.diffusion import diffusion_coordinates, diffusion_map
-from ddm_mujoco.kernel import dense_kernel, sparse_kernel
+from ddm_mujoco.core import diffusion
+from ddm_mujoco.core.diffusion import diffusion_coordinates, diffusion_map
+from ddm_mujoco.core.kernel import dense_kernel, sparse_kernel
 
 
 def matrix_power_distances(points, sigma, t):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from ddm_mujoco.faults import FaultConfig, SensorFaults
-from ddm_mujoco.lidar import raw_to_scan
 from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
+from ddm_mujoco.world.faults import FaultConfig, SensorFaults
+from ddm_mujoco.world.lidar import raw_to_scan
 
 ANG = np.deg2rad(np.arange(360.0))
 

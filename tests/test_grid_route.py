@@ -5,13 +5,13 @@ import itertools
 import numpy as np
 import pytest
 
-from ddm_mujoco.constants import map_path
-from ddm_mujoco.lidar import raw_to_scan
-from ddm_mujoco.localgrid import RouteTrack, build_grid, newly_occupied
-from ddm_mujoco.maps import load_map, parse_map
-from ddm_mujoco.route import RouteError, astar, path_length, plan_route
+from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, newly_occupied
+from ddm_mujoco.nav.route import RouteError, astar, path_length, plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
+from ddm_mujoco.world.constants import map_path
+from ddm_mujoco.world.lidar import raw_to_scan
+from ddm_mujoco.world.maps import load_map, parse_map
 
 ANG = np.deg2rad(np.arange(360.0))
 
@@ -69,7 +69,7 @@ def test_invalid_beams_are_unknown_not_free():
 def test_moving_hits_are_told_apart_from_static_ones():
     before = disc_scan((0.0, 0.0, 0.0), (5.0, 3.0), 1.0)
     now = disc_scan((0.5, 0.0, 0.0), (5.0, 1.5), 1.0)  # the robot and the obstacle both moved
-    from ddm_mujoco.localgrid import scan_points
+    from ddm_mujoco.nav.localgrid import scan_points
 
     hits = scan_points(now)
     moving = newly_occupied(hits, before)
@@ -91,7 +91,7 @@ def test_remembered_obstacles_keep_the_grid_away_where_the_scan_does_not_look():
 
 
 def test_lookahead_steers_at_the_farthest_path_point_the_robot_can_reach_straight():
-    from ddm_mujoco.planners import Observation, make_planner
+    from ddm_mujoco.nav.planners import Observation, make_planner
 
     pl = make_planner("ddm", {"lookahead": 2.0, "footprint": 0.3}, 0.3, 1.0)
     path = np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 0.0], [1.5, 0.0], [2.0, 0.0], [3.0, 0.0]])
@@ -190,7 +190,7 @@ def _door_map(gap_cells: int):
 
 
 def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_opens_it(tmp_path):
-    from ddm_mujoco.route import widest_way
+    from ddm_mujoco.nav.route import widest_way
     from ddm_mujoco.scenario import ScenarioError
 
     door = _door_map(8)  # a 0.8 m door: the robot's centre can keep 0.4 m from both jambs

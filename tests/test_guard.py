@@ -4,11 +4,11 @@ guarded command avoids and the raw one makes."""
 import numpy as np
 import pytest
 
-from ddm_mujoco.localgrid import scan_points
-from ddm_mujoco.obstacles import ObstacleSpec
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.planners.guard import Footprint, guard, rollout, touches
-from ddm_mujoco.world import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.nav.localgrid import scan_points
+from ddm_mujoco.nav.planners.guard import Footprint, guard, rollout, touches
+from ddm_mujoco.world.build import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.world.obstacles import ObstacleSpec
+from ddm_mujoco.world.physics import Physics
 
 
 def test_rollout_is_the_exact_unicycle():

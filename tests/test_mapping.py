@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from ddm_mujoco.barn import barn_scenario, load_barn_world
-from ddm_mujoco.lidar import Scan
-from ddm_mujoco.mapping import MappingConfig, MappingRoute
+from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
+from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 from ddm_mujoco.sim import run_episode
+from ddm_mujoco.world.lidar import Scan
 
 
 def ring_scan(origin, discs_at, max_range=5.0, beams=720, radius=0.05):

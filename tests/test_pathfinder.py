@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from helpers import disc_with_obstacle, index_of, lattice, u_shape
 
-from ddm_mujoco.diffusion import diffusion_coordinates
-from ddm_mujoco.pathfinder import PathNotFoundError, find_path, greedy_path
+from ddm_mujoco.core.diffusion import diffusion_coordinates
+from ddm_mujoco.core.pathfinder import PathNotFoundError, find_path, greedy_path
 
 
 def _steps_ok(pts, path, radius):

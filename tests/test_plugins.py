@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from ddm_mujoco.cli import main
-from ddm_mujoco.planners import LocalPlanner, PlannerContext, PluginError, make_planner, planning_period
-from ddm_mujoco.planners import plugins as plugins_mod
+from ddm_mujoco.nav.planners import LocalPlanner, PlannerContext, PluginError, make_planner, planning_period
+from ddm_mujoco.nav.planners import plugins as plugins_mod
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PF = f"{EXAMPLES / 'potential_field.py'}:PotentialField"

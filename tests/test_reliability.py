@@ -8,8 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ddm_mujoco.diffusion import diffusion_coordinates
-from ddm_mujoco.pathfinder import find_path
+from ddm_mujoco.core.diffusion import diffusion_coordinates
+from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario, parse_scenario
 from ddm_mujoco.sim import run_episode
 

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from ddm_mujoco import bench
+from ddm_mujoco.bench import cases as bench
+from ddm_mujoco.bench.sweep import JOURNAL, MANIFEST, Journal, run_cases
 from ddm_mujoco.cli import main
-from ddm_mujoco.sweep import JOURNAL, MANIFEST, Journal, run_cases
 
 SWEEP = ["bench", "--planners", "straight", "--family", "headon", "--seeds", "0-9", "--jobs", "2",
          "--quiet"]

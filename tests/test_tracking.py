@@ -3,11 +3,8 @@
 import numpy as np
 import pytest
 
-from ddm_mujoco.kinematics import arcs
-from ddm_mujoco.lidar import raw_to_scan
-from ddm_mujoco.obstacles import ObstacleSpec
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.prediction import (
+from ddm_mujoco.nav.kinematics import arcs
+from ddm_mujoco.nav.prediction import (
     PredictionConfig,
     blocked_in_time,
     choose_speed,
@@ -15,10 +12,13 @@ from ddm_mujoco.prediction import (
     follow,
     steer,
 )
+from ddm_mujoco.nav.tracking import Track, Tracker, TrackerConfig, fit_disc, segments
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
-from ddm_mujoco.tracking import Track, Tracker, TrackerConfig, fit_disc, segments
-from ddm_mujoco.world import WorldSpec, build_world
+from ddm_mujoco.world.build import WorldSpec, build_world
+from ddm_mujoco.world.lidar import raw_to_scan
+from ddm_mujoco.world.obstacles import ObstacleSpec
+from ddm_mujoco.world.physics import Physics
 
 PERIOD = 0.25  # s between scans, as ddm plans
 

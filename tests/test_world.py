@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from ddm_mujoco.constants import map_path
-from ddm_mujoco.lidar import raw_to_scan
-from ddm_mujoco.maps import MapError, load_map, parse_map
-from ddm_mujoco.obstacles import MotionScripts, ObstacleSpec
-from ddm_mujoco.physics import Physics
-from ddm_mujoco.world import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.world.build import LidarConfig, WorldSpec, build_world
+from ddm_mujoco.world.constants import map_path
+from ddm_mujoco.world.lidar import raw_to_scan
+from ddm_mujoco.world.maps import MapError, load_map, parse_map
+from ddm_mujoco.world.obstacles import MotionScripts, ObstacleSpec
+from ddm_mujoco.world.physics import Physics
 
 WALL_MAP = """resolution: 1.0
 origin: -10 -10

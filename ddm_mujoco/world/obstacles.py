@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .maps import clearance_to_boxes
+from ddm_mujoco.world.maps import clearance_to_boxes
 
 MOTIONS = ("static", "random", "patrol", "linear")
 

@@ -27,7 +27,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .kernel import KERNEL_CUTOFF, check_points, check_sigma, dense_kernel, sparse_kernel
+from ddm_mujoco.core.kernel import KERNEL_CUTOFF, check_points, check_sigma, dense_kernel, sparse_kernel
 
 COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
 DENSE_LIMIT = 500  # up to this many points the fast method factors a dense matrix

@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from . import constants as C
-from .maps import load_map
-from .obstacles import ObstacleSpec
-from .scenario import Scenario
-from .world import preset_planning_radius
+from ddm_mujoco.scenario import Scenario
+from ddm_mujoco.world import constants as C
+from ddm_mujoco.world.build import preset_planning_radius
+from ddm_mujoco.world.maps import load_map
+from ddm_mujoco.world.obstacles import ObstacleSpec
 
 SOLVABLE_CELL = 0.1  # m, cell size of the solvability check
 MAX_DRAWS = 50  # draws of one case before the family is declared unsatisfiable

@@ -1,4 +1,4 @@
-"""Planning against predicted obstacle positions (the moving tracks of :mod:`ddm_mujoco.tracking`).
+"""Planning against predicted obstacle positions (the moving tracks of :mod:`ddm_mujoco.nav.tracking`).
 
 Three uses, shared by the planners:
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import arcs
+from ddm_mujoco.nav.kinematics import arcs
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .world import WorldInfo
+from ddm_mujoco.world.build import WorldInfo
 
 
 @dataclass(frozen=True)

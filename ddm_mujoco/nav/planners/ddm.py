@@ -8,12 +8,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 from threadpoolctl import ThreadpoolController
 
-from ..diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
-from ..localgrid import ScanHistory, build_grid, scan_points
-from ..pathfinder import find_path
-from ..prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
-from .base import Observation, Plan, heading_to_unicycle, route_heading
-from .guard import Footprint, guard
+from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
+from ddm_mujoco.core.pathfinder import find_path
+from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
+from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
+from ddm_mujoco.nav.planners.guard import Footprint, guard
+from ddm_mujoco.nav.prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
 
 
 @dataclass(frozen=True)

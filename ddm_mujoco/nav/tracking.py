@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .lidar import Scan
-from .localgrid import ScanHistory, newly_occupied
+from ddm_mujoco.nav.localgrid import ScanHistory, newly_occupied
+from ddm_mujoco.world.lidar import Scan
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from . import constants as C
-from .maps import OccupancyMap
-from .obstacles import ObstacleSpec
+from ddm_mujoco.world import constants as C
+from ddm_mujoco.world.maps import OccupancyMap
+from ddm_mujoco.world.obstacles import ObstacleSpec
 
 OBSTACLE_RGBA = (0.55, 0.2, 0.75, 1.0)  # purple, as in the paper's figures
 WALL_RGBA = (0.55, 0.55, 0.58, 1.0)

@@ -1,7 +1,7 @@
 """Planners from outside the package.
 
 A planner is named by ``module:Class`` (an importable module), ``path/to/file.py:Class`` (a file,
-loaded as a module), or the name of an installed entry point in the group ``ddm_mujoco.planners``
+loaded as a module), or the name of an installed entry point in the group ``ddm_mujoco.nav.planners``
 (a package declares ``[project.entry-points."ddm_mujoco.planners"] my-planner =
 "my_pkg.planner:MyPlanner"`` and ``ddm-mujoco list --planners`` shows it).
 
@@ -20,8 +20,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from .base import Observation, Plan
-from .guard import Footprint
+from ddm_mujoco.nav.planners.base import Observation, Plan
+from ddm_mujoco.nav.planners.guard import Footprint
 
 ENTRY_POINT_GROUP = "ddm_mujoco.planners"
 PLUGIN_PERIOD = 0.25  # s between plans for a plug-in that does not say
@@ -71,7 +71,7 @@ def load_factory(name: str):
             raise PluginError(f"planner {name!r}: module {target!r} has no {attr!r}") from None
     eps = installed()
     if name not in eps:
-        from . import PLANNERS
+        from ddm_mujoco.nav.planners import PLANNERS
 
         plugins = f"; installed plug-ins: {', '.join(sorted(eps))}" if eps else ""
         raise PluginError(f"unknown planner {name!r}; built-in: {', '.join(PLANNERS)}{plugins}; "

@@ -5,7 +5,7 @@ the repository) holds cylinder centres, their radius and height, the start pose,
 goal tolerance, the time limit and the dataset's reference path. Each world becomes a
 :class:`~ddm_mujoco.scenario.Scenario` with the cylinders as static geoms (the dataset's
 boundary cylinders included). Route modes: ``mapping`` (the default: A* replanned every cycle on
-an occupancy grid built from the robot's own scans, see :mod:`ddm_mujoco.mapping`), ``straight``
+an occupancy grid built from the robot's own scans, see :mod:`ddm_mujoco.nav.mapping`), ``straight``
 (the start-goal line) and ``reference`` (the dataset's path, for analysis only).
 """
 
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .obstacles import ObstacleSpec
-from .scenario import PLANNER_KEYS, Scenario
+from ddm_mujoco.scenario import PLANNER_KEYS, Scenario
+from ddm_mujoco.world.obstacles import ObstacleSpec
 
 ROUTE_MODES = ("mapping", "straight", "reference")
 # Local planner settings at BARN scale: a fine grid over a small perception disc.

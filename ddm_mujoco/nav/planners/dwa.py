@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import arcs
-from ..localgrid import build_grid
-from ..prediction import PredictionConfig, dynamic_clearance, static_hits
-from .base import Observation, Plan
+from ddm_mujoco.nav.kinematics import arcs
+from ddm_mujoco.nav.localgrid import build_grid
+from ddm_mujoco.nav.planners.base import Observation, Plan
+from ddm_mujoco.nav.prediction import PredictionConfig, dynamic_clearance, static_hits
 
 
 @dataclass(frozen=True)

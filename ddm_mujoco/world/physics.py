@@ -6,10 +6,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .contacts import ContactMonitor
-from .lidar import Scan, disable_sensors_between_scans, take_scan
-from .obstacles import MotionScripts
-from .world import WorldInfo
+from ddm_mujoco.world.build import WorldInfo
+from ddm_mujoco.world.contacts import ContactMonitor
+from ddm_mujoco.world.lidar import Scan, disable_sensors_between_scans, take_scan
+from ddm_mujoco.world.obstacles import MotionScripts
 
 CLEARANCE_TOL = 0.02  # m: the reported minimum clearance is exact to this
 NEAR_MOVER = 0.3  # m: time spent closer than this to a moving obstacle is counted (CrowdNav)

@@ -20,8 +20,8 @@ from scipy.ndimage import distance_transform_edt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .lidar import Scan
-from .localgrid import RouteTrack, scan_points, seen_free
+from ddm_mujoco.nav.localgrid import RouteTrack, scan_points, seen_free
+from ddm_mujoco.world.lidar import Scan
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 processes (or as Ray tasks on an existing cluster), into ``results.csv`` and ``summary.md``.
 
 A failed episode (an exception, a timeout, a worker that died twice) becomes an error row with its
-message; the sweep goes on. The CLI runs sweeps through :mod:`ddm_mujoco.sweep`, which journals
+message; the sweep goes on. The CLI runs sweeps through :mod:`ddm_mujoco.bench.sweep`, which journals
 every row as it finishes and can resume.
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sweep import DEFAULT_TIMEOUT, run_cases
+from ddm_mujoco.bench.sweep import DEFAULT_TIMEOUT, run_cases
 
 COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
            "path_length", "route_length", "min_clearance", "min_mover_clearance", "time_near_movers",
@@ -39,9 +39,9 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None) -
     planner parameters on top of the case's (keys of a scenario's ``[planner]``)."""
     from dataclasses import replace
 
-    from .families import generate_case
-    from .scenario import load_scenario
-    from .sim import run_episode
+    from ddm_mujoco.bench.families import generate_case
+    from ddm_mujoco.scenario import load_scenario
+    from ddm_mujoco.sim import run_episode
 
     row = {"family": case_family(family), "planner": planner, "seed": seed}
     try:
@@ -180,8 +180,8 @@ BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collide
 def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal",
                   video_dir: str | None = None, params: dict | None = None) -> dict:
     """One BARN episode as a row of results.csv (never raises)."""
-    from .barn import barn_scenario, load_barn_world
-    from .sim import run_episode
+    from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
+    from ddm_mujoco.sim import run_episode
 
     row = {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route,
            "robot": robot}
@@ -190,7 +190,7 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
         row["world"] = w.index
         video = video_path = None
         if video_dir:
-            from .render import VideoConfig
+            from ddm_mujoco.output.render import VideoConfig
 
             video = VideoConfig(follow_distance=10.0)
             video_path = Path(video_dir) / f"world_{w.index:03d}_{planner}_run{run}.mp4"

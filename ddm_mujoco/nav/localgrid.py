@@ -16,7 +16,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from .lidar import Scan
+from ddm_mujoco.world.lidar import Scan
 
 GOAL_ROUTE_WEIGHT = 1.0  # m of progress along the route worth 1 m of distance from it
 

@@ -3,18 +3,25 @@
 ``ddm-paper``: the paper to the letter (T = 1 s, 1 m grid, t = n/2, r = 0.1 n, R = 2 m, a margin
 of 0.25 m around hits). ``ddm``: the product default (see the README for what it changes).
 ``straight``: follows the global path blindly. Any other name is a plug-in (see
-:mod:`ddm_mujoco.planners.plugins`: ``module:Class``, ``file.py:Class`` or an installed entry point).
+:mod:`ddm_mujoco.nav.planners.plugins`: ``module:Class``, ``file.py:Class`` or an installed entry point).
 """
 
 from __future__ import annotations
 
-from .astar import AStarPlanner
-from .base import Observation, Plan, heading_to_unicycle
-from .ddm import DDMConfig, DDMPlanner
-from .dwa import DWAConfig, DWAPlanner
-from .guard import Footprint
-from .plugins import PLUGIN_PERIOD, LocalPlanner, PlannerContext, PluginError, installed, make_plugin
-from .straight import StraightConfig, StraightPlanner
+from ddm_mujoco.nav.planners.astar import AStarPlanner
+from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle
+from ddm_mujoco.nav.planners.ddm import DDMConfig, DDMPlanner
+from ddm_mujoco.nav.planners.dwa import DWAConfig, DWAPlanner
+from ddm_mujoco.nav.planners.guard import Footprint
+from ddm_mujoco.nav.planners.plugins import (
+    PLUGIN_PERIOD,
+    LocalPlanner,
+    PlannerContext,
+    PluginError,
+    installed,
+    make_plugin,
+)
+from ddm_mujoco.nav.planners.straight import StraightConfig, StraightPlanner
 
 PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 
@@ -59,7 +66,7 @@ def planning_period(name: str, planner, params: dict) -> float:
 def check_planner(name: str) -> None:
     """Raise :class:`PluginError` (a ValueError) naming the problem unless ``name`` can be built."""
     if name not in PLANNERS:
-        from .plugins import load_factory
+        from ddm_mujoco.nav.planners.plugins import load_factory
 
         load_factory(name)
 

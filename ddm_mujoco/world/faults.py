@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .lidar import Scan
+from ddm_mujoco.world.lidar import Scan
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from .maps import OccupancyMap
+from ddm_mujoco.world.maps import OccupancyMap
 
 
 class RouteError(ValueError):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Observation, Plan
+from ddm_mujoco.nav.planners.base import Observation, Plan
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .constants import GL_HELP
+from ddm_mujoco.world.constants import GL_HELP
 
 CAMERAS = ("follow", "map", "chase")
 # The paper's colours.

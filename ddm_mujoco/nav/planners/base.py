@@ -7,8 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ..lidar import Scan
-from ..localgrid import RouteTrack, scan_points
+from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
+from ddm_mujoco.world.lidar import Scan
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import arcs
+from ddm_mujoco.nav.kinematics import arcs
 
 
 @dataclass(frozen=True)

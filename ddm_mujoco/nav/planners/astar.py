@@ -9,8 +9,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..route import astar_search
-from .ddm import DDMPlanner
+from ddm_mujoco.nav.planners.ddm import DDMPlanner
+from ddm_mujoco.nav.route import astar_search
 
 
 def grid_astar(points: np.ndarray, start: int, goal: int, radius: float) -> list[int] | None:

@@ -13,8 +13,8 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from .maps import clearance_to_boxes
-from .world import WorldInfo
+from ddm_mujoco.world.build import WorldInfo
+from ddm_mujoco.world.maps import clearance_to_boxes
 
 REARM_TIME = 0.1  # s without contact before the same obstacle can start a new collision event
 
