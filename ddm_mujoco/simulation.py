@@ -148,18 +148,19 @@ class Simulation:
                               dict(sc.planner_params))
 
     def _observe(self) -> Observation:
-        ph = self.physics
+        ph, sc = self.physics, self.scenario
         pose = ph.pose()
         scan = ph.scan()
         if self.faults is not None:
             scan = self.faults.apply(scan)
         seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
-        memory = None
+        memory = mapped = None
         if self.mapper is not None:  # a new route from the robot, on the map with this scan in it
             self.route = route = self.mapper.update(scan, pose)
             self._route_first = route if self._route_first is None else self._route_first
             self._s_next = 0.0
             memory = self.mapper.occupied_points(pose, MEMORY_RADIUS, scan)
+            mapped = self.mapper.occupied_points(pose, 2 * sc.lidar_range)
             if self.recorder is not None:
                 self.recorder.set_route(route.points)
             if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: new count
@@ -172,7 +173,7 @@ class Simulation:
         fwd, _, yaw_rate = ph.body_velocity()
         dest = self.destination
         return Observation(scan, pose, self.route, self._s_robot, (float(dest[0]), float(dest[1])),
-                           ph.time, (fwd, yaw_rate), memory, seen)
+                           ph.time, (fwd, yaw_rate), memory, seen, mapped)
 
     def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:
         """Drive one planning period with ``command``: a :class:`Plan` (heading + speed, turned

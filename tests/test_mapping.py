@@ -130,3 +130,29 @@ def test_a_scenario_with_a_prior_map_runs_in_mapping_mode_without_collisions():
     sc = load_scenario(builtin_path("corridor-headon"), {"mapping": True, "time_limit": 40.0})
     m = run_episode(sc).metrics
     assert m["collisions"] == 0 and m["complete"]
+
+
+def _pocket_map() -> str:
+    """28 x 30 m at 0.5 m: a U-shaped pocket 16 m deep (walls x = 8-8.5 and 19.5-20, bottom
+    y = 5-5.5), open at y = 21; the destination lies behind its bottom wall."""
+    res = 0.5
+    occ = np.zeros((60, 56), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    for x0, y0, x1, y1 in ((8.0, 5.0, 8.5, 21.0), (19.5, 5.0, 20.0, 21.0), (8.0, 5.0, 20.0, 5.5)):
+        occ[int(y0 / res):int(np.ceil(y1 / res)), int(x0 / res):int(np.ceil(x1 / res))] = True
+    return "resolution: 0.5\n---\n" + "\n".join("".join("#" if c else "." for c in r) for r in occ[::-1])
+
+
+def test_a_pocket_deeper_than_the_perception_range_is_left(tmp_path):
+    """The mapped route leaves the pocket by its opening and runs back down outside it; without
+    the mapped walls in the goal choice the local goal sat inside the pocket beside the later part
+    of the route (across the wall) and the robot dithered there until the time limit."""
+    (tmp_path / "pocket.txt").write_text(_pocket_map() + "\n")
+    (tmp_path / "pocket.toml").write_text(
+        'name = "pocket"\nmap = "pocket.txt"\nstart = [14.0, 7.0, 1.5708]\ndestination = [14.0, 2.5]\n'
+        "time_limit = 150.0\nmapping = true\n")
+    from ddm_mujoco.scenario import load_scenario
+
+    ep = run_episode(load_scenario(tmp_path / "pocket.toml"))
+    assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
+    assert ep.trajectory[:, 2].max() > 21.0  # it went out through the opening

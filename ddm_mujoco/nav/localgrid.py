@@ -123,13 +123,17 @@ class ScanHistory:
 def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
                resolution: float, perception: float, inflation: float,
                moving_margin: float = 0.0, before: Scan | None = None,
-               memory: np.ndarray | None = None, blocked=None) -> LocalGrid:
+               memory: np.ndarray | None = None, blocked=None,
+               walls: np.ndarray | None = None) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
     (they matter where this scan does not look: behind the robot, in shadows). ``blocked(points,
     path_length)``: a further test on the connected grid given each point's shortest grid-path
-    length from the robot (m); the points it flags are dropped (predicted obstacle positions)."""
+    length from the robot (m); the points it flags are dropped (predicted obstacle positions).
+    ``walls`` (K, 2): obstacle points the route is known to avoid (the ``mapping`` route's mapped
+    cells); a goal candidate whose straight line to its route point crosses one of them (or a hit)
+    is progress measured through a wall and is passed over."""
     x, y, _ = pose
     res = resolution
     # World-aligned lattice points within the perception range (offset by half a cell).
@@ -179,8 +183,40 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     # off one metre of progress for one metre of distance from the route, so that a route point
     # hidden behind an obstacle gives way to the free points beside it.
     d_route, s = route.project(pts[1:], s_min=s_robot - 1.0, s_max=s_robot + 2 * perception)
-    best = int(np.argmax(s - GOAL_ROUTE_WEIGHT * d_route))
+    score = s - GOAL_ROUTE_WEIGHT * d_route
+    if walls is None or not len(walls):  # a prior route may run through unknown obstacles
+        best = int(np.argmax(score))
+    else:
+        best = _goal_in_sight_of_route(pts[1:], score, d_route, s, route, np.vstack([walls, blockers]))
     return LocalGrid(pts, 1 + best, False)
+
+
+SIGHT_TOL = 0.1  # m: an obstacle point this close to a candidate's line to the route blocks it
+SIGHT_FIRST = 8  # best-scored candidates checked one batch first (usually one of them is clear)
+
+
+def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles) -> int:
+    """Index of the best-scored point whose straight line to its route point passes no obstacle
+    point (the best one when none does)."""
+    order = np.argsort(-score, kind="stable")
+    tree = cKDTree(obstacles)
+    proj = np.column_stack([np.interp(s, route.s, route.points[:, 0]),
+                            np.interp(s, route.s, route.points[:, 1])])
+
+    def clear(ks):
+        n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
+        u = np.concatenate([np.linspace(0.0, 1.0, m) for m in n])
+        who = np.repeat(np.arange(len(ks)), n)
+        seg = pts[ks][who] + u[:, None] * (proj[ks][who] - pts[ks][who])
+        d, _ = tree.query(seg, k=1)
+        return np.minimum.reduceat(d, np.concatenate([[0], np.cumsum(n)[:-1]])) > SIGHT_TOL
+
+    for part in (order[:SIGHT_FIRST], order[SIGHT_FIRST:]):
+        if len(part):
+            for k, ok in zip(part, clear(part), strict=True):
+                if ok or d_route[k] <= SIGHT_TOL:
+                    return int(k)
+    return int(order[0])
 
 
 def _connected(pts: np.ndarray, res: float) -> np.ndarray:

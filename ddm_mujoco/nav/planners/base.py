@@ -26,6 +26,9 @@ class Observation:
     # Obstacles tracked from the scans (``tracking.Track``: position, velocity, radius,
     # covariance); the planners use the moving ones to predict where they will be.
     tracks: tuple = ()
+    # In ``mapping`` mode: every mapped obstacle cell within twice the lidar range (world x, y, m),
+    # seen now or earlier; the local goal is never chosen across them. None without a map.
+    mapped: np.ndarray | None = None
 
     @cached_property
     def movers(self) -> tuple:

@@ -92,7 +92,7 @@ class DDMPlanner:
         return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                           resolution=c.resolution, perception=c.perception,
                           inflation=self.clearance, moving_margin=c.moving_margin, before=before,
-                          memory=obs.memory, blocked=blocked)
+                          memory=obs.memory, blocked=blocked, walls=obs.mapped)
 
     def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
