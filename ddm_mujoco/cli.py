@@ -34,17 +34,17 @@ class _Usage(Exception):
 
 def _planner_set(items) -> dict:
     """``--set planner.KEY=VALUE`` items as planner parameters (SystemExit 2 naming a bad key)."""
-    from ddm_mujoco.scenario import PLANNER_KEYS
+    from ddm_mujoco.scenario import ScenarioError, check_planner_keys
 
     params = {}
     for k, v in _parse_set(items).items():
         if not k.startswith("planner."):
             raise _Usage(f"--set takes planner.KEY=VALUE, got {k!r}")
         params[k[len("planner."):]] = v
-    bad = sorted(set(params) - PLANNER_KEYS)
-    if bad:
-        raise _Usage(f"--set: unknown planner parameter(s) {', '.join(bad)}; "
-                     f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+    try:
+        check_planner_keys(params)
+    except ScenarioError as e:
+        raise _Usage(f"--set: {e}") from None
     return params
 
 

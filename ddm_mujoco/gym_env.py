@@ -10,8 +10,9 @@ is invalid), then the destination in the robot frame (dx, dy m), then the measur
 (m/s) and yaw rate (rad/s). Action (``Box``): ``(v, omega)``, |v| <= the robot's speed V, |omega|
 <= 2 rad/s, held for one planning period (0.25 s).
 
-Reward per step: the route progress made (m), minus ``COLLISION_PENALTY`` per new collision,
-minus ``TIME_PENALTY``, plus ``SUCCESS_BONUS`` on arrival. ``terminated`` on arrival or the first
+Reward per step: the route progress made (m: how much shorter the route still to go has become, so
+a ``mapping`` route replanned from the robot counts too), minus ``COLLISION_PENALTY`` per new
+collision, minus ``TIME_PENALTY``, plus ``SUCCESS_BONUS`` on arrival. ``terminated`` on arrival or the first
 collision; ``truncated`` on the time limit or when stuck (no 0.5 m of progress for the scenario's
 ``stuck_time``). ``reset(seed=s)`` is deterministic: the same seed gives the same episode (for a
 family, ``s`` also draws the case). ``render_mode="rgb_array"`` renders a top-down view that follows
@@ -26,13 +27,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ddm_mujoco.nav.kinematics import MAX_OMEGA
 from ddm_mujoco.scenario import Scenario, builtin_names, builtin_path, load_scenario
 from ddm_mujoco.simulation import Simulation
 
 COLLISION_PENALTY = 10.0  # per new collision event
 TIME_PENALTY = 0.01  # per step
 SUCCESS_BONUS = 10.0
-MAX_OMEGA = 2.0  # rad/s, the Move law's turn-rate limit
 RENDER_SIZE = (480, 640)  # height, width of rgb_array frames
 FOLLOW_DISTANCE = 20.0  # m, camera height above the robot
 
@@ -92,7 +93,7 @@ class NavigationEnv(gym.Env):
             self.sim.close()
         self.sim = Simulation(self._scenario, seed=seed)
         obs = self.sim.reset()
-        self._s = obs.s_robot
+        self._left = obs.route.length - obs.s_robot
         self._collisions = 0
         self._last = self._vector(obs)
         return self._last, {"time": obs.time, "seed": seed}
@@ -103,9 +104,10 @@ class NavigationEnv(gym.Env):
         v, w = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
         obs, info = self.sim.step((float(v), float(w)))
         reward = -TIME_PENALTY
-        if obs is not None:
-            reward += obs.s_robot - self._s  # route progress (mapping mode replans: from 0 again)
-            self._s = obs.s_robot
+        if obs is not None:  # progress: how much less route is left (a replanned route counts too)
+            left = obs.route.length - obs.s_robot
+            reward += self._left - left
+            self._left = left
             self._last = self._vector(obs)
         new = info.collisions - self._collisions
         self._collisions = info.collisions

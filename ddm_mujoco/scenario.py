@@ -85,6 +85,15 @@ def _suggest(key: str, valid) -> str:
     return f" (did you mean {m[0]!r}?)" if m else f" (valid: {', '.join(sorted(valid))})"
 
 
+def check_planner_keys(params: dict) -> None:
+    """Planner parameters given outside a file (``--set``, ``barn_scenario``) must be keys of a
+    scenario's ``[planner]`` table."""
+    bad = sorted(set(params) - PLANNER_KEYS)
+    if bad:
+        raise ScenarioError(f"unknown planner parameter(s) {', '.join(bad)}; "
+                            f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+
+
 def _check_keys(table: dict, valid: set, where: str, src: str) -> None:
     for k in table:
         if k not in valid:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddm_mujoco.scenario import PLANNER_KEYS, Scenario
+from ddm_mujoco.scenario import Scenario, ScenarioError, check_planner_keys
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
 ROUTE_MODES = ("mapping", "straight", "reference")
@@ -136,21 +136,16 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
     return files
 
 
-def check_planner_params(params: dict) -> None:
-    """Planner parameters given for a BARN run must be keys of a scenario's ``[planner]``."""
-    bad = sorted(set(params) - PLANNER_KEYS)
-    if bad:
-        raise BarnError(f"unknown planner parameter(s) {', '.join(bad)}; "
-                        f"valid: {', '.join(sorted(PLANNER_KEYS))}")
-
-
 def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
                   speed: float = 1.0, seed: int = 0, robot: str = "jackal",
                   params: dict | None = None) -> Scenario:
     """``params``: planner parameters on top of :data:`BARN_PLANNER` (keys of ``[planner]``)."""
     if route not in ROUTE_MODES:
         raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
-    check_planner_params(params or {})
+    try:
+        check_planner_keys(params or {})
+    except ScenarioError as e:
+        raise BarnError(str(e)) from None
     obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
                       for i, (x, y) in enumerate(w.obstacles))
     ref = tuple(map(tuple, w.reference_path)) if route == "reference" else None

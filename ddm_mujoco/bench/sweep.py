@@ -203,11 +203,11 @@ class Sweep:
         done = journal.read()
         return [done[k] for k in map(case_key, self.cases) if k in done]
 
-    def finish(self, out: Path, journal: Journal) -> bool:
-        """Mark the manifest finished; whether every case has a row."""
+    def finish(self, out: Path, rows: list[dict]) -> bool:
+        """Mark the manifest finished (``rows``: :meth:`rows`); whether every case has a row."""
         path = Path(out) / MANIFEST
         m = json.loads(path.read_text())
-        complete = len(self.rows(journal)) == len(self.cases)
+        complete = len(rows) == len(self.cases)
         now = time.strftime("%Y-%m-%dT%H:%M:%S%z")
         m["finished"], m["complete"] = now, complete
         m["runs"][-1]["finished"] = now
@@ -387,7 +387,7 @@ def run_sweep_to(out: Path, sweep: Sweep, fn: Callable, error_row: Callable, wri
                 signal.signal(sig, h)
         rows = sweep.rows(journal)
         write_outputs(rows)
-        complete = sweep.finish(out, journal)
+        complete = sweep.finish(out, rows)
     return rows, complete
 
 

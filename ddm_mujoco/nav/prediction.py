@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ddm_mujoco.nav.kinematics import arcs
+from ddm_mujoco.nav.kinematics import arcs, move_law
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class PredictionConfig:
     accel: float = 0.0  # m/s^2, extra white-acceleration growth of the prediction's std
     speed_horizon: float = 2.0  # s, how far ahead the speed choice looks
     speeds: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.0)  # fractions of V tried, fastest first
-    backoff: float = 1.0  # m, length of the back-off segments
+    backoff: float = 1.0  # m an evasion in reverse may drive (the robot may not see behind)
     dt: float = 0.1  # s, time step of the speed check
 
     def __post_init__(self):
@@ -116,15 +116,12 @@ def along(path: np.ndarray, s: np.ndarray, arc: np.ndarray | None = None) -> np.
 
 
 FOLLOW_AHEAD = 0.5  # m: the roll-out steers at the path point this far beyond its progress
-K_TURN, MAX_OMEGA = 2.0, 2.0  # the Move law's gain (1/s) and turn-rate limit (rad/s), as in base
 
 
 def _move(x, y, th, err, speeds, dt):
-    """One Euler step of the Move law (``base.heading_to_unicycle``): turn toward the target at
-    K_TURN * err, drive at speed * cos^2(err), not at all beyond 90 degrees of error."""
-    v = speeds * np.maximum(np.cos(err), 0.0) ** 2
-    return (x + v * np.cos(th) * dt, y + v * np.sin(th) * dt,
-            th + np.clip(K_TURN * err, -MAX_OMEGA, MAX_OMEGA) * dt, v)
+    """One Euler step of the Move law (:func:`~ddm_mujoco.nav.kinematics.move_law`)."""
+    v, w = move_law(err, speeds)
+    return x + v * np.cos(th) * dt, y + v * np.sin(th) * dt, th + w * dt, v
 
 
 def _wrap(a):
@@ -241,10 +238,11 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     lo = cl_all.min(axis=1)
     to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
     k = int(np.lexsort((to_end, -np.minimum(lo, CLEARANCE_CAP), cost))[0])
-    if k < len(trajs):
+    n_path, n_steer = len(trajs), len(H)  # candidates: path speeds, then headings, then arcs
+    if k < n_path:
         return SpeedChoice(c.speeds[k], float(lo[k]))
-    k -= len(trajs)
-    if k < len(H):
-        return SpeedChoice(0.0, float(lo[k + len(trajs)]), heading=float(H[k]), speed=float(speed * F[k]))
-    kb = k - len(H)
-    return SpeedChoice(0.0, float(lo[-len(RV) + kb]), command=(float(RV[kb]), float(RW[kb])))
+    if k < n_path + n_steer:
+        j = k - n_path
+        return SpeedChoice(0.0, float(lo[k]), heading=float(H[j]), speed=float(speed * F[j]))
+    j = k - n_path - n_steer
+    return SpeedChoice(0.0, float(lo[k]), command=(float(RV[j]), float(RW[j])))

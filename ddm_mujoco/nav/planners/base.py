@@ -7,6 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ddm_mujoco.nav.kinematics import K_TURN, MAX_OMEGA, move_law
 from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
 from ddm_mujoco.world.lidar import Scan
 
@@ -58,18 +59,17 @@ class Plan:
     command: tuple[float, float] | None = None  # (v m/s, omega rad/s) to use as is (DWA)
 
 
-def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = 2.0,
-                        max_omega: float = 2.0, fallback_heading: float | None = None):
-    """Move (III.C): turn toward the heading while driving at ``speed`` scaled by how well the
-    robot is aligned (cos of the error, never backwards). With no heading, rotate in place toward
-    ``fallback_heading`` (or stop)."""
+def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = K_TURN,
+                        max_omega: float = MAX_OMEGA, fallback_heading: float | None = None):
+    """Move (III.C, :func:`~ddm_mujoco.nav.kinematics.move_law`): turn toward the heading while
+    driving at ``speed`` scaled by how well the robot is aligned (cos^2 of the error, never
+    backwards). With no heading, rotate in place toward ``fallback_heading`` (or stop)."""
     target = heading if heading is not None else fallback_heading
     if target is None:
         return 0.0, 0.0
     err = float(np.arctan2(np.sin(target - yaw), np.cos(target - yaw)))
-    omega = float(np.clip(k_turn * err, -max_omega, max_omega))
-    v = speed * max(0.0, float(np.cos(err))) ** 2 if heading is not None else 0.0
-    return v, omega
+    v, omega = move_law(err, speed, k_turn, max_omega)
+    return (float(v) if heading is not None else 0.0), float(omega)
 
 
 def route_heading(obs: Observation, ahead: float = 2.0) -> float:

@@ -133,7 +133,7 @@ class DDMPlanner:
 
     def _yield(self, obs: Observation, plan: Plan) -> Plan:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
-        replaced by a back-off command (when ``plan`` has no path: from where the robot stands)."""
+        replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
         ch = choose_speed(path, self.config.speed, obs.movers, self.robot_radius,
                           static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2])
