@@ -40,8 +40,10 @@ def tracking_cost(seconds: float = 120.0, scenario: str = "paper-dynamic") -> di
     clearance = info.robot_radius + sc.route_margin
     route = RouteTrack.of(plan_route(sc.map, sc.start[:2], sc.destination, clearance)
                           if sc.map is not None else np.array([sc.start[:2], sc.destination]))
-    on = make_planner("ddm", {}, info.planning_radius, 1.0)
-    off = make_planner("ddm", {"predict": False, "speed_control": False}, info.planning_radius, 1.0)
+    top = info.max_wheel_speed * info.wheel_radius  # the evasion's sprint, as the Simulation builds ddm
+    on = make_planner("ddm", {}, info.planning_radius, 1.0, top_speed=top)
+    off = make_planner("ddm", {"predict": False, "speed_control": False}, info.planning_radius, 1.0,
+                       top_speed=top)
     tracker = Tracker()
     t_track, t_on, t_off, n_movers = [], [], [], []
     steps = round(0.25 / model.opt.timestep)

@@ -24,6 +24,23 @@ def test_small_sweep_writes_results_and_summary(tmp_path):
     assert all(r["outcome"] in ("success", "collision", "timeout", "stuck") for r in rows)
     text = (out / "summary.md").read_text()
     assert "| open-static | ddm | 5 |" in text and "| headon | dwa | 5 |" in text
+    assert "![" in text and "(summary.png)" in text  # the sweep's picture, beside its table
+    assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_outcome_shares_count_every_episode_once():
+    from ddm_mujoco.output.figures import OUTCOMES, outcome_shares
+
+    rows = ([{"family": "a", "planner": "p", "outcome": "success", "time_to_goal": 10.0}] * 3
+            + [{"family": "a", "planner": "p", "outcome": "collision"}]
+            + [{"family": "b", "planner": "p", "outcome": "incomplete"},
+               {"family": "b", "planner": "q", "outcome": "error"}])
+    pairs, shares = outcome_shares(rows)
+    assert pairs == [("a", "p"), ("b", "p"), ("b", "q")]
+    total = sum(shares[k] for k in (*OUTCOMES, "other"))
+    assert np.allclose(total, 1.0)
+    assert shares["success"][0] == pytest.approx(0.75) and shares["collision"][0] == pytest.approx(0.25)
+    assert shares["other"][1] == 1.0 and shares["error"][2] == 1.0
 
 
 def test_a_failing_episode_is_an_error_row_and_the_sweep_goes_on(monkeypatch):

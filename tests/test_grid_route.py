@@ -110,6 +110,32 @@ def test_lookahead_steers_at_the_farthest_path_point_the_robot_can_reach_straigh
     assert paper._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0))) == 1
 
 
+def test_a_gap_the_lattice_closes_at_the_margin_opens_at_min_margin():
+    """A wall across x = 3 with a 1.3 m gap centred on the lattice row y = 0.5: the lattice points
+    beside the gap are 0.82 m from its jambs, inside ddm's 0.25 + 0.6 m, outside 0.25 + 0.25 m.
+    At the full margin the goal stays on the near side; ``min_margin`` passes it through."""
+    from ddm_mujoco.nav.planners import Observation, make_planner
+
+    pose = (1.5, 0.5, 0.0)  # a cell short of the wall: at the margin nothing leads on
+    angles = np.deg2rad(np.arange(-180.0, 180.0, 0.5))
+    with np.errstate(divide="ignore"):
+        r = np.where(np.cos(angles) > 1e-9, (3.0 - pose[0]) / np.cos(angles), np.inf)
+    y_hit = 0.5 + r * np.sin(angles)
+    raw = np.where((r <= 10.0) & (np.abs(y_hit - 0.5) >= 0.65), r, -1.0)
+    scan = raw_to_scan(raw, angles, 10.0, 0.0, pose)
+    route = RouteTrack.of(np.array([[0.5, 0.5], [8.5, 0.5]]))
+    obs = Observation(scan, pose, route, 1.0, (8.5, 0.5), 0.0)
+    for min_margin, through in ((0.0, False), (0.25, True)):
+        pl = make_planner("ddm", {"min_margin": min_margin}, 0.25, 1.0)
+        g = pl.local_grid(obs)
+        assert bool(g.points[g.goal][0] > 3.0) is through, (min_margin, g.points[g.goal])
+        if through:  # kept 0.5 m from every hit, and no farther out than it needs to
+            hits = np.column_stack([pose[0] + scan.ranges[scan.hit] * np.cos(angles[scan.hit]),
+                                    pose[1] + scan.ranges[scan.hit] * np.sin(angles[scan.hit])])
+            d = np.hypot(g.points[1:, None, 0] - hits[:, 0], g.points[1:, None, 1] - hits[:, 1]).min(axis=1)
+            assert d.min() > 0.5 and d.min() < 0.85
+
+
 def test_astar_is_octile_optimal_in_the_open_and_avoids_walls():
     blocked = np.zeros((20, 20), dtype=bool)
     p = astar(blocked, (0, 0), (5, 12))

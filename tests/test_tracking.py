@@ -12,7 +12,7 @@ from ddm_mujoco.nav.prediction import (
     follow,
     steer,
 )
-from ddm_mujoco.nav.tracking import Track, Tracker, TrackerConfig, fit_disc, segments
+from ddm_mujoco.nav.tracking import Track, Tracker, TrackerConfig, fit_disc, segments, split_at_peaks
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.sim import run_episode
 from ddm_mujoco.world.build import WorldSpec, build_world
@@ -120,6 +120,45 @@ def test_segments_and_disc_fit_are_exact_on_a_clean_arc():
     assert np.hypot(*(c - centre)) < 1e-6 and abs(rad - r) < 1e-6
 
 
+def _disc_ranges(angles, discs):
+    """Exact lidar ranges from the origin to the nearest of ``discs`` ((centre, radius) pairs)."""
+    d = np.column_stack([np.cos(angles), np.sin(angles)])
+    out = np.full(len(angles), np.inf)
+    for centre, r in discs:
+        c = np.asarray(centre, float)
+        b = d @ c
+        disc = b**2 - (c @ c - r**2)
+        hit = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), np.inf)
+        out = np.minimum(out, np.where(hit > 0, hit, np.inf))
+    return np.where(np.isfinite(out), out, -1.0)
+
+
+def test_two_discs_meeting_in_view_are_two_segments_and_two_exact_fits():
+    """Two 0.8 m discs side by side 5 m ahead, 1.5 m apart (overlapping, as scripted discs may):
+    their near sides join without a range jump the gap test sees, at a range peak where their
+    surfaces cross (4.72 m, 0.5 m beyond the near sides). Split there, each side fits its own
+    disc exactly."""
+    angles = np.deg2rad(np.arange(-60.0, 60.0, 0.25))
+    discs = [((5.0, 0.75), 0.8), ((5.0, -0.75), 0.8)]
+    raw = _disc_ranges(angles, discs)
+    scan = raw_to_scan(raw, angles, 10.0, 0.0, (0.0, 0.0, 0.0))
+    joined = [i for i in segments(scan, TrackerConfig(split_prominence=100.0)) if len(i) > 2]
+    assert len(joined) == 1  # without the split: one segment over both discs
+    segs = [i for i in segments(scan, TrackerConfig()) if len(i) > 2]
+    assert len(segs) == 2
+    fits = []
+    for idx in segs:
+        idx = idx[1:-1]  # the peak beam may belong to either disc: leave the ends out
+        pts = np.column_stack([raw[idx] * np.cos(angles[idx]), raw[idx] * np.sin(angles[idx])])
+        fits.append(fit_disc(pts, (0.0, 0.0, 0.0), TrackerConfig()))
+    for (c, rad), (centre, r) in zip(sorted(fits, key=lambda f: -f[0][1]), discs, strict=True):
+        assert np.hypot(*(c - centre)) < 1e-6 and abs(rad - r) < 1e-6
+    # A single disc's near side has one range minimum and no interior peak: never split.
+    one = _disc_ranges(angles, discs[:1])
+    ok = np.flatnonzero(one > 0)
+    assert len(split_at_peaks(ok, one, 0.0)) == 1
+
+
 def test_a_wall_is_structure_not_a_track():
     angles = np.deg2rad(np.linspace(-60, 60, 121))
     raw = 3.0 / np.cos(angles)  # the wall x = 3
@@ -193,6 +232,40 @@ def test_speed_choice_yields_to_a_crosser_and_evades_a_rammer():
     if ch2.evading:  # never into the wall
         traj = _evasion(ch2)
         assert np.min(np.hypot(traj[:, None, 0] - wall[:, 0], traj[:, None, 1] - wall[:, 1])) > 0.25
+
+
+def test_an_evasion_outruns_a_chaser_faster_than_v_only_with_the_sprint():
+    """Walls 0.7 m either side, a 0.5 m disc 1.5 m behind at 1.5 m/s: at V = 1 m/s every way
+    ends in contact (sideways is a wall, back is the disc); driving off at 2 m/s keeps clear."""
+    c = PredictionConfig()
+    path = np.array([[0.0, 0.0], [6.0, 0.0]])
+    xs = np.linspace(-3, 9, 121)
+    walls = np.vstack([np.column_stack([xs, np.full_like(xs, 0.7)]),
+                       np.column_stack([xs, np.full_like(xs, -0.7)])])
+    chaser = _track((-1.5, 0.0), (1.5, 0.0))
+    plain = choose_speed(path, 1.0, [chaser], 0.25, walls, c)
+    assert plain.clearance < 0  # the best at V (on along the path at V) still meets the disc
+    fast = choose_speed(path, 1.0, [chaser], 0.25, walls, c, sprint=2.0)
+    assert fast.evading and fast.speed == 2.0 and abs(np.cos(fast.heading) - 1.0) < 1e-9
+    assert fast.clearance >= 0
+
+
+def test_the_last_evasion_is_held_while_it_is_about_as_good():
+    """A disc coming head-on, a hair to one side: turning away from it is best; the mirror-image
+    evasion, chosen last cycle, is held (it is as good to within the hold's tolerance)."""
+    c = PredictionConfig()
+    path = np.array([[0.0, 0.0], [4.0, 0.0]])
+    left_ram = _track((3.0, 0.02), (-1.5, 0.0))
+    right_ram = _track((3.0, -0.02), (-1.5, 0.0))
+    last = choose_speed(path, 1.0, [right_ram], 0.25, np.zeros((0, 2)), c)
+    now = choose_speed(path, 1.0, [left_ram], 0.25, np.zeros((0, 2)), c)
+    assert last.evading and now.evading and now != last  # mirror images
+    held = choose_speed(path, 1.0, [left_ram], 0.25, np.zeros((0, 2)), c, previous=last)
+    assert (held.heading, held.speed, held.command) == (last.heading, last.speed, last.command)
+    # Not when it is clearly worse: the last evasion was into the disc's way.
+    into = choose_speed(path, 1.0, [_track((3.0, 2.0), (-1.5, -1.5))], 0.25, np.zeros((0, 2)), c)
+    assert choose_speed(path, 1.0, [_track((3.0, -2.0), (-1.5, 1.5))], 0.25, np.zeros((0, 2)), c,
+                        previous=into) != into
 
 
 def test_mover_metrics_are_exact_for_a_pass_by():

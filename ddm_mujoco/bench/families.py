@@ -50,11 +50,16 @@ class Family:
     time_limit: float  # s
     description: str
     robot: str = "diffbot"  # robot preset
+    # The route mode ``mapping``: the route is replanned on the robot's own occupancy grid (a ROS
+    # global planner on a rolling costmap) instead of on the prior map alone. For static obstacles
+    # the prior map does not show: a route that never learns of them runs into the discs' clusters
+    # and leaves every planner at a dead end (open-static seeds 1, 3, 17 without it).
+    mapping: bool = False
 
 
 FAMILIES = {f.name: f for f in [
     Family("open-static", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "static", (4, 20), (0.3, 2.5),
-           (0.0, 0.0), 150.0, "open 40 m hall, 4-20 static discs"),
+           (0.0, 0.0), 150.0, "open 40 m hall, 4-20 static discs (mapping route)", mapping=True),
     Family("open-random", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "random", (4, 12), (0.3, 1.5),
            (0.5, 1.5), 150.0, "open 40 m hall, 4-12 discs moving at random"),
     Family("crossing", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "crossing", (1, 6), (0.3, 1.5),
@@ -204,5 +209,6 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
         obstacles.append(ObstacleSpec(position=(float(p[0]), float(p[1])), **kw))
     return Scenario(name=f"{family}#{seed}", map=mp, start=f.start, destination=f.destination,
                     description=f.description, time_limit=f.time_limit, seed=seed,
-                    planner=planner, obstacles=tuple(obstacles), source=f"family {family}")
+                    planner=planner, obstacles=tuple(obstacles), source=f"family {family}",
+                    mapping=f.mapping)
 

@@ -41,7 +41,7 @@ from pathlib import Path
 
 JOURNAL = "results.jsonl"
 MANIFEST = "manifest.json"
-OUTPUTS = (JOURNAL, MANIFEST, "results.csv", "summary.md")  # what ``force`` removes
+OUTPUTS = (JOURNAL, MANIFEST, "results.csv", "summary.md", "summary.png")  # what ``force`` removes
 RETRIES = 1  # reruns of a case whose worker died
 DEFAULT_TIMEOUT = 1800.0  # s of wall time per episode before it becomes an error row
 

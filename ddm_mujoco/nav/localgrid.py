@@ -26,6 +26,9 @@ class LocalGrid:
     points: np.ndarray  # (n, 2) world coordinates, m; row 0 is the robot
     goal: int  # index of the local goal (0 when the grid has only the robot)
     goal_is_destination: bool
+    # the goal's route progress less its distance from the route (m; inf at the destination,
+    # -inf with no goal): how far on the goal leads
+    score: float = float("-inf")
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if np.hypot(x - dest[0], y - dest[1]) <= perception and _sees(scan, dest, hits, inflation):
         dd = np.hypot(*(pts - dest).T)
         if dd[1:].min() <= 1.5 * res if len(pts) > 1 else True:
-            return LocalGrid(np.vstack([pts, dest]), len(pts), True)
+            return LocalGrid(np.vstack([pts, dest]), len(pts), True, float("inf"))
     if len(pts) == 1:
         return LocalGrid(pts, 0, False)
     # Toward the destination: closest to the route and farthest along it (paper III.A), traded
@@ -188,7 +191,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
         best = int(np.argmax(score))
     else:
         best = _goal_in_sight_of_route(pts[1:], score, d_route, s, route, np.vstack([walls, blockers]))
-    return LocalGrid(pts, 1 + best, False)
+    return LocalGrid(pts, 1 + best, False, float(score[best]))
 
 
 SIGHT_TOL = 0.1  # m: an obstacle point this close to a candidate's line to the route blocks it

@@ -140,9 +140,14 @@ def follow(path: np.ndarray, pose, speeds: np.ndarray, times: np.ndarray) -> np.
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) if len(path) > 1 else None
     out = np.empty((K, len(times), 2))
     t_prev = 0.0
+    px, py = np.ascontiguousarray(path[:, 0]), np.ascontiguousarray(path[:, 1])
     for j, t in enumerate(times):
-        tgt = along(path, s + FOLLOW_AHEAD, arc)
-        dx, dy = tgt[:, 0] - x, tgt[:, 1] - y
+        if arc is None:  # a one-point path: its point (as :func:`along`)
+            tx, ty = np.full(K, px[0]), np.full(K, py[0])
+        else:  # :func:`along`, inline
+            sa = np.clip(s + FOLLOW_AHEAD, 0.0, arc[-1])
+            tx, ty = np.interp(sa, arc, px), np.interp(sa, arc, py)
+        dx, dy = tx - x, ty - y
         err = np.where(np.hypot(dx, dy) > 1e-6, _wrap(np.arctan2(dy, dx) - th), 0.0)
         sp = np.where(np.hypot(end[0] - x, end[1] - y) > 0.05, speeds, 0.0)
         x, y, th, v = _move(x, y, th, err, sp, t - t_prev)
@@ -182,11 +187,16 @@ class SpeedChoice:
 
 
 EVADE_HEADINGS = 16  # directions (evenly spaced) the robot may turn to and drive off in
-EVADE_SPEEDS = (1.0, 0.5)  # fractions of V for driving off
+EVADE_SPEEDS = (1.0, 0.5)  # fractions of V for driving off (and the sprint, see choose_speed)
 ARC_SPEEDS = (-1.0, -0.5, 0.5, 1.0)  # fractions of V of held arcs (in reverse for <= ``backoff`` m) ...
 ARC_TURNS = (-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0)  # ... with these turn rates, rad/s
 CONTACT_WEIGHT = 10.0  # cost per metre of predicted overlap of the real discs (beyond the margin)
 CLEARANCE_CAP = 0.5  # m: among conflict-free evasions, more clearance than this buys nothing
+# The last cycle's evasion is kept while its first predicted contact is at most HOLD_TIME s sooner
+# and its cost at most HOLD_RATIO times (+ HOLD_COST) the best candidate's.
+HOLD_TIME = 0.3  # s
+HOLD_RATIO = 1.25
+HOLD_COST = 0.05
 
 
 def conflict_cost(clear: np.ndarray, times: np.ndarray, margin: float, tau: float = 1.0) -> np.ndarray:
@@ -199,18 +209,33 @@ def conflict_cost(clear: np.ndarray, times: np.ndarray, margin: float, tau: floa
     return (w * over).sum(axis=1)
 
 
+def _out_of_reach(xy, speed: float, tracks, need: float, horizon: float, c: PredictionConfig) -> bool:
+    """Whether no track can come within ``need`` of any point the robot reaches at ``speed`` in
+    ``horizon`` s: then every path speed is safe (and the roll-outs would say so)."""
+    p, v, r = _arrays(tracks)
+    reach = (speed + np.hypot(v[:, 0], v[:, 1])) * horizon
+    # The std is convex in time (a quadratic plus a cubic): its largest is at one end.
+    sig = np.array([tr.sigma([0.0, horizon], c.accel).max() for tr in tracks])
+    gap = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1]) - r - c.sigmas * sig - reach - need
+    return bool(np.all(gap > 0.0))
+
+
 def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
-                 c: PredictionConfig, yaw: float = 0.0) -> SpeedChoice:
+                 c: PredictionConfig, yaw: float = 0.0, previous: SpeedChoice | None = None,
+                 sprint: float = 0.0) -> SpeedChoice:
     """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot, heading
     ``yaw``; rolled out with :func:`follow`, so a robot that must turn first is seen to). If none
     is safe over ``speed_horizon``, the evasion with the least :func:`conflict_cost` among the
     path's speeds, turning to one of ``EVADE_HEADINGS`` directions and driving off
     (:func:`steer`), and reversing for at most ``backoff`` m (the robot may not see behind), each
-    keeping the robot's circle off every static hit; ties (several conflict-free) go to the most
-    clearance (up to ``CLEARANCE_CAP``), then to the end nearest the path's end."""
+    keeping the robot's circle off every static hit. Driving off is also tried at ``sprint`` m/s
+    when that is faster than ``speed`` (the robot's top speed: an obstacle faster than V can
+    only be outrun above V). The first predicted contact decides (the later the better), then
+    the cost, then the clearance (up to ``CLEARANCE_CAP``), then the end nearest the path's end;
+    ``previous`` (the last cycle's evasion) is held unless another is clearly better."""
     times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
     need = robot_radius + c.margin
-    if not tracks:
+    if not tracks or _out_of_reach(path[0], speed, tracks, need, times[-1], c):
         return SpeedChoice(1.0, np.inf)
     o = path[0]
     pose = (float(o[0]), float(o[1]), float(yaw))
@@ -219,14 +244,17 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     for f, cl in zip(c.speeds, clear.min(axis=1), strict=True):
         if cl >= 0:
             return SpeedChoice(f, float(cl))
-    H, F = np.meshgrid(np.arange(EVADE_HEADINGS) * 2 * np.pi / EVADE_HEADINGS, EVADE_SPEEDS)
-    H, F = H.ravel(), F.ravel()
+    drive = speed * np.asarray(EVADE_SPEEDS)
+    if sprint > speed:
+        drive = np.concatenate([[sprint], drive])
+    H, F = np.meshgrid(np.arange(EVADE_HEADINGS) * 2 * np.pi / EVADE_HEADINGS, drive)
+    H, F = H.ravel(), F.ravel()  # F: m/s
     RV, RW = np.meshgrid(speed * np.asarray(ARC_SPEEDS), ARC_TURNS)
     RV, RW = RV.ravel(), RW.ravel()
     tt = np.where(RV[:, None] < 0, np.minimum(times[None, :], c.backoff / np.abs(RV)[:, None]),
                   times[None, :])  # in reverse it stops after ``backoff`` m
     X, Y, _ = arcs(pose, RV, RW, tt)
-    cand = np.concatenate([trajs, steer(pose, H, speed * F, times), np.stack([X, Y], axis=2)])
+    cand = np.concatenate([trajs, steer(pose, H, F, times), np.stack([X, Y], axis=2)])
     cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs):], times, tracks, c) - need])
     cost = conflict_cost(cl_all, times, c.margin)
     if len(static_hits):  # the robot's circle must stay off every static hit
@@ -237,12 +265,31 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
             cost[len(trajs):][d < robot_radius + 0.05] = np.inf
     lo = cl_all.min(axis=1)
     to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
-    k = int(np.lexsort((to_end, -np.minimum(lo, CLEARANCE_CAP), cost))[0])
+    # The first predicted contact of the real discs: the later, the better (the next cycles can
+    # still avoid it); an excluded candidate (a static hit) counts as contact at once.
+    touch = cl_all < -c.margin
+    first = np.where(touch.any(axis=1), times[np.argmax(touch, axis=1)], np.inf)
+    first[np.isinf(cost)] = 0.0
+    k = int(np.lexsort((to_end, -np.minimum(lo, CLEARANCE_CAP), cost, -first))[0])
     n_path, n_steer = len(trajs), len(H)  # candidates: path speeds, then headings, then arcs
+    if previous is not None and previous.evading and k >= n_path:
+        # Hold the last cycle's evasion unless another is clearly better: switching every cycle
+        # leaves the robot turning on the spot in front of the obstacle it evades.
+        if previous.command is not None:
+            same = np.flatnonzero(np.isclose(RV, previous.command[0]) & np.isclose(RW, previous.command[1]))
+            same = same + n_path + n_steer
+        else:
+            same = np.flatnonzero(np.isclose(np.cos(H - previous.heading), 1.0)
+                                  & np.isclose(F, previous.speed)) + n_path
+        if same.size:
+            j = int(same[0])
+            if (np.isfinite(cost[j]) and min(first[j], times[-1]) >= min(first[k], times[-1]) - HOLD_TIME
+                    and cost[j] <= HOLD_RATIO * cost[k] + HOLD_COST):
+                k = j
     if k < n_path:
         return SpeedChoice(c.speeds[k], float(lo[k]))
     if k < n_path + n_steer:
         j = k - n_path
-        return SpeedChoice(0.0, float(lo[k]), heading=float(H[j]), speed=float(speed * F[j]))
+        return SpeedChoice(0.0, float(lo[k]), heading=float(H[j]), speed=float(F[j]))
     j = k - n_path - n_steer
     return SpeedChoice(0.0, float(lo[k]), command=(float(RV[j]), float(RW[j])))

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.signal import find_peaks
 
 from ddm_mujoco.nav.localgrid import ScanHistory, newly_occupied
 from ddm_mujoco.world.lidar import Scan
@@ -34,6 +35,7 @@ from ddm_mujoco.world.lidar import Scan
 @dataclass(frozen=True)
 class TrackerConfig:
     segment_gap: float = 0.25  # m, consecutive hits farther apart than this (+ beam spacing) split
+    split_prominence: float = 0.1  # m, a range peak this prominent inside a segment splits it
     max_radius: float = 3.0  # m, larger discs are structure
     min_points: int = 3  # hits a segment needs to be tracked
     fit_residual: float = 0.04  # m, RMS residual above which the circle fit is not trusted
@@ -49,7 +51,7 @@ class TrackerConfig:
     max_speed: float = 4.0  # m/s, faster is an association error: the track restarts
 
     def __post_init__(self):
-        for k in ("segment_gap", "max_radius", "fit_residual", "gate", "process_noise",
+        for k in ("segment_gap", "split_prominence", "max_radius", "fit_residual", "gate", "process_noise",
                   "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"tracking.{k} must be > 0, got {getattr(self, k)!r}")
@@ -104,6 +106,11 @@ class Segment:
 
 def segments(scan: Scan, config: TrackerConfig) -> list[np.ndarray]:
     """Index arrays of the beams of each segment (hits only, in beam order, wrap-around joined)."""
+    return _segments(scan, config)[0]
+
+
+def _segments(scan: Scan, config: TrackerConfig):
+    """The segments, and every beam's end point (world x, y; NaN without a hit)."""
     ok = scan.hit & scan.valid
     n = len(ok)
     x, y, yaw = scan.origin
@@ -116,14 +123,33 @@ def segments(scan: Scan, config: TrackerConfig) -> list[np.ndarray]:
     joined = ok[:-1] & ok[1:] & (gap <= limit)
     idx = np.flatnonzero(ok)
     if not idx.size:
-        return []
+        return [], px, py
     out = np.split(idx, np.flatnonzero(~joined[idx[:-1]]) + 1)
     full_ring = (scan.angles[-1] - scan.angles[0]) + step >= 2 * np.pi - 1e-9
     if full_ring and len(out) > 1 and out[0][0] == 0 and out[-1][-1] == n - 1:
         j = np.hypot(px[0] - px[-1], py[0] - py[-1]) <= config.segment_gap + 2.5 * step * min(r[0], r[-1])
         if j:
             out[0] = np.concatenate([out.pop(), out[0]])
-    return out
+    # Beams whose range is a local maximum (most segments have none: only those are examined).
+    peak = np.zeros(n, dtype=bool)
+    peak[1:-1] = (r[1:-1] > r[:-2]) & (r[1:-1] >= r[2:])
+    out_split = []
+    for idx in out:
+        wraps = idx.size > 1 and idx[-1] - idx[0] != idx.size - 1
+        if idx.size >= 3 and (wraps or peak[idx[1:-1]].any()):
+            out_split.extend(split_at_peaks(idx, scan.ranges, config.split_prominence))
+        else:
+            out_split.append(idx)
+    return out_split, px, py
+
+
+def split_at_peaks(idx: np.ndarray, ranges: np.ndarray, prominence: float) -> list[np.ndarray]:
+    """``idx`` (a segment's beams) split at each interior range peak at least ``prominence`` m
+    above the lowest range on both of its sides (two obstacles meeting in view)."""
+    if idx.size < 3:
+        return [idx]
+    peaks, _ = find_peaks(ranges[idx], prominence=prominence)
+    return np.split(idx, peaks + 1) if peaks.size else [idx]
 
 
 def fit_disc(pts: np.ndarray, origin, config: TrackerConfig) -> tuple[np.ndarray, float] | None:
@@ -167,6 +193,7 @@ def _cv(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 _H = np.eye(2, 4)
+_I4 = np.eye(4)
 
 
 class Tracker:
@@ -185,26 +212,30 @@ class Tracker:
         self._next_id = 0
         self._history = ScanHistory(self.config.motion_window)
         self._time: float | None = None
+        self._model = None  # (dt, F, Q) of the last prediction step
         self.tracks: tuple[Track, ...] = ()
 
     def detect(self, scan: Scan) -> list[Segment]:
         c = self.config
         before = self._history.push(scan)
-        x, y, yaw = scan.origin
-        out = []
-        for idx in segments(scan, c):
+        segs, px, py = _segments(scan, c)
+        kept = []
+        for idx in segs:
             if len(idx) < c.min_points:
                 continue
-            a = yaw + scan.angles[idx]
-            pts = np.column_stack([x + scan.ranges[idx] * np.cos(a), y + scan.ranges[idx] * np.sin(a)])
+            pts = np.column_stack([px[idx], py[idx]])
             disc = fit_disc(pts, scan.origin, c)
-            if disc is None:
-                continue
-            ev = False
-            if before is not None:
-                ev = bool(newly_occupied(pts, before, c.motion_tol).mean() >= c.motion_fraction)
-            out.append(Segment(pts, disc[0], disc[1], ev))
-        return out
+            if disc is not None:
+                kept.append((pts, disc))
+        if not kept:
+            return []
+        ev = np.zeros(len(kept), dtype=bool)
+        if before is not None:  # one motion test for the points of all discs
+            new = newly_occupied(np.vstack([p for p, _ in kept]), before, c.motion_tol)
+            n = np.array([len(p) for p, _ in kept])
+            starts = np.concatenate([[0], np.cumsum(n)[:-1]])
+            ev = np.add.reduceat(new.astype(int), starts) / n >= c.motion_fraction
+        return [Segment(p, d[0], d[1], bool(e)) for (p, d), e in zip(kept, ev, strict=True)]
 
     def update(self, scan: Scan) -> tuple[Track, ...]:
         c = self.config
@@ -213,7 +244,9 @@ class Tracker:
         dt = 0.0 if self._time is None else max(t - self._time, 0.0)
         self._time = t
         if len(self._x) and dt > 0:  # predict every track to this scan
-            F, Q = _cv(dt, c.process_noise)
+            if self._model is None or self._model[0] != dt:  # the scans come at a fixed period
+                self._model = (dt, *_cv(dt, c.process_noise))
+            _, F, Q = self._model
             self._x = self._x @ F.T
             self._P = F @ self._P @ F.T + Q
         m = len(dets)
@@ -237,7 +270,7 @@ class Tracker:
             S = _H @ P @ _H.T + R
             K = P @ _H.T @ np.linalg.inv(S)
             self._x[j] = self._x[j] + K @ (d.centre - self._x[j, :2])
-            self._P[j] = (np.eye(4) - K @ _H) @ P
+            self._P[j] = (_I4 - K @ _H) @ P
             self._radius[j] = 0.7 * self._radius[j] + 0.3 * d.radius
             self._seen[j] = t
             self._hits[j] += 1

@@ -92,9 +92,10 @@ class ContactMonitor:
         """Footprint-to-surface distance (m) to the nearest moving obstacle (inf without any)."""
         if not len(mover_xy):
             return np.inf
-        xy = np.asarray(robot_xy, dtype=float).reshape(1, 2)
-        d = np.hypot(*(np.asarray(mover_xy) - xy).T) - self._mover_radii
-        return float(np.min(d)) - self.info.robot_radius
+        m = np.asarray(mover_xy)
+        x, y = np.asarray(robot_xy, dtype=float).ravel()
+        d = np.hypot(m[:, 0] - x, m[:, 1] - y) - self._mover_radii
+        return float(d.min()) - self.info.robot_radius
 
     def update_clearance(self, robot_xy, mover_xy, time: float) -> float:
         """Compute the clearance and keep its minimum over the run."""
@@ -103,6 +104,11 @@ class ContactMonitor:
             self.min_clearance = d
             self.min_clearance_time = time
         return d
+
+    @property
+    def active(self) -> bool:
+        """Whether a collision event is still open (a contact within ``REARM_TIME``)."""
+        return bool(self._active)
 
     @property
     def count(self) -> int:

@@ -109,6 +109,15 @@ class MotionScripts:
                 self._next_turn[i] = self.rng.exponential(s.turn_interval)
             if s.motion == "patrol" and s.moving:
                 self._route_for_patrol(i)
+        self._random_idx = np.flatnonzero(self._random)
+        self._has_linear = bool(self._linear.any())
+        self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
+        # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
+        self._patrol_idx = np.array(self._patrol, dtype=int)
+        loops = [self._patrol_pts[i] for i in self._patrol]
+        self._patrol_len = np.array([len(p) for p in loops], dtype=int)
+        self._patrol_start = np.concatenate([[0], np.cumsum(self._patrol_len)[:-1]]).astype(int)
+        self._patrol_stack = np.vstack(loops) if loops else np.zeros((0, 2))
 
     def _route_for_patrol(self, i: int) -> None:
         s = self.specs[i]
@@ -142,21 +151,22 @@ class MotionScripts:
     def step(self, dt: float) -> None:
         """Advance every obstacle by ``dt`` seconds."""
         self.t += dt
-        if self._random.any():
+        if self._random_idx.size:
             self._step_random(dt)
-        if self._linear.any():
+        if self._has_linear:
             self.pos[self._linear] += self.vel[self._linear] * dt
-        for i in self._patrol:
-            self._step_patrol(i, dt)
+        if self._patrol:
+            self._step_patrols(dt)
 
     def _step_random(self, dt: float) -> None:
-        idx = np.flatnonzero(self._random)
-        turn = idx[self._next_turn[idx] <= self.t]
-        for i in turn:
-            s = self.specs[i]
-            h = self.rng.uniform(-np.pi, np.pi)
-            self.vel[i] = s.speed * np.array([np.cos(h), np.sin(h)])
-            self._next_turn[i] = self.t + self.rng.exponential(s.turn_interval)
+        idx = self._random_idx
+        if self.t >= self._first_turn:  # some obstacle turns now (in index order, as drawn)
+            for i in idx[self._next_turn[idx] <= self.t]:
+                s = self.specs[i]
+                h = self.rng.uniform(-np.pi, np.pi)
+                self.vel[i] = s.speed * np.array([np.cos(h), np.sin(h)])
+                self._next_turn[i] = self.t + self.rng.exponential(s.turn_interval)
+            self._first_turn = float(self._next_turn[idx].min())
         nxt = self.pos[idx] + self.vel[idx] * dt
         step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
         self._budget[idx] -= step
@@ -182,6 +192,25 @@ class MotionScripts:
             else:
                 self.vel[i] = -v
         self.pos[idx[ok]] = nxt[ok]
+
+    def _step_patrols(self, dt: float) -> None:
+        """Every patrol one step, together: those that stay on their leg in one array operation
+        (the arithmetic of :meth:`_step_patrol`, element by element), the few that reach a
+        waypoint one by one."""
+        idx = self._patrol_idx
+        speed = np.array([self.specs[i].speed_at(self.t - dt) for i in idx])
+        left = speed * dt
+        target = self._patrol_stack[self._patrol_start + (self._leg[idx] + 1) % self._patrol_len]
+        delta = target - self.pos[idx]
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        on_leg = (dist > left) & (left > 0)
+        for i in idx[~on_leg & (left > 0)]:
+            self._step_patrol(int(i), dt)
+        if on_leg.any():
+            j = idx[on_leg]
+            u = delta[on_leg] / dist[on_leg, None]
+            self.pos[j] = self.pos[j] + u * left[on_leg, None]
+            self.vel[j] = u * speed[on_leg, None]
 
     def _step_patrol(self, i: int, dt: float) -> None:
         pts = self._patrol_pts[i]

@@ -13,6 +13,7 @@ from ddm_mujoco.world.obstacles import MotionScripts
 
 CLEARANCE_TOL = 0.02  # m: the reported minimum clearance is exact to this
 NEAR_MOVER = 0.3  # m: time spent closer than this to a moving obstacle is counted (CrowdNav)
+CONTACT_SLACK = 0.01  # m added to the robot's reach before the contact monitor may be skipped
 
 
 class Physics:
@@ -37,12 +38,20 @@ class Physics:
         self._closing = 1.05 * (wheel_top + (max(speeds) if speeds else 0.0))
         self._clear_last = -np.inf
         self._clear_at = -np.inf
+        mujoco.mj_forward(model, self.data)
+        # How far from its base centre a robot geom can touch anything (its geoms' bounding
+        # spheres and contact margins, plus the obstacles' margins): while every obstacle surface
+        # is farther than this, MuJoCo makes no robot-obstacle contact and the monitor is skipped.
+        g = info.robot_geoms
+        d = self.data
+        base = d.xpos[info.robot_body, :2]
+        self._reach = float(np.max(np.hypot(*(d.geom_xpos[g, :2] - base).T) + model.geom_rbound[g]
+                                   + model.geom_margin[g])) + float(model.geom_margin.max()) + CONTACT_SLACK
         # The same for moving obstacles alone: their least clearance and the time spent near them.
         self._mover_last = -np.inf
         self._mover_at = -np.inf
         self.min_mover_clearance = np.inf
         self.time_near_movers = 0.0  # s closer than NEAR_MOVER to a moving obstacle
-        mujoco.mj_forward(model, self.data)
 
     @property
     def time(self) -> float:
@@ -91,15 +100,19 @@ class Physics:
                 self.scripts.step(dt)
                 d.mocap_pos[self._mocap, :2] = self.scripts.pos
             mujoco.mj_step(m, d)
-            self.monitor.update(d)
             t = d.time
+            if (self.monitor.active or self._clear_last - self._closing * (t - self._clear_at)
+                    + self.info.robot_radius <= self._reach):
+                self.monitor.update(d)
             if (self._clear_last - self._closing * (t - self._clear_at)
                     < self.monitor.min_clearance - CLEARANCE_TOL):
                 x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
                 self._clear_last = self.monitor.update_clearance((x, y), self.scripts.pos, t)
                 self._clear_at = t
+            # Only a clearance below the least so far or below NEAR_MOVER changes the metrics, and
+            # it cannot be below the bound: computed only when the bound is.
             if self._mocap.size and (self._mover_last - self._closing * (t - self._mover_at)
-                                     < max(self.min_mover_clearance, NEAR_MOVER) + CLEARANCE_TOL):
+                                     < max(self.min_mover_clearance, NEAR_MOVER)):
                 dm = self.monitor.mover_clearance(d.qpos[self._qadr:self._qadr + 2], self.scripts.pos)
                 self._mover_last, self._mover_at = dm, t
                 self.min_mover_clearance = min(self.min_mover_clearance, dm)

@@ -28,14 +28,15 @@ PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 # Planning period (s) each planner runs at unless the scenario says otherwise.
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
-DDM_PRODUCT = {"margin": 0.6, "moving_margin": 1.5, "escape": True, "backtrack": True, "lookahead": 1.0,
-               "guard": True, "predict": True, "speed_control": True}
+DDM_PRODUCT = {"margin": 0.6, "min_margin": 0.25, "moving_margin": 1.5, "escape": True, "backtrack": True,
+               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True}
 
 
 def make_planner(name: str, params: dict, robot_radius: float, speed: float,
-                 footprint: Footprint | None = None):
+                 footprint: Footprint | None = None, top_speed: float | None = None):
     """``robot_radius``: the circle the planner keeps free; ``footprint``: the robot's outline
-    for the footprint guard (``planner.guard``; without it the guard uses that circle)."""
+    for the footprint guard (``planner.guard``; without it the guard uses that circle);
+    ``top_speed``: m/s the robot's wheels can drive (``ddm`` and ``astar`` evade up to it)."""
     if name not in PLANNERS:
         return make_plugin(name, PlannerContext(name, robot_radius, speed, footprint, dict(params)))
     if name == "straight":
@@ -47,6 +48,8 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float,
         return DWAPlanner(DWAConfig(speed=speed, **keep), robot_radius)
     # astar sees exactly what ddm sees: the same grid, margins, goal and fallbacks.
     base = dict(DDM_PRODUCT) if name in ("ddm", "astar") else {}
+    if base and top_speed is not None:
+        base["evade_speed"] = max(float(top_speed), speed)
     base.update({k: v for k, v in params.items()
                  if k in DDMConfig.__dataclass_fields__ and k != "speed"})
     cls = AStarPlanner if name == "astar" else DDMPlanner

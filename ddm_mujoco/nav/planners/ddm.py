@@ -22,6 +22,10 @@ class DDMConfig:
     perception: float = 10.0  # m, perception radius (the paper's)
     neighbour_radius: float = 2.0  # m, Path Finder neighbour circle (the paper's)
     margin: float = 0.25  # m, kept free beyond the robot radius around every beam hit
+    # m: when the grid at ``margin`` leads less than a cell along the route (a gap the lattice
+    # cannot pass at that margin), the grid is built again at this margin and used if its goal
+    # leads a cell farther (0 or >= margin: never)
+    min_margin: float = 0.0
     speed: float = 1.0  # m/s, V (the paper's)
     t_factor: float = 0.5  # t = t_factor * n (the paper's n/2)
     r_factor: float = 0.1  # r = r_factor * n (the paper's 0.1 n)
@@ -43,13 +47,16 @@ class DDMConfig:
     speed_control: bool = False
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
+    # m/s, how fast an evasion may drive off (0: V, the paper's; ``ddm``: the robot's top speed)
+    evade_speed: float = 0.0
 
     def __post_init__(self):
         for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor",
                   "predict_horizon"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("margin", "moving_margin", "motion_window", "footprint", "lookahead", "predict_margin"):
+        for k in ("margin", "min_margin", "moving_margin", "motion_window", "footprint", "lookahead",
+                  "predict_margin", "evade_speed"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if self.perception < self.neighbour_radius:
@@ -74,6 +81,7 @@ class DDMPlanner:
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history = ScanHistory(config.motion_window)
         self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin)
+        self._evasion = None  # the last cycle's evasion (prediction.SpeedChoice), held while it is good
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
 
     @property
@@ -89,10 +97,19 @@ class DDMPlanner:
         if movers:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
-        return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
-                          resolution=c.resolution, perception=c.perception,
-                          inflation=self.clearance, moving_margin=c.moving_margin, before=before,
-                          memory=obs.memory, blocked=blocked, walls=obs.mapped)
+
+        def grid_at(inflation):
+            return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
+                              resolution=c.resolution, perception=c.perception,
+                              inflation=inflation, moving_margin=c.moving_margin, before=before,
+                              memory=obs.memory, blocked=blocked, walls=obs.mapped)
+
+        grid = grid_at(self.clearance)
+        if 0 < c.min_margin < c.margin and grid.score < obs.s_robot + c.resolution:
+            narrow = grid_at(self.robot_radius + c.min_margin)
+            if narrow.score > grid.score + c.resolution:
+                return narrow
+        return grid
 
     def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
@@ -129,14 +146,19 @@ class DDMPlanner:
         d = path[self._carrot(path, obs)] - path[0]
         plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts, goal=goal,
                     path=path, failed=not reached, note=reason)
-        return self._yield(obs, plan) if self.config.speed_control and obs.movers else plan
+        if self.config.speed_control and obs.movers:
+            return self._yield(obs, plan)
+        self._evasion = None
+        return plan
 
     def _yield(self, obs: Observation, plan: Plan) -> Plan:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
         ch = choose_speed(path, self.config.speed, obs.movers, self.robot_radius,
-                          static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2])
+                          static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2],
+                          previous=self._evasion, sprint=self.config.evade_speed)
+        self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""
         if ch.evading:
             speed = ch.speed if ch.command is None else abs(ch.command[0])
