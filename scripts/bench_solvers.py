@@ -1,0 +1,139 @@
+"""The large-grid solver of the fast diffusion maps, measured against alternatives (issue 13).
+
+The fast method factors the shifted matrix ``sigma_s I - P'`` once per call and solves blocks of 4
+right-hand sides with it some 20-60 times. For grids above ``DENSE_LIMIT`` points that factor is
+SuperLU (``scipy.sparse.linalg.splu``, natural order after the library's nested-dissection
+permutation). This script times, on the lattice of a perception disc at several resolutions:
+
+* ``superlu``: the library's own ``_ShiftedSolver`` (permutation + SuperLU);
+* ``cholespy``: a sparse Cholesky (``cholespy.CholeskySolverD``, its own fill-reducing order),
+  when the package is installed (it is not a dependency);
+* ``dense``: ``numpy.linalg.eigh`` of the whole matrix, for scale (small grids only).
+
+Each row gives the factor time, one 4-column solve, the solution's relative residual, how many
+block solves one ``diffusion_map`` call of that grid makes (counted) and so the call's solver time
+(factor + solves x that count; the Krylov iteration's own work is the same for every solver).
+Prints a table and writes JSON (default ``bench_solvers.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from ddm_mujoco.core.diffusion import _ShiftedSolver, default_t, diffusion_map, one_blas_thread
+from ddm_mujoco.core.kernel import KERNEL_CUTOFF, sparse_kernel
+
+
+def lattice(resolution: float, radius: float = 10.0) -> np.ndarray:
+    k = np.arange(-radius, radius + resolution / 2, resolution)
+    X, Y = np.meshgrid(k, k)
+    P = np.column_stack([X.ravel(), Y.ravel()])
+    return P[np.hypot(*P.T) <= radius]
+
+
+def shifted(pts: np.ndarray, sigma: float):
+    K = sparse_kernel(pts, sigma)
+    d = np.asarray(K.sum(axis=1)).ravel()
+    isd = sp.diags(1.0 / np.sqrt(d))
+    Pp = (isd @ K @ isd).tocsr()
+    shift = 1.0 + 1.0 / default_t(len(pts))
+    return Pp, shift
+
+
+def _best(fn, repeats: int) -> tuple[float, object]:
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def measure(resolution: float, repeats: int) -> list[dict]:
+    pts = lattice(resolution)
+    n = len(pts)
+    sigma = resolution**2
+    Pp, shift = shifted(pts, sigma)
+    A = (shift * sp.identity(n, format="csr") - Pp).tocsr()
+    B = np.random.default_rng(0).standard_normal((n, 4))
+    rows = []
+    calls = {"n": 0}
+    real = _ShiftedSolver.__call__
+
+    def counting(self, Bk):
+        calls["n"] += 1
+        return real(self, Bk)
+
+    _ShiftedSolver.__call__ = counting
+    try:
+        diffusion_map(pts, sigma=sigma)
+    finally:
+        _ShiftedSolver.__call__ = real
+    solves = calls["n"]
+
+    def residual(X):
+        return float(np.linalg.norm(A @ X - B) / np.linalg.norm(B))
+
+    t_f, solver = _best(lambda: _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma)), repeats)
+    t_s, X = _best(lambda: solver(B), repeats)
+    rows.append({"resolution": resolution, "n": n, "method": "superlu", "factor_ms": 1e3 * t_f,
+                 "solve4_ms": 1e3 * t_s, "residual": residual(X), "solves_per_call": solves,
+                 "call_solver_ms": 1e3 * (t_f + solves * t_s)})
+    try:
+        from cholespy import CholeskySolverD, MatrixType
+    except ImportError:
+        CholeskySolverD = None
+    if CholeskySolverD is not None:
+        C = A.tocoo()
+        ii, jj, xx = C.row.astype(np.int32), C.col.astype(np.int32), C.data.astype(np.float64)
+        t_f, ch = _best(lambda: CholeskySolverD(n, ii, jj, xx, MatrixType.COO), repeats)
+        Bc = np.ascontiguousarray(B)
+
+        def solve():
+            X = np.zeros_like(Bc)
+            ch.solve(Bc, X)
+            return X
+
+        t_s, X = _best(solve, repeats)
+        rows.append({"resolution": resolution, "n": n, "method": "cholespy", "factor_ms": 1e3 * t_f,
+                     "solve4_ms": 1e3 * t_s, "residual": residual(X), "solves_per_call": solves,
+                     "call_solver_ms": 1e3 * (t_f + solves * t_s)})
+    if n <= 5000:
+        M = Pp.toarray()
+        t_e, _ = _best(lambda: np.linalg.eigh(M), 1)
+        rows.append({"resolution": resolution, "n": n, "method": "dense eigh", "factor_ms": 1e3 * t_e,
+                     "solve4_ms": None, "residual": None, "solves_per_call": None,
+                     "call_solver_ms": 1e3 * t_e})
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--resolutions", default="0.5,0.25,0.1")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default="bench_solvers.json")
+    a = ap.parse_args()
+    rows = []
+    with one_blas_thread():
+        for res in (float(r) for r in a.resolutions.split(",")):
+            rows += measure(res, a.repeats)
+    print(f"{'res m':>6} {'n':>7} {'method':>11} {'factor ms':>10} {'solve x4 ms':>12} {'residual':>9} "
+          f"{'solves':>7} {'per call ms':>12}")
+    for r in rows:
+        s = "-" if r["solve4_ms"] is None else f"{r['solve4_ms']:.2f}"
+        e = "-" if r["residual"] is None else f"{r['residual']:.1e}"
+        k = "-" if r["solves_per_call"] is None else str(r["solves_per_call"])
+        print(f"{r['resolution']:6.2f} {r['n']:7d} {r['method']:>11} {r['factor_ms']:10.2f} {s:>12} {e:>9} "
+              f"{k:>7} {r['call_solver_ms']:12.1f}")
+    with open(a.out, "w") as f:
+        json.dump({"rows": rows, "note": __doc__}, f, indent=2)
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
