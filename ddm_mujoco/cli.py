@@ -146,9 +146,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     def write_outputs(rows):
         write_results(rows, out / "results.csv")
         write_summary(summarize(rows), out / "summary.md", cmd)
-        figure = _sweep_figure(rows, out, group="family", time_key="time_to_goal")
-        if figure:  # the tables first, then the picture and its link
-            write_summary(summarize(rows), out / "summary.md", cmd, figure)
+        _sweep_figure(rows, out, group="family", time_key="time_to_goal",
+                      caption="outcomes per family and planner, times to goal")
 
     rc = _durable(args, out, sweep, run_case, error_row, write_outputs, cmd)
     if rc in (0, 1):
@@ -187,10 +186,9 @@ def _cmd_barn(args: argparse.Namespace) -> int:
     text = []
 
     def write_outputs(rows):
-        text[:] = [write_barn(rows, out, cmd)]
-        figure = _sweep_figure(rows, out, group="", time_key="time")
-        if figure:
-            text[:] = [write_barn(rows, out, cmd, figure)]
+        text[:] = [write_barn(rows, out, cmd)
+                   + _sweep_figure(rows, out, group="", time_key="time",
+                                   caption="outcomes per planner, times to goal")]
 
     rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs, cmd)
     if rc in (0, 1) and text:
@@ -198,19 +196,23 @@ def _cmd_barn(args: argparse.Namespace) -> int:
     return rc
 
 
-def _sweep_figure(rows: list[dict], out, *, group: str, time_key: str) -> str | None:
-    """Write OUT/summary.png; its name, or None (with a warning) when it could not be drawn: a
-    picture never costs the sweep its tables."""
+def _sweep_figure(rows: list[dict], out, *, group: str, time_key: str, caption: str) -> str:
+    """Draw OUT/summary.png after the tables are written and link it at the end of
+    OUT/summary.md; returns the lines added ("" with a warning when it could not be drawn: a
+    picture never costs the sweep its tables)."""
     from ddm_mujoco.output.figures import FIGURE, plot_sweep
 
     if not rows:
-        return None
+        return ""
     try:
         plot_sweep(rows, out / FIGURE, group=group, time_key=time_key)
     except Exception as e:  # the results are written already; say so and go on
         print(f"ddm-mujoco: warning: no {FIGURE}: {type(e).__name__}: {e}", file=sys.stderr)
-        return None
-    return FIGURE
+        return ""
+    link = f"\n![{caption}]({FIGURE})\n"
+    with open(out / "summary.md", "a") as f:
+        f.write(link)
+    return link
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

@@ -150,9 +150,7 @@ def summarize(rows: list[dict]) -> list[dict]:
     return out
 
 
-def write_summary(summary: list[dict], path: Path, command: str = "", figure: str | None = None) -> None:
-    """``figure``: the name of the sweep's picture beside ``path`` (linked under the table)."""
-
+def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
     def f(v, fmt):
         return "-" if v is None else fmt.format(v)
 
@@ -171,8 +169,6 @@ def write_summary(summary: list[dict], path: Path, command: str = "", figure: st
             f"{f(s['min_clearance'], '{:.2f}')} | {f(s.get('min_mover_clearance'), '{:.2f}')} | "
             f"{f(s.get('time_near_movers'), '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
             f"{f(s['plan_ms_p95'], '{:.2f}')} |")
-    if figure:
-        lines += ["", f"![outcomes per family and planner, times to goal]({figure})"]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -235,7 +231,7 @@ def barn_summary(rows: list[dict]) -> list[dict]:
     return out
 
 
-def write_barn(rows: list[dict], out: Path, command: str = "", figure: str | None = None) -> str:
+def write_barn(rows: list[dict], out: Path, command: str = "") -> str:
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=BARN_COLUMNS, extrasaction="ignore")
         w.writeheader()
@@ -249,8 +245,6 @@ def write_barn(rows: list[dict], out: Path, command: str = "", figure: str | Non
         lines.append(f"| {s['planner']} | {s['episodes']} | {s['success']:.3f} | "
                      f"{s['collision']:.3f} | {s['timeout']:.3f} | {s['errors']} | "
                      f"{s['nav_metric']:.4f} | {pm} |")
-    if figure:
-        lines += ["", f"![outcomes per planner, times to goal]({figure})"]
     text = "\n".join(lines) + "\n"
     (out / "summary.md").write_text(text)
     return text

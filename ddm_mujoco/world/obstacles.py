@@ -94,7 +94,7 @@ class MotionScripts:
         self._next_turn = np.full(k, np.inf)
         self._random = np.array([s.motion == "random" for s in self.specs], dtype=bool)
         self._linear = np.array([s.motion == "linear" for s in self.specs], dtype=bool)
-        self._patrol = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.moving]
+        patrols = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.moving]
         self._leg = np.zeros(k, dtype=int)
         self._budget = np.zeros(k)  # m each obstacle can still travel before a wall check
         self._patrol_pts: dict[int, np.ndarray] = {}  # patrol: the there-and-back loop
@@ -113,8 +113,8 @@ class MotionScripts:
         self._has_linear = bool(self._linear.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
         # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
-        self._patrol_idx = np.array(self._patrol, dtype=int)
-        loops = [self._patrol_pts[i] for i in self._patrol]
+        self._patrol_idx = np.array(patrols, dtype=int)
+        loops = [self._patrol_pts[i] for i in patrols]
         self._patrol_len = np.array([len(p) for p in loops], dtype=int)
         self._patrol_start = np.concatenate([[0], np.cumsum(self._patrol_len)[:-1]]).astype(int)
         self._patrol_stack = np.vstack(loops) if loops else np.zeros((0, 2))
@@ -155,7 +155,7 @@ class MotionScripts:
             self._step_random(dt)
         if self._has_linear:
             self.pos[self._linear] += self.vel[self._linear] * dt
-        if self._patrol:
+        if self._patrol_idx.size:
             self._step_patrols(dt)
 
     def _step_random(self, dt: float) -> None:

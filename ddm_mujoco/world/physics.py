@@ -45,8 +45,9 @@ class Physics:
         g = info.robot_geoms
         d = self.data
         base = d.xpos[info.robot_body, :2]
-        self._reach = float(np.max(np.hypot(*(d.geom_xpos[g, :2] - base).T) + model.geom_rbound[g]
-                                   + model.geom_margin[g])) + float(model.geom_margin.max()) + CONTACT_SLACK
+        reach = float(np.max(np.hypot(*(d.geom_xpos[g, :2] - base).T) + model.geom_rbound[g]
+                             + model.geom_margin[g])) + float(model.geom_margin.max()) + CONTACT_SLACK
+        self._contact_clearance = reach - info.robot_radius  # m of clearance below which to look
         # The same for moving obstacles alone: their least clearance and the time spent near them.
         self._mover_last = -np.inf
         self._mover_at = -np.inf
@@ -101,11 +102,10 @@ class Physics:
                 d.mocap_pos[self._mocap, :2] = self.scripts.pos
             mujoco.mj_step(m, d)
             t = d.time
-            if (self.monitor.active or self._clear_last - self._closing * (t - self._clear_at)
-                    + self.info.robot_radius <= self._reach):
+            bound = self._clear_last - self._closing * (t - self._clear_at)  # clearance now >= this
+            if self.monitor.active or bound <= self._contact_clearance:
                 self.monitor.update(d)
-            if (self._clear_last - self._closing * (t - self._clear_at)
-                    < self.monitor.min_clearance - CLEARANCE_TOL):
+            if bound < self.monitor.min_clearance - CLEARANCE_TOL:
                 x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
                 self._clear_last = self.monitor.update_clearance((x, y), self.scripts.pos, t)
                 self._clear_at = t
