@@ -68,8 +68,37 @@ def test_velocity_error_within_a_second_of_coming_into_view(radius, speed, start
         assert tr.moving
         errors.append(float(np.hypot(*(tr.velocity - vel[0]))))
         assert abs(tr.radius - radius) < 0.1 * radius + 0.05
+        assert abs(tr.turn_rate) <= 0.1  # a straight line: no turn
     assert first is not None and len(errors) >= 8
     assert max(errors) <= 0.15, errors
+
+
+def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
+    """A disc driven round a 3 m circle at 1.2 m/s (0.4 rad/s): the tracker's turn rate matches
+    within 0.1 rad/s once it has been tracked for 2 s, and the turning prediction 1 s ahead is
+    nearer the truth than the straight one."""
+    R, v = 3.0, 1.2
+    ang = np.linspace(0.0, 1.5 * np.pi, 49)
+    way = tuple((R * np.cos(a), R * np.sin(a)) for a in ang[1:])
+    ob = ObstacleSpec("c", (R, 0.0), radius=0.3, motion="patrol", speed=v, waypoints=way)
+    ph = _standing_robot([ob])
+    tracker = Tracker()
+    scans = _scans(ph, 10.0)
+    horizon = round(1.0 / PERIOD)
+    checked = 0
+    for k, (t, scan, pos, _) in enumerate(scans[:-horizon]):
+        tracks = tracker.update(scan)
+        if t < 2.5:
+            continue
+        tr = min(tracks, key=lambda c: np.hypot(*(c.position - pos[0])))
+        assert tr.moving
+        assert abs(tr.turn_rate - v / R) <= 0.1, (t, tr.turn_rate)
+        truth = scans[k + horizon][2][0]
+        turned = np.hypot(*(tr.predict(1.0, turn=True)[0] - truth))
+        straight = np.hypot(*(tr.predict(1.0)[0] - truth))
+        assert turned < straight and turned < 0.15, (t, turned, straight)
+        checked += 1
+    assert checked >= 20
 
 
 def test_static_hall_gives_no_moving_track():
@@ -205,6 +234,22 @@ def _evasion(ch, speed=1.0, pose=(0.0, 0.0, 0.0)):
     tt = np.minimum(times, c.backoff / abs(v)) if v < 0 else times
     X, Y, _ = arcs(pose, [v], [w], tt[None, :])
     return np.column_stack([X[0], Y[0]])
+
+
+def test_speed_choice_sees_a_disc_curving_into_the_path_only_with_its_turn_rate():
+    """A disc 1.6 m right of the robot's straight path, moving along it at 1 m/s but turning
+    toward it at 0.8 rad/s: straight, it passes 0.87 m clear; turning, it crosses the path ahead,
+    and the robot yields."""
+    P = np.diag([0.0025] * 4)
+    tr = Track(0, np.array([1.0, -1.6]), np.array([1.0, 0.0]), 0.3, P, 2.0, True, 0.0, turn_rate=0.8)
+    path = np.column_stack([np.linspace(0.0, 4.0, 9), np.zeros(9)])
+    straight = choose_speed(path, 1.0, [tr], 0.3, np.zeros((0, 2)), PredictionConfig(turn=False))
+    turning = choose_speed(path, 1.0, [tr], 0.3, np.zeros((0, 2)), PredictionConfig(turn=True))
+    assert straight.factor == 1.0 and not straight.evading
+    assert turning.factor < 1.0 or turning.evading
+    # The turning prediction: a circle of radius v / w = 1.25 m through the disc's centre.
+    c = np.array([1.0, -1.6 + 1.25])
+    assert np.allclose(np.hypot(*(tr.predict(np.linspace(0, 3, 7), turn=True) - c).T), 1.25)
 
 
 def test_speed_choice_yields_to_a_crosser_and_evades_a_rammer():

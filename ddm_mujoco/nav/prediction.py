@@ -14,7 +14,8 @@ Three uses, shared by the planners:
 * :func:`dynamic_clearance`: clearance of sampled trajectories (K, T, 2) to the predicted obstacles,
   for roll-out planners (``dwa``).
 
-Predictions are constant-velocity (``Track.predict``); their std grows with the track's velocity
+Predictions (``Track.predict``) are constant-velocity in the grid and, with ``turn``, follow the
+track's turn rate in the speed check and the roll-outs; their std grows with the track's velocity
 covariance and a white-acceleration term (``accel``).
 """
 
@@ -39,6 +40,7 @@ class PredictionConfig:
     speeds: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.0)  # fractions of V tried, fastest first
     backoff: float = 1.0  # m an evasion in reverse may drive (the robot may not see behind)
     dt: float = 0.1  # s, time step of the speed check
+    turn: bool = True  # the speed check predicts tracks turning at their turn rate (else straight)
 
     def __post_init__(self):
         for k in ("horizon", "speed_horizon", "dt", "backoff"):
@@ -97,8 +99,8 @@ def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: Prediction
     obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
     if not tracks:
         return np.full(traj.shape[:2], np.inf)
-    p, v, r = _arrays(tracks)
-    centres = p[None, :, :] + times[:, None, None] * v[None, :, :]  # (T, k, 2)
+    r = np.array([t.radius for t in tracks], dtype=float)
+    centres = np.stack([tr.predict(times, c.turn) for tr in tracks], axis=1)  # (T, k, 2)
     sig = np.column_stack([tr.sigma(times, c.accel) for tr in tracks])  # (T, k)
     d = np.hypot(traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1])
     return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)

@@ -14,7 +14,8 @@ Every scan:
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
-   radius estimate smoothed; tracks not seen for ``max_unseen`` seconds die.
+   radius estimate smoothed; tracks not seen for ``max_unseen`` seconds die. The turn rate of
+   each moving track's velocity is estimated too (smoothed), for turning predictions.
 
 A track is *moving* once it has shown motion evidence in ``evidence_cycles`` scans and its speed
 is significant; the planners use only moving tracks. Static tracks are reported at rest.
@@ -49,12 +50,17 @@ class TrackerConfig:
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
     min_speed: float = 0.2  # m/s, slower tracks are not moving
     max_speed: float = 4.0  # m/s, faster is an association error: the track restarts
+    turn_smoothing: float = 0.3  # weight of each scan's turn of the velocity in the turn-rate estimate
+    max_turn_rate: float = 1.5  # rad/s, the turn-rate estimate is clipped to this
 
     def __post_init__(self):
         for k in ("segment_gap", "split_prominence", "max_radius", "fit_residual", "gate", "process_noise",
-                  "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed"):
+                  "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed",
+                  "max_turn_rate"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"tracking.{k} must be > 0, got {getattr(self, k)!r}")
+        if not 0 < self.turn_smoothing <= 1:
+            raise ValueError(f"tracking.turn_smoothing must be in (0, 1], got {self.turn_smoothing!r}")
         if not 0 < self.motion_fraction <= 1:
             raise ValueError(f"tracking.motion_fraction must be in (0, 1], got {self.motion_fraction!r}")
         for k in ("min_points", "evidence_cycles"):
@@ -77,15 +83,22 @@ class Track:
     moving: bool
     seen: float  # s, time of the last matched scan
     filter_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the filter's, m/s
+    turn_rate: float = 0.0  # rad/s, how fast the velocity turns (0 for a static track)
 
     @property
     def speed(self) -> float:
         return float(np.hypot(*self.velocity))
 
-    def predict(self, tau) -> np.ndarray:
-        """Centres (len(tau), 2) at ``tau`` seconds after the last scan (constant velocity)."""
+    def predict(self, tau, turn: bool = False) -> np.ndarray:
+        """Centres (len(tau), 2) at ``tau`` seconds after the last scan: constant velocity, or
+        with ``turn`` the velocity turning at ``turn_rate`` (constant speed and turn rate)."""
         tau = np.atleast_1d(np.asarray(tau, dtype=float))
-        return self.position[None, :] + tau[:, None] * self.velocity[None, :]
+        w = self.turn_rate if turn else 0.0
+        if abs(w) < 1e-6:
+            return self.position[None, :] + tau[:, None] * self.velocity[None, :]
+        vx, vy = self.velocity
+        a, b = np.sin(w * tau) / w, (1.0 - np.cos(w * tau)) / w  # integral of the turning velocity
+        return self.position[None, :] + np.column_stack([a * vx - b * vy, a * vy + b * vx])
 
     def sigma(self, tau, q: float = 0.0) -> np.ndarray:
         """Position std (m) of the prediction at ``tau`` s: from the covariance, plus the
@@ -209,6 +222,9 @@ class Tracker:
         self._seen = np.zeros(0)
         self._hits = np.zeros(0, dtype=int)
         self._evidence = np.zeros(0, dtype=int)
+        self._heading = np.zeros(0)  # rad, the filter velocity's direction at the last match (nan: none)
+        self._omega = np.zeros(0)  # rad/s, turn-rate estimate
+        self._matched = np.zeros(0)  # s, time of the last match (for the turn rate)
         self._next_id = 0
         self._history = ScanHistory(self.config.motion_window)
         self._time: float | None = None
@@ -275,11 +291,13 @@ class Tracker:
             self._seen[j] = t
             self._hits[j] += 1
             self._evidence[j] += int(d.moving_evidence)
+            self._turn(j, t)
             if np.hypot(*self._x[j, 2:]) > c.max_speed:  # a wrong match: start over from here
                 self._x[j] = [*d.centre, 0.0, 0.0]
                 self._P[j] = self._initial_P(d.radius)
                 self._born[j] = t
                 self._hits[j] = 1
+                self._heading[j], self._omega[j] = np.nan, 0.0
         new = [i for i in range(m) if assigned[i] < 0]
         if new:
             self._x = np.vstack([self._x, [[*dets[i].centre, 0.0, 0.0] for i in new]])
@@ -291,11 +309,32 @@ class Tracker:
             self._seen = np.concatenate([self._seen, np.full(len(new), t)])
             self._hits = np.concatenate([self._hits, np.ones(len(new), dtype=int)])
             self._evidence = np.concatenate([self._evidence, [int(dets[i].moving_evidence) for i in new]])
+            self._heading = np.concatenate([self._heading, np.full(len(new), np.nan)])
+            self._omega = np.concatenate([self._omega, np.zeros(len(new))])
+            self._matched = np.concatenate([self._matched, np.full(len(new), t)])
         alive = t - self._seen <= c.max_unseen
-        for name in ("_x", "_P", "_radius", "_id", "_born", "_seen", "_hits", "_evidence"):
+        for name in ("_x", "_P", "_radius", "_id", "_born", "_seen", "_hits", "_evidence", "_heading",
+                     "_omega", "_matched"):
             setattr(self, name, getattr(self, name)[alive])
         self.tracks = self._report(t)
         return self.tracks
+
+    def _turn(self, j: int, t: float) -> None:
+        """Update track ``j``'s turn-rate estimate from how far its velocity turned since its
+        last match (only while it moves clearly faster than its velocity uncertainty)."""
+        c = self.config
+        v = self._x[j, 2:]
+        sv = float(np.sqrt(max(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2))
+        if np.hypot(*v) <= max(2 * c.min_speed, 3 * sv):
+            self._heading[j], self._omega[j] = np.nan, 0.0
+            return
+        h = float(np.arctan2(v[1], v[0]))
+        dt = t - self._matched[j]
+        if np.isfinite(self._heading[j]) and dt > 0:
+            raw = float(np.arctan2(np.sin(h - self._heading[j]), np.cos(h - self._heading[j]))) / dt
+            w = (1 - c.turn_smoothing) * self._omega[j] + c.turn_smoothing * raw
+            self._omega[j] = float(np.clip(w, -c.max_turn_rate, c.max_turn_rate))
+        self._heading[j], self._matched[j] = h, t
 
     def _initial_P(self, radius: float) -> np.ndarray:
         s = self.config.measurement_noise + 0.05 * radius
@@ -314,5 +353,6 @@ class Tracker:
             out.append(Track(id=int(self._id[j]), position=self._x[j, :2].copy(),
                              velocity=v if moving else np.zeros(2), radius=float(self._radius[j]),
                              covariance=self._P[j].copy(), age=float(t - self._born[j]), moving=moving,
-                             seen=float(self._seen[j]), filter_velocity=v))
+                             seen=float(self._seen[j]), filter_velocity=v,
+                             turn_rate=float(self._omega[j]) if moving else 0.0))
         return tuple(out)

@@ -223,7 +223,7 @@ class VideoRecorder:
             if not tr.moving:
                 continue
             for tau, alpha in PREDICTION_STEPS:
-                ov.disc(tr.predict(tau)[0], z - 0.05, tr.radius, (*MAGENTA[:3], alpha))
+                ov.disc(tr.predict(tau, turn=True)[0], z - 0.05, tr.radius, (*MAGENTA[:3], alpha))
             ov.polyline(np.array([tr.position, tr.position + tr.velocity]), z + 0.04, 1.5 * px, MAGENTA)
         ov.sphere(pose[:2], z + 0.06, 0.3 * k, BLUE)  # the robot, as the paper's blue dot
         if c.lidar_hits and scan_hits is not None:

@@ -47,6 +47,7 @@ class DDMConfig:
     speed_control: bool = False
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
+    predict_turn: bool = True  # the speed control predicts tracks turning at their turn rate
     # m/s, how fast an evasion may drive off (0: V, the paper's; ``ddm``: the robot's top speed)
     evade_speed: float = 0.0
 
@@ -80,7 +81,8 @@ class DDMPlanner:
         self.name = name
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history = ScanHistory(config.motion_window)
-        self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin)
+        self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin,
+                                           turn=config.predict_turn)
         self._evasion = None  # the last cycle's evasion (prediction.SpeedChoice), held while it is good
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
 
