@@ -94,13 +94,26 @@ def blocked_in_time(points: np.ndarray, reach_time: np.ndarray, tracks, robot_ra
     return out
 
 
+def _centres(p: np.ndarray, v: np.ndarray, w: np.ndarray | None, times: np.ndarray) -> np.ndarray:
+    """(T, k, 2): the tracks' predicted centres at ``times``, each velocity turning at its turn
+    rate ``w`` (k,) rad/s (None: straight), as ``Track.predict`` for all tracks at once."""
+    tau = times[:, None]
+    if w is None or not np.any(np.abs(w) >= 1e-6):
+        return p[None, :, :] + tau[..., None] * v[None, :, :]
+    turning = np.abs(w) >= 1e-6
+    ws = np.where(turning, w, 1.0)[None, :]
+    a = np.where(turning, np.sin(ws * tau) / ws, tau)  # the integral of the turning velocity
+    b = np.where(turning, (1.0 - np.cos(ws * tau)) / ws, 0.0)
+    return p[None] + np.stack([a * v[:, 0] - b * v[:, 1], a * v[:, 1] + b * v[:, 0]], axis=2)
+
+
 def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig) -> np.ndarray:
     """(K, T): distance from trajectory points (K, T, 2) at ``times`` (T,) to the nearest predicted
     obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
     if not tracks:
         return np.full(traj.shape[:2], np.inf)
-    r = np.array([t.radius for t in tracks], dtype=float)
-    centres = np.stack([tr.predict(times, c.turn) for tr in tracks], axis=1)  # (T, k, 2)
+    p, v, r = _arrays(tracks)
+    centres = _centres(p, v, np.array([t.turn_rate for t in tracks]) if c.turn else None, times)
     sig = np.column_stack([tr.sigma(times, c.accel) for tr in tracks])  # (T, k)
     d = np.hypot(traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1])
     return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)

@@ -291,13 +291,15 @@ class Tracker:
             self._seen[j] = t
             self._hits[j] += 1
             self._evidence[j] += int(d.moving_evidence)
-            self._turn(j, t)
             if np.hypot(*self._x[j, 2:]) > c.max_speed:  # a wrong match: start over from here
                 self._x[j] = [*d.centre, 0.0, 0.0]
                 self._P[j] = self._initial_P(d.radius)
                 self._born[j] = t
                 self._hits[j] = 1
                 self._heading[j], self._omega[j] = np.nan, 0.0
+        matched = assigned[assigned >= 0]
+        if matched.size:
+            self._turn(matched, t)
         new = [i for i in range(m) if assigned[i] < 0]
         if new:
             self._x = np.vstack([self._x, [[*dets[i].centre, 0.0, 0.0] for i in new]])
@@ -319,22 +321,24 @@ class Tracker:
         self.tracks = self._report(t)
         return self.tracks
 
-    def _turn(self, j: int, t: float) -> None:
-        """Update track ``j``'s turn-rate estimate from how far its velocity turned since its
-        last match (only while it moves clearly faster than its velocity uncertainty)."""
+    def _turn(self, j: np.ndarray, t: float) -> None:
+        """Update the turn-rate estimates of the tracks ``j`` (matched at ``t``) from how far each
+        one's velocity turned since its last match (only while it moves clearly faster than its
+        velocity uncertainty; a restarted or slow track starts over)."""
         c = self.config
         v = self._x[j, 2:]
-        sv = float(np.sqrt(max(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2))
-        if np.hypot(*v) <= max(2 * c.min_speed, 3 * sv):
-            self._heading[j], self._omega[j] = np.nan, 0.0
-            return
-        h = float(np.arctan2(v[1], v[0]))
+        sv = np.sqrt(np.maximum(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2)
+        fast = np.hypot(v[:, 0], v[:, 1]) > np.maximum(2 * c.min_speed, 3 * sv)
+        h = np.arctan2(v[:, 1], v[:, 0])
         dt = t - self._matched[j]
-        if np.isfinite(self._heading[j]) and dt > 0:
-            raw = float(np.arctan2(np.sin(h - self._heading[j]), np.cos(h - self._heading[j]))) / dt
-            w = (1 - c.turn_smoothing) * self._omega[j] + c.turn_smoothing * raw
-            self._omega[j] = float(np.clip(w, -c.max_turn_rate, c.max_turn_rate))
-        self._heading[j], self._matched[j] = h, t
+        ok = fast & np.isfinite(self._heading[j]) & (dt > 0)
+        turned = np.arctan2(np.sin(h - self._heading[j]), np.cos(h - self._heading[j]))
+        raw = np.where(ok, turned / np.where(dt > 0, dt, 1.0), 0.0)
+        w = (1 - c.turn_smoothing) * self._omega[j] + c.turn_smoothing * raw
+        self._omega[j] = np.where(ok, np.clip(w, -c.max_turn_rate, c.max_turn_rate),
+                                  np.where(fast, self._omega[j], 0.0))
+        self._heading[j] = np.where(fast, h, np.nan)
+        self._matched[j] = np.where(fast, t, self._matched[j])
 
     def _initial_P(self, radius: float) -> np.ndarray:
         s = self.config.measurement_noise + 0.05 * radius
