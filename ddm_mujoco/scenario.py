@@ -33,7 +33,8 @@ LIDAR_KEYS = {"beams", "range", "fov"}
 PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
                 "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
                 "escape_radius", "footprint", "backtrack", "guard", "predict", "speed_control",
-                "predict_horizon", "predict_margin", "predict_turn", "min_margin", "evade_speed"}
+                "predict_horizon", "predict_margin", "predict_turn", "min_margin", "evade_speed", "refine",
+                "alpha", "backup_after"}
 PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control", "predict_turn"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}

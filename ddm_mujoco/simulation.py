@@ -33,6 +33,7 @@ from ddm_mujoco.world.physics import Physics
 
 SAMPLE = 0.05  # s between trajectory samples and goal checks
 PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
+WALL_SPACING = 0.1  # m between the points that stand for the prior map's walls (local goal sight test)
 MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
 
 
@@ -108,6 +109,9 @@ class Simulation:
             lethal = getattr(self.planner, "clearance", info.robot_inscribed)
             self.mapper = MappingRoute(MappingConfig(lethal=lethal), start_xy, dest,
                                        bounds=sc.map.bounds if sc.map is not None else None)
+        # Without the mapping route the prior map's walls are known (the route was planned on them):
+        # the local goal is never chosen across them either.
+        self._walls = sc.map.outline_points(WALL_SPACING) if sc.map is not None and not sc.mapping else None
         self.tracker = Tracker(sc.tracking)
         self.faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
         self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
@@ -155,7 +159,7 @@ class Simulation:
         if self.faults is not None:
             scan = self.faults.apply(scan)
         seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
-        memory = mapped = None
+        memory = mapped = walls = None
         if self.mapper is not None:  # a new route from the robot, on the map with this scan in it
             self.route = route = self.mapper.update(scan, pose)
             self._route_first = route if self._route_first is None else self._route_first
@@ -166,6 +170,9 @@ class Simulation:
                 self.recorder.set_route(route.points)
             if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: new count
                 self._best_left, self._best_at = route.length, ph.time
+        elif self._walls is not None:
+            w = self._walls
+            walls = w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range]
         if self._s_next is None:
             _, s_p = self.route.project(np.array(pose[:2]), s_min=self._s_robot - 2.0,
                                         s_max=self._s_robot + 5.0)
@@ -174,7 +181,7 @@ class Simulation:
         fwd, _, yaw_rate = ph.body_velocity()
         dest = self.destination
         return Observation(scan, pose, self.route, self._s_robot, (float(dest[0]), float(dest[1])),
-                           ph.time, (fwd, yaw_rate), memory, seen, mapped)
+                           ph.time, (fwd, yaw_rate), memory, seen, mapped, walls)
 
     def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:
         """Drive one planning period with ``command``: a :class:`Plan` (heading + speed, turned

@@ -47,7 +47,7 @@ def test_straight_planner_collides_on_paper_static(tmp_path):
 
 def test_all_builtin_scenarios_load():
     names = builtin_names()
-    for want in ("paper-static", "paper-dynamic", "corridor-headon", "crossing", "crowd", "empty"):
+    for want in ("paper-static", "paper-dynamic", "corridor-headon", "crossing", "crowd", "empty", "office"):
         assert want in names
     for n in names:
         load_scenario(builtin_path(n))

@@ -12,6 +12,11 @@ Benchmarking Metric Ground Navigation in Dynamic Environments", SSRR 2022): the 
 10 x 10 m arena from (0, 0) to (0, 10) while 2-6 cylinders of radius 0.5 m move from border to
 border along random cubic curves, there and back, at piecewise-constant speeds drawn around the
 level's mean (easy 0.5 m/s, medium 1.0, hard 1.5).
+
+The ``indoor`` family draws office floor plans (:mod:`ddm_mujoco.world.floorplan`): rooms on both
+sides of a corridor 1.2-2.5 m wide, doorways 0.9-1.5 m, dead ends, furniture, and 1-3 people
+walking the corridor (when it is at least 1.6 m wide, keeping to one side); the robot goes from a
+room on one side to a room on the other.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from scipy import ndimage
 from ddm_mujoco.scenario import Scenario
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.build import preset_planning_radius
+from ddm_mujoco.world.floorplan import floor_plan
 from ddm_mujoco.world.maps import load_map
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
@@ -35,6 +41,15 @@ DYNABARN_ARENA = (-5.0, 0.0, 5.0, 10.0)  # x0, y0, x1, y1 of the arena, m
 # dynabarn-medium / -hard success 0.80 / 0.45 with a 0.5 m moving margin, 0.85 / 0.55 without).
 DYNABARN_PLANNER = {"resolution": 0.5, "perception": 5.0, "neighbour_radius": 1.0, "margin": 0.3,
                     "moving_margin": 0.0}
+
+
+# The local planner at building scale (0.5 m grid within 5 m, R = 1 m), margins that shrink to 0.1 m
+# in a doorway (the diffbot is 0.5 m wide: a 0.9 m doorway leaves 0.2 m on each side), passage points
+# of a 4x finer lattice through doorways the 0.5 m one misses, and the density-normalised kernel for
+# them (measured, seeds 0-19: success 1.00 with both, 0.50 without; README "Indoor spaces").
+INDOOR_PLANNER = {"resolution": 0.5, "perception": 5.0, "neighbour_radius": 1.0, "margin": 0.3,
+                  "min_margin": 0.1, "moving_margin": 0.0, "refine": 2, "alpha": 1.0}
+INDOOR_ROUTE_MARGIN = 0.1  # m beyond the robot radius: a 0.9 m doorway keeps 0.2 m each side
 
 
 @dataclass(frozen=True)
@@ -74,6 +89,8 @@ FAMILIES = {f.name: f for f in [
              (0.5, 0.5), (mean, mean), 60.0,
              f"DynaBARN {level}: Jackal, 2-6 discs (r 0.5 m) on random curves at ~{mean} m/s", "jackal")
       for level, mean in (("easy", 0.5), ("medium", 1.0), ("hard", 1.5))],
+    Family("indoor", None, (0.0, 0.0, 0.0), (0.0, 0.0), "indoor", (1, 3), (0.25, 0.25), (0.4, 1.0), 180.0,
+           "office floor plans: rooms, a 1.2-2.5 m corridor, 0.9-1.5 m doorways, up to 3 people walking"),
 ]}
 
 
@@ -163,6 +180,12 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
                         robot="jackal", lidar_beams=720, lidar_fov=270.0, goal_tolerance=1.0,
                         stuck_time=20.0, planner_params=dict(DYNABARN_PLANNER),
                         obstacles=tuple(_dynabarn(f, rng, n)), source=f"family {f.name}")
+    if f.motion == "indoor":
+        fp = floor_plan(rng, name=f"{f.name}#{seed}")
+        return Scenario(name=f"{f.name}#{seed}", map=fp.map, start=fp.start, destination=fp.destination,
+                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
+                        planner_params=dict(INDOOR_PLANNER), route_margin=INDOOR_ROUTE_MARGIN,
+                        obstacles=fp.obstacles, source=f"family {f.name}")
     family = f.name
     mp = load_map(C.map_path(f.map))
     n = int(rng.integers(f.count[0], f.count[1] + 1))

@@ -78,16 +78,20 @@ def diffusion_coordinates(
     r: int | None = None,
     method: str = "fast",
     max_points: int = DEFAULT_MAX_POINTS,
+    alpha: float = 0.0,
     blas=None,
 ) -> np.ndarray:
     """Diffusion coordinates ``H`` (shape ``(n, r_eff)``, ``r_eff <= r``) of 2-D grid points.
 
     ``sigma`` is the kernel variance (m^2, eq. 1), ``t`` the number of diffusion steps (default n/2),
-    ``r`` the dimension (default 0.1 n). ``blas``: a ``threadpoolctl.ThreadpoolController`` to
-    reuse across calls (see :func:`one_blas_thread`). Raises ``ValueError`` on bad input.
+    ``r`` the dimension (default 0.1 n). ``alpha`` in [0, 1]: the density normalisation of
+    Coifman & Lafon (2006), ``K_alpha = D^-alpha K D^-alpha`` before the Markov normalisation
+    (0: the paper's kernel; 1: distances that do not depend on how densely the points sample the
+    space). ``blas``: a ``threadpoolctl.ThreadpoolController`` to reuse across calls (see
+    :func:`one_blas_thread`). Raises ``ValueError`` on bad input.
     """
     return diffusion_map(points, sigma=sigma, t=t, r=r, method=method, max_points=max_points,
-                         blas=blas).H
+                         alpha=alpha, blas=blas).H
 
 
 def one_blas_thread(controller=None):
@@ -108,6 +112,7 @@ def diffusion_map(
     r: int | None = None,
     method: str = "fast",
     max_points: int = DEFAULT_MAX_POINTS,
+    alpha: float = 0.0,
     blas=None,
 ) -> DiffusionMap:
     """Like :func:`diffusion_coordinates`, returning eigenvalues, t and r as well."""
@@ -123,29 +128,36 @@ def diffusion_map(
     r = default_r(n) if r is None else min(n, _check_int("r", r, 1))
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= float(alpha) <= 1.0:
+        raise ValueError(f"alpha must be a number in [0, 1], got {alpha!r}")
+    alpha = float(alpha)
     if method == "dense":
-        lam, S, d = _dense_eigenpairs(pts, s, r)
+        lam, S, d = _dense_eigenpairs(pts, s, r, alpha)
     else:
         with one_blas_thread(blas):
             if n <= SMALL_LIMIT:
-                lam, S, d = _dense_eigenpairs(pts, s, r)
+                lam, S, d = _dense_eigenpairs(pts, s, r, alpha)
                 lam, S = _negligible_dropped(lam, S, t)
             else:
-                lam, S, d = _krylov_eigenpairs(pts, s, t, r)
+                lam, S, d = _krylov_eigenpairs(pts, s, t, r, alpha)
     V = S / np.sqrt(d)[:, None]
     H = V * np.power(lam, t)[None, :]
     return DiffusionMap(H=H, eigenvalues=lam, t=t, r=r, method=method)
 
 
-def _normalized_dense(pts: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+def _normalized_dense(pts: np.ndarray, sigma: float, alpha: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     K = dense_kernel(pts, sigma)
+    if alpha:
+        q = K.sum(axis=1) ** -alpha
+        K = K * q[:, None] * q[None, :]
     d = K.sum(axis=1)
     isd = 1.0 / np.sqrt(d)
     return K * isd[:, None] * isd[None, :], d
 
 
-def _dense_eigenpairs(pts: np.ndarray, sigma: float, r: int):
-    Pp, d = _normalized_dense(pts, sigma)
+def _dense_eigenpairs(pts: np.ndarray, sigma: float, r: int, alpha: float = 0.0):
+    Pp, d = _normalized_dense(pts, sigma, alpha)
     lam, S = np.linalg.eigh(Pp)
     order = np.argsort(lam)[::-1][:r]
     return lam[order], S[:, order], d
@@ -273,13 +285,16 @@ def _next_block(solve, block, W, rng, max_dim):
     return np.linalg.qr(nxt)[0][:, : max_dim - W.shape[1]]
 
 
-def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int):
+def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: float = 0.0):
     n = pts.shape[0]
     if n <= DENSE_LIMIT:
-        Pp, d = _normalized_dense(pts, sigma)
+        Pp, d = _normalized_dense(pts, sigma, alpha)
         apply_P = Pp.__matmul__
     else:
         K = sparse_kernel(pts, sigma)
+        if alpha:
+            q = sp.diags(np.asarray(K.sum(axis=1)).ravel() ** -alpha)
+            K = (q @ K @ q).tocsr()
         d = np.asarray(K.sum(axis=1)).ravel()
         isd = sp.diags(1.0 / np.sqrt(d))
         Pp = (isd @ K @ isd).tocsr()
@@ -310,7 +325,7 @@ def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int):
             if not np.all(res <= 1e2 * RESIDUAL_TOL):
                 # The Krylov space reached its cap unconverged: fall back to the exact method.
                 if n <= 4 * DENSE_LIMIT:
-                    lam, S, d2 = _dense_eigenpairs(pts, sigma, r)
+                    lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
                     lam, S = _negligible_dropped(lam, S, t)
                     return lam, S, d2
                 raise RuntimeError(

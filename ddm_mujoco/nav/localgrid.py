@@ -13,6 +13,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
@@ -127,7 +128,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
                resolution: float, perception: float, inflation: float,
                moving_margin: float = 0.0, before: Scan | None = None,
                memory: np.ndarray | None = None, blocked=None,
-               walls: np.ndarray | None = None) -> LocalGrid:
+               walls: np.ndarray | None = None, refine: int = 0) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
@@ -135,8 +136,11 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     path_length)``: a further test on the connected grid given each point's shortest grid-path
     length from the robot (m); the points it flags are dropped (predicted obstacle positions).
     ``walls`` (K, 2): obstacle points the route is known to avoid (the ``mapping`` route's mapped
-    cells); a goal candidate whose straight line to its route point crosses one of them (or a hit)
-    is progress measured through a wall and is passed over."""
+    cells with the scan's hits, or the prior map's walls); a goal candidate whose straight line to
+    its route point crosses one of them is progress measured through a wall and is passed over.
+    ``refine`` > 0 adds the points of a lattice ``2^refine`` times finer along the middle of every
+    passage narrower than the lattice can follow (:func:`passage_points`: doorways, gaps between
+    obstacles), so that a gap the robot fits through keeps connected grid points."""
     x, y, _ = pose
     res = resolution
     # World-aligned lattice points within the perception range (offset by half a cell).
@@ -155,6 +159,11 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if len(blockers) and len(P):
         dmin, _ = cKDTree(blockers).query(P, k=1)
         P = P[dmin > inflation]
+    if refine > 0 and len(blockers):
+        F = passage_points(blockers, (x, y), perception, res, res / 2**refine, inflation)
+        if len(F):
+            fd, ff = seen_free(scan, F)
+            P = np.vstack([P, F[fd < ff]])
     if moving_margin > 0 and before is not None and len(hits) and len(P):
         movers = hits[newly_occupied(hits, before)]
         if len(movers):
@@ -190,7 +199,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if walls is None or not len(walls):  # a prior route may run through unknown obstacles
         best = int(np.argmax(score))
     else:
-        best = _goal_in_sight_of_route(pts[1:], score, d_route, s, route, np.vstack([walls, blockers]))
+        best = _goal_in_sight_of_route(pts[1:], score, d_route, s, route, walls)
     return LocalGrid(pts, 1 + best, False, float(score[best]))
 
 
@@ -220,6 +229,40 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
                 if ok or d_route[k] <= SIGHT_TOL:
                     return int(k)
     return int(order[0])
+
+
+def passage_points(blockers: np.ndarray, centre, radius: float, res: float, fine: float,
+                   inflation: float) -> np.ndarray:
+    """Points of a ``fine`` lattice (world-aligned, within ``radius`` of ``centre``) on the middle
+    line of the narrow passages among ``blockers``: where the distance to the nearest blocker is
+    above ``inflation`` but below ``inflation + res`` (a passage the ``res`` lattice may miss) and
+    is a ridge (a strict maximum across the passage, along x, y or a diagonal). A single wall or
+    open space has no such ridge; a doorway or a gap between two obstacles has one."""
+    cx, cy = centre
+    i0, j0 = np.floor((cx - radius) / fine), np.floor((cy - radius) / fine)
+    n = int(np.ceil(2 * radius / fine)) + 2
+    gx = (i0 + np.arange(n) + 0.5) * fine
+    gy = (j0 + np.arange(n) + 0.5) * fine
+    occ = np.ones((n, n), dtype=bool)  # True: free cell (rows y, columns x)
+    ix = np.floor(blockers[:, 0] / fine - i0).astype(int)
+    iy = np.floor(blockers[:, 1] / fine - j0).astype(int)
+    ok = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n)
+    occ[iy[ok], ix[ok]] = False
+    if occ.all():
+        return np.zeros((0, 2))
+    D = ndimage.distance_transform_edt(occ) * fine
+    band = (D > inflation) & (D <= inflation + res)
+    Dp = np.pad(D, 1, mode="edge")
+    c = Dp[1:-1, 1:-1]
+    ridge = np.zeros_like(band)
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):  # a strict maximum across one direction
+        a = Dp[1 + dy:n + 1 + dy, 1 + dx:n + 1 + dx]
+        b = Dp[1 - dy:n + 1 - dy, 1 - dx:n + 1 - dx]
+        ridge |= (c > a) & (c >= b) | (c >= a) & (c > b)
+    keep = band & ridge
+    X, Y = np.meshgrid(gx, gy)
+    pts = np.column_stack([X[keep], Y[keep]])
+    return pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) <= radius]
 
 
 def _connected(pts: np.ndarray, res: float) -> np.ndarray:

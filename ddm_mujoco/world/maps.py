@@ -71,6 +71,19 @@ class OccupancyMap:
         """(B, 4) array of (cx, cy, hx, hy)."""
         return np.array([[b.cx, b.cy, b.hx, b.hy] for b in self.boxes], dtype=float).reshape(-1, 4)
 
+    def outline_points(self, spacing: float) -> np.ndarray:
+        """(M, 2) points along every wall box's outline, at most ``spacing`` m apart (corners
+        included): the walls as points, for line-of-sight tests against them."""
+        out = []
+        for b in self.boxes:
+            x0, x1, y0, y1 = b.cx - b.hx, b.cx + b.hx, b.cy - b.hy, b.cy + b.hy
+            nx = max(1, int(np.ceil((x1 - x0) / spacing)))
+            ny = max(1, int(np.ceil((y1 - y0) / spacing)))
+            xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+            out += [np.column_stack([xs, np.full_like(xs, y0)]), np.column_stack([xs, np.full_like(xs, y1)]),
+                    np.column_stack([np.full_like(ys, x0), ys]), np.column_stack([np.full_like(ys, x1), ys])]
+        return np.unique(np.vstack(out), axis=0) if out else np.zeros((0, 2))
+
     def clearance(self, xy: np.ndarray) -> np.ndarray:
         """Exact distance (m) from points to the nearest wall box surface (0 inside a box),
         also counting the map's outer edge as a wall."""

@@ -29,7 +29,10 @@ PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "straight")
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
 DDM_PRODUCT = {"margin": 0.6, "min_margin": 0.25, "moving_margin": 1.5, "escape": True, "backtrack": True,
-               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True}
+               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True, "backup_after": 1.0}
+# The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its uniform lattice and
+# alpha = 0 (a scenario's refined lattice or density-normalised kernel applies to ddm and astar).
+PAPER_FIXED = ("refine", "alpha")
 
 
 def make_planner(name: str, params: dict, robot_radius: float, speed: float,
@@ -51,7 +54,8 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float,
     if base and top_speed is not None:
         base["evade_speed"] = max(float(top_speed), speed)
     base.update({k: v for k, v in params.items()
-                 if k in DDMConfig.__dataclass_fields__ and k != "speed"})
+                 if k in DDMConfig.__dataclass_fields__ and k != "speed"
+                 and not (name == "ddm-paper" and k in PAPER_FIXED)})
     cls = AStarPlanner if name == "astar" else DDMPlanner
     return cls(DDMConfig(speed=speed, **base), robot_radius, name=name, footprint=footprint)
 

@@ -28,8 +28,12 @@ class Observation:
     # covariance); the planners use the moving ones to predict where they will be.
     tracks: tuple = ()
     # In ``mapping`` mode: every mapped obstacle cell within twice the lidar range (world x, y, m),
-    # seen now or earlier; the local goal is never chosen across them. None without a map.
+    # seen now or earlier; the local goal is never chosen across them (nor across this scan's
+    # hits). None without a map.
     mapped: np.ndarray | None = None
+    # Without ``mapping``: points along the prior map's walls within twice the lidar range (every
+    # 0.1 m); the local goal is never chosen across them. None without a prior map.
+    walls: np.ndarray | None = None
 
     @cached_property
     def movers(self) -> tuple:

@@ -12,7 +12,7 @@ from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
 from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
-from ddm_mujoco.nav.planners.guard import Footprint, guard
+from ddm_mujoco.nav.planners.guard import Footprint, back_up, guard
 from ddm_mujoco.nav.prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
 
 
@@ -39,6 +39,9 @@ class DDMConfig:
     lookahead: float = 0.0
     backtrack: bool = False  # Path Finder backs out of local minima (best-first; paper: stall)
     guard: bool = False  # check each command against the robot's real footprint (see guard.py)
+    # s the guard may refuse every command before the robot backs up (0: never; it backs up only
+    # where it knows what is behind it: a full-circle lidar, or the mapped memory)
+    backup_after: float = 0.0
     # Moving tracks (Observation.tracks): drop grid points a tracked obstacle is predicted to cover
     # when the robot would get there (paper: no prediction) ...
     predict: bool = False
@@ -48,6 +51,13 @@ class DDMConfig:
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
     predict_turn: bool = True  # the speed control predicts tracks turning at their turn rate
+    # Passages narrower than the lattice can follow (doorways) get the points of a lattice 2^refine
+    # times finer along their middle (localgrid.passage_points; 0: none, the paper's lattice)
+    refine: int = 0
+    # Density-normalised kernel (Coifman & Lafon 2006): K_alpha = D^-alpha K D^-alpha before the
+    # Markov normalisation, so that refined (denser) parts do not bend the diffusion distance
+    # (0: the paper's kernel, 1: density-independent)
+    alpha: float = 0.0
     # m/s, how fast an evasion may drive off (0: V, the paper's; ``ddm``: the robot's top speed)
     evade_speed: float = 0.0
 
@@ -57,9 +67,14 @@ class DDMConfig:
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
         for k in ("margin", "min_margin", "moving_margin", "motion_window", "footprint", "lookahead",
-                  "predict_margin", "evade_speed"):
+                  "backup_after", "predict_margin", "evade_speed"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
+        if float(self.refine) != int(self.refine) or not 0 <= self.refine <= 4:
+            raise ValueError(f"planner.refine must be an integer 0-4, got {self.refine!r}")
+        object.__setattr__(self, "refine", int(self.refine))
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ValueError(f"planner.alpha must be in [0, 1], got {self.alpha!r}")
         if self.perception < self.neighbour_radius:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
         n = np.pi * (self.perception / self.resolution) ** 2  # lattice points within perception
@@ -71,6 +86,9 @@ class DDMConfig:
 
 
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
+STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this (and not driving) holds still
+BACKUP_SPEED = 0.3  # m/s of the back-up manoeuvre ...
+BACKUP_TIME = 1.5  # s ... and how long it lasts (about 0.45 m)
 
 
 class DDMPlanner:
@@ -84,6 +102,8 @@ class DDMPlanner:
         self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin,
                                            turn=config.predict_turn)
         self._evasion = None  # the last cycle's evasion (prediction.SpeedChoice), held while it is good
+        self._refused_since = None  # s: time the guard started refusing every command (None: it is not)
+        self._backing_until = -np.inf  # s: backing up until then
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
 
     @property
@@ -100,11 +120,16 @@ class DDMPlanner:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
 
+        # The points a local goal's way to the route must not pass: the mapped cells and this scan's
+        # hits in mapping mode, else the prior map's walls.
+        mapped = obs.mapped is not None and len(obs.mapped)
+        walls = np.vstack([obs.mapped, obs.blockers]) if mapped else obs.walls
+
         def grid_at(inflation):
             return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                               resolution=c.resolution, perception=c.perception,
                               inflation=inflation, moving_margin=c.moving_margin, before=before,
-                              memory=obs.memory, blocked=blocked, walls=obs.mapped)
+                              memory=obs.memory, blocked=blocked, walls=walls, refine=c.refine)
 
         grid = grid_at(self.clearance)
         if 0 < c.min_margin < c.margin and grid.score < obs.s_robot + c.resolution:
@@ -118,7 +143,7 @@ class DDMPlanner:
         c = self.config
         n = len(pts)
         H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
-                                  r=min(n, max(2, int(c.r_factor * n))), blas=self._blas)
+                                  r=min(n, max(2, int(c.r_factor * n))), alpha=c.alpha, blas=self._blas)
         res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
         return res.path, res.success, res.reason
 
@@ -133,7 +158,40 @@ class DDMPlanner:
         # An evasion was chosen against the movers' predictions: only the static hits bind it.
         pts = static_hits(obs.blockers, obs.movers) if p.note.endswith(EVADING) else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
+        stopped = changed and v == 0.0 and abs(w) < STILL_TURN  # the guard holds the robot still
+        rev = self._back_up(obs, stopped)
+        if rev is not None:
+            return replace(p, command=rev, note=p.note + "; backing up")
         return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
+
+    def _back_up(self, obs: Observation, stopped: bool) -> tuple[float, float] | None:
+        """A reverse command when the guard has refused every command for ``backup_after`` s (then
+        for up to BACKUP_TIME s while the way back stays clear), where the robot knows what is
+        behind it; else None."""
+        c = self.config
+        if c.backup_after <= 0:
+            return None
+        t = obs.time
+        if not stopped and t >= self._backing_until:
+            self._refused_since = None
+            return None
+        if stopped and self._refused_since is None:
+            self._refused_since = t
+        due = self._refused_since is not None and t - self._refused_since >= c.backup_after - 1e-9
+        if t >= self._backing_until and not due:
+            return None
+        scan = obs.scan
+        step = abs(float(scan.angles[1] - scan.angles[0])) if len(scan.angles) > 1 else 0.0
+        full_ring = float(scan.angles[-1] - scan.angles[0]) + step >= 2 * np.pi - 1e-9
+        if not full_ring and obs.memory is None:  # the rear is unknown: never reverse blind
+            return None
+        if t >= self._backing_until:
+            self._backing_until = t + BACKUP_TIME
+            self._refused_since = None
+        rev = back_up(self.footprint, obs.pose, obs.blockers, BACKUP_SPEED)
+        if rev is None:
+            self._backing_until = -np.inf
+        return rev
 
     def _plan(self, obs: Observation) -> Plan:
         grid = self.local_grid(obs)

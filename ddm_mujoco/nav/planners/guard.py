@@ -6,7 +6,8 @@ its planning circle when it turns (the Jackal's half diagonal is 0.333 m, its pl
 footprint (box or disc, grown by ``margin``) against the obstacle points the robot knows (this
 scan's hits and, in ``mapping`` mode, the mapped obstacles it cannot see now). When the command
 would touch one, it takes the first safe command of a fixed list: slower, turning in place, the
-other way round, straight on, stopping.
+other way round, straight on, stopping. :func:`back_up` is the way out when it keeps stopping: a
+short reverse arc whose footprint stays clear of every known point.
 """
 
 from __future__ import annotations
@@ -72,3 +73,23 @@ def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: 
         if not touches(fp, rollout(pose, cv, cw, horizon, steps), pts, margin).any():
             return cv, cw, k > 0
     return 0.0, 0.0, True
+
+
+BACKUP_TURNS = (0.0, 0.5, -0.5)  # rad/s: reverse straight, or turning one way or the other
+
+
+def back_up(fp: Footprint, pose, pts: np.ndarray, speed: float, *, horizon: float = 1.0,
+            margin: float = 0.02, steps: int = 10) -> tuple[float, float] | None:
+    """(v < 0, omega): the first reverse command of ``BACKUP_TURNS`` at ``speed`` m/s whose
+    footprint, rolled out over ``horizon`` s, touches none of ``pts`` (those already inside it
+    left out, as in :func:`guard`); None when every one would."""
+    pose = np.asarray(pose, dtype=float)
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    reach = fp.radius + margin + speed * horizon
+    pts = pts[np.hypot(*(pts - pose[:2]).T) < reach] if len(pts) else pts
+    if len(pts):
+        pts = pts[~inside(fp, pose[None], pts, margin)[0]]
+    for w in BACKUP_TURNS:
+        if not len(pts) or not touches(fp, rollout(pose, -speed, w, horizon, steps), pts, margin).any():
+            return -speed, w
+    return None
