@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from ddm_mujoco.nav.planners.dwa import DWAConfig
+from ddm_mujoco.nav.planners.mppi import MPPIConfig
 from ddm_mujoco.nav.tracking import TrackerConfig
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.faults import FaultConfig
@@ -35,6 +37,8 @@ PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius"
                 "escape_radius", "footprint", "backtrack", "guard", "predict", "speed_control",
                 "predict_horizon", "predict_margin", "predict_turn", "min_margin", "evade_speed", "refine",
                 "alpha", "backup_after"}
+# ... and the other built-in planners' own keys (their configs' fields; speed is robot.speed)
+PLANNER_KEYS |= (set(DWAConfig.__dataclass_fields__) | set(MPPIConfig.__dataclass_fields__)) - {"speed"}
 PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control", "predict_turn"}
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}

@@ -98,7 +98,8 @@ class Simulation:
                              f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
                              f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)")
         self.planner = make_planner(self.planner_name, sc.planner_params, info.planning_radius, sc.speed,
-                                    footprint=self.footprint, top_speed=top) \
+                                    footprint=self.footprint, top_speed=top,
+                                    rng=np.random.default_rng([seed, 2])) \
             if arg is None or isinstance(arg, str) else arg
         # The physics last: a bad route, speed or planner raises before there is anything to report.
         self.physics = Physics(model, info, np.random.default_rng(seed))

@@ -51,3 +51,51 @@ def test_dwa_stops_in_front_of_a_wall_it_cannot_pass():
     assert ph.monitor.count == 0
     assert x < 9.0 - info.robot_radius - 0.1  # stopped short of the wall at x = 9
     assert abs(ph.body_velocity()[0]) < 0.05
+
+
+def _mppi_drive(planner, ph, route, dest, seconds):
+    """Drive ``ph`` with ``planner`` for ``seconds``; (commands, poses) per cycle."""
+    steps = round(0.25 / ph.model.opt.timestep)
+    cmds, poses = [], []
+    for _ in range(int(seconds / 0.25)):
+        fwd, _, w = ph.body_velocity()
+        obs = Observation(ph.scan(), ph.pose(), route, 0.0, dest, ph.time, (fwd, w))
+        p = planner.plan(obs)
+        cmds.append(p.command)
+        poses.append(ph.pose())
+        ph.set_unicycle(*p.command)
+        ph.step(steps)
+    return np.array(cmds), np.array(poses)
+
+
+def test_mppi_stops_in_front_of_a_wall_it_cannot_pass_and_keeps_its_limits():
+    """The route runs straight through a wall: MPPI's trajectories that touch it are out, so the
+    robot stops short of it without contact; every command lies within the speed and turn-rate
+    limits."""
+    model, info = build_world(WorldSpec(map=parse_map(ROOM), start=(4.0, 0.0, 0.0)))
+    ph = Physics(model, info, np.random.default_rng(0))
+    mppi = make_planner("mppi", {}, info.robot_radius, 1.0, rng=np.random.default_rng(1))
+    c = mppi.config
+    route = RouteTrack.of(np.array([[4.0, 0.0], [30.0, 0.0]]))
+    cmds, poses = _mppi_drive(mppi, ph, route, (30.0, 0.0), 15.0)
+    assert ph.monitor.count == 0
+    assert poses[:, 0].max() < 9.0 - info.robot_radius
+    assert np.all((cmds[:, 0] >= c.min_speed - 1e-9) & (cmds[:, 0] <= c.speed + 1e-9))
+    assert np.all(np.abs(cmds[:, 1]) <= c.max_omega + 1e-9)
+    assert cmds[:, 0].max() > 0.5  # it did drive toward the wall first
+
+
+def test_mppi_is_seeded_by_its_generator_and_reaches_an_open_goal():
+    def run(seed):
+        model, info = build_world(WorldSpec(start=(0.0, 0.0, 0.0)))
+        ph = Physics(model, info, np.random.default_rng(0))
+        mppi = make_planner("mppi", {}, info.robot_radius, 1.0, rng=np.random.default_rng(seed))
+        route = RouteTrack.of(np.array([[0.0, 0.0], [8.0, 3.0]]))
+        return _mppi_drive(mppi, ph, route, (8.0, 3.0), 12.0)
+
+    a, pa = run(5)
+    b, pb = run(5)
+    c, _ = run(6)
+    assert np.array_equal(a, b) and np.array_equal(pa, pb)
+    assert not np.array_equal(a, c)
+    assert np.hypot(pa[-1, 0] - 8.0, pa[-1, 1] - 3.0) < 0.6  # arrived (and stays there)

@@ -77,7 +77,8 @@ def test_families_are_seeded_and_reproducible():
         assert a.obstacles != c.obstacles or len(a.obstacles) == 0
         for o in a.obstacles:
             top = 1.7 * FAMILIES[fam].speed[1] if fam.startswith("dynabarn") else 1.5
-            assert 0.3 <= o.radius <= 2.5 and 0.0 <= o.max_speed <= top
+            low = 0.25 if fam == "indoor" else 0.3  # people and small furniture indoors
+            assert low <= o.radius <= 2.5 and 0.0 <= o.max_speed <= top
 
 
 def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):

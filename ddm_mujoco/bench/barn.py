@@ -21,9 +21,11 @@ from ddm_mujoco.scenario import Scenario, ScenarioError, check_planner_keys
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
 ROUTE_MODES = ("mapping", "straight", "reference")
-# Local planner settings at BARN scale: a fine grid over a small perception disc.
+# Local planner settings at BARN scale: a fine grid over a small perception disc; for ``mppi`` an
+# obstacle cost over 0.2 m at weight 5 (its 0.5 m / 20 for open spaces priced every way through
+# BARN's 0.15 m gaps alike: 3 of 11 sample worlds against 10 of 11, README "BARN").
 BARN_PLANNER = {"resolution": 0.15, "perception": 3.0, "neighbour_radius": 0.3, "margin": 0.05,
-                "moving_margin": 0.0}
+                "moving_margin": 0.0, "inflation": 0.2, "w_obstacle": 5.0}
 BARN_LIDAR_RANGE = 5.0  # m (the Hokuyo reads 30 m; the planner looks 3 m ahead)
 BARN_LIDAR = {"lidar_beams": 720, "lidar_fov": 270.0}  # the Jackal's Hokuyo UST-10LX
 

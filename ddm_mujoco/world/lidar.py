@@ -27,6 +27,12 @@ class Scan:
     time: float  # s, simulation time of the scan
     origin: tuple[float, float, float]  # world x, y (m) and yaw (rad) of the lidar
 
+    @property
+    def full_ring(self) -> bool:
+        """Whether the beams go all the way round (no blind sector)."""
+        a = self.angles
+        return len(a) > 1 and float(a[-1] - a[0]) + abs(float(a[1] - a[0])) >= 2 * np.pi - 1e-9
+
 
 def raw_to_scan(raw: np.ndarray, angles: np.ndarray, max_range: float, time: float, origin) -> Scan:
     """Turn rangefinder readings into a :class:`Scan`. This is the one place where MuJoCo's

@@ -180,10 +180,7 @@ class DDMPlanner:
         due = self._refused_since is not None and t - self._refused_since >= c.backup_after - 1e-9
         if t >= self._backing_until and not due:
             return None
-        scan = obs.scan
-        step = abs(float(scan.angles[1] - scan.angles[0])) if len(scan.angles) > 1 else 0.0
-        full_ring = float(scan.angles[-1] - scan.angles[0]) + step >= 2 * np.pi - 1e-9
-        if not full_ring and obs.memory is None:  # the rear is unknown: never reverse blind
+        if not obs.scan.full_ring and obs.memory is None:  # the rear is unknown: never reverse blind
             return None
         if t >= self._backing_until:
             self._backing_until = t + BACKUP_TIME
