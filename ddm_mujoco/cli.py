@@ -403,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
     r.add_argument("--seed", type=int, default=None)
     r.add_argument("--planner", default=None,
-                   help="ddm, ddm-paper, astar, dwa, straight, an installed plug-in (list --planners), "
+                   help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
                         "module:Class or path/to/file.py:Class")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
