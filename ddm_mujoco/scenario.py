@@ -40,6 +40,8 @@ PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius"
 # ... and the other built-in planners' own keys (their configs' fields; speed is robot.speed)
 PLANNER_KEYS |= (set(DWAConfig.__dataclass_fields__) | set(MPPIConfig.__dataclass_fields__)) - {"speed"}
 PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control", "predict_turn"}
+PLANNER_INT_KEYS = {"refine", "n_v", "n_omega", "samples"}
+PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}
 
@@ -213,8 +215,10 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     for k, v in planner.items():
         if k in PLANNER_BOOL_KEYS:
             params[k] = _bool(v, f"planner.{k}", src)
+        elif k in PLANNER_INT_KEYS:
+            params[k] = _int(v, f"planner.{k}", src)
         else:
-            params[k] = _num(v, f"planner.{k}", src, nonneg=True)
+            params[k] = _num(v, f"planner.{k}", src, nonneg=k not in PLANNER_SIGNED_KEYS)
     for k in ("period", "resolution", "perception", "neighbour_radius", "t_factor", "r_factor"):
         if k in params and not params[k] > 0:
             raise ScenarioError(f"{src}: planner.{k} must be > 0, got {params[k]!r}")

@@ -99,3 +99,22 @@ def test_mppi_is_seeded_by_its_generator_and_reaches_an_open_goal():
     assert np.array_equal(a, b) and np.array_equal(pa, pb)
     assert not np.array_equal(a, c)
     assert np.hypot(pa[-1, 0] - 8.0, pa[-1, 1] - 3.0) < 0.6  # arrived (and stays there)
+
+
+def test_dwa_and_mppi_keys_are_scenario_keys_with_their_types(tmp_path):
+    import pytest
+
+    from ddm_mujoco.scenario import ScenarioError, load_scenario
+
+    f = tmp_path / "s.toml"
+    base = 'name = "s"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nname = "mppi"\n'
+    f.write_text(base + "samples = 300\nmin_speed = -0.2\ninflation = 0.2\n")
+    sc = load_scenario(f)
+    assert sc.planner_params == {"samples": 300, "min_speed": -0.2, "inflation": 0.2}
+    pl = make_planner("mppi", sc.planner_params, 0.25, 1.0)
+    assert pl.config.samples == 300 and pl.config.min_speed == -0.2
+    f.write_text(base + "samples = 2.5\n")
+    with pytest.raises(ScenarioError, match=r"planner\.samples must be an integer"):
+        load_scenario(f)
+    f.write_text(base + "n_v = 7\n")
+    assert load_scenario(f).planner_params == {"n_v": 7}
