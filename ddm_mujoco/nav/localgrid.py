@@ -88,7 +88,7 @@ def seen_free(scan: Scan, xy: np.ndarray):
     lo = np.floor(np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi) / step).astype(int)
     n = len(ang)
     hi = lo + 1
-    if (ang[-1] - ang[0]) + step >= 2 * np.pi - 1e-9:  # a full ring wraps around
+    if scan.full_ring:  # a full ring wraps around
         lo, hi = lo % n, hi % n
         inside = np.ones(len(xy), dtype=bool)
     else:

@@ -107,13 +107,19 @@ def _centres(p: np.ndarray, v: np.ndarray, w: np.ndarray | None, times: np.ndarr
     return p[None] + np.stack([a * v[:, 0] - b * v[:, 1], a * v[:, 1] + b * v[:, 0]], axis=2)
 
 
+def predicted_discs(tracks, times: np.ndarray, turn: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The tracks' predicted centres (T, k, 2) at ``times`` (T,), turning at their turn rates with
+    ``turn``, and their radii (k,)."""
+    p, v, r = _arrays(tracks)
+    return _centres(p, v, np.array([t.turn_rate for t in tracks]) if turn else None, times), r
+
+
 def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig) -> np.ndarray:
     """(K, T): distance from trajectory points (K, T, 2) at ``times`` (T,) to the nearest predicted
     obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
     if not tracks:
         return np.full(traj.shape[:2], np.inf)
-    p, v, r = _arrays(tracks)
-    centres = _centres(p, v, np.array([t.turn_rate for t in tracks]) if c.turn else None, times)
+    centres, r = predicted_discs(tracks, times, c.turn)
     sig = np.column_stack([tr.sigma(times, c.accel) for tr in tracks])  # (T, k)
     d = np.hypot(traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1])
     return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)

@@ -138,8 +138,7 @@ def _segments(scan: Scan, config: TrackerConfig):
     if not idx.size:
         return [], px, py
     out = np.split(idx, np.flatnonzero(~joined[idx[:-1]]) + 1)
-    full_ring = (scan.angles[-1] - scan.angles[0]) + step >= 2 * np.pi - 1e-9
-    if full_ring and len(out) > 1 and out[0][0] == 0 and out[-1][-1] == n - 1:
+    if scan.full_ring and len(out) > 1 and out[0][0] == 0 and out[-1][-1] == n - 1:
         j = np.hypot(px[0] - px[-1], py[0] - py[-1]) <= config.segment_gap + 2.5 * step * min(r[0], r[-1])
         if j:
             out[0] = np.concatenate([out.pop(), out[0]])

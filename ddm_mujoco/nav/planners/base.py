@@ -41,6 +41,14 @@ class Observation:
         return tuple(t for t in self.tracks if t.moving)
 
     @cached_property
+    def sight_walls(self) -> np.ndarray | None:
+        """The points a local goal's way to its route point must not pass (computed once): the
+        mapped cells with this scan's hits in mapping mode, else the prior map's walls."""
+        if self.mapped is not None and len(self.mapped):
+            return np.vstack([self.mapped, self.blockers])
+        return self.walls
+
+    @cached_property
     def blockers(self) -> np.ndarray:
         """(M, 2): this scan's hits and the mapped obstacles it does not show (computed once)."""
         hits = scan_points(self.scan)

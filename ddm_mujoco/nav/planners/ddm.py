@@ -120,16 +120,11 @@ class DDMPlanner:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
 
-        # The points a local goal's way to the route must not pass: the mapped cells and this scan's
-        # hits in mapping mode, else the prior map's walls.
-        mapped = obs.mapped is not None and len(obs.mapped)
-        walls = np.vstack([obs.mapped, obs.blockers]) if mapped else obs.walls
-
         def grid_at(inflation):
             return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                               resolution=c.resolution, perception=c.perception,
                               inflation=inflation, moving_margin=c.moving_margin, before=before,
-                              memory=obs.memory, blocked=blocked, walls=walls, refine=c.refine)
+                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=c.refine)
 
         grid = grid_at(self.clearance)
         if 0 < c.min_margin < c.margin and grid.score < obs.s_robot + c.resolution:

@@ -54,17 +54,23 @@ def rollout(pose, v: float, w: float, horizon: float, steps: int) -> np.ndarray:
     return np.column_stack([X[0], Y[0], TH[0]])
 
 
+def _in_reach(fp: Footprint, pose: np.ndarray, pts, margin: float, travel: float) -> np.ndarray:
+    """The points a roll-out of ``travel`` m could touch, less those already inside the grown
+    footprint (a touch in progress)."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    pts = pts[np.hypot(*(pts - pose[:2]).T) < fp.radius + margin + travel] if len(pts) else pts
+    if len(pts):
+        pts = pts[~inside(fp, pose[None], pts, margin)[0]]
+    return pts
+
+
 def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: float = 0.5,
           margin: float = 0.02, steps: int = 10) -> tuple[float, float, bool]:
     """(v, omega) to send and whether it was changed. Points already inside the grown footprint
     at the start (a touch in progress) are left out, so the guard never freezes the robot
     against them; the planner's own margins deal with those."""
     pose = np.asarray(pose, dtype=float)
-    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
-    reach = fp.radius + margin + abs(v) * horizon
-    pts = pts[np.hypot(*(pts - pose[:2]).T) < reach] if len(pts) else pts
-    if len(pts):
-        pts = pts[~inside(fp, pose[None], pts, margin)[0]]
+    pts = _in_reach(fp, pose, pts, margin, abs(v) * horizon)
     if not len(pts):
         return v, w, False
     back = -w if abs(w) > 1e-6 else 1.0  # turning in place the other way round
@@ -84,11 +90,7 @@ def back_up(fp: Footprint, pose, pts: np.ndarray, speed: float, *, horizon: floa
     footprint, rolled out over ``horizon`` s, touches none of ``pts`` (those already inside it
     left out, as in :func:`guard`); None when every one would."""
     pose = np.asarray(pose, dtype=float)
-    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
-    reach = fp.radius + margin + speed * horizon
-    pts = pts[np.hypot(*(pts - pose[:2]).T) < reach] if len(pts) else pts
-    if len(pts):
-        pts = pts[~inside(fp, pose[None], pts, margin)[0]]
+    pts = _in_reach(fp, pose, pts, margin, speed * horizon)
     for w in BACKUP_TURNS:
         if not len(pts) or not touches(fp, rollout(pose, -speed, w, horizon, steps), pts, margin).any():
             return -speed, w

@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 from ddm_mujoco.nav.localgrid import build_grid
 from ddm_mujoco.nav.planners.base import Observation, Plan
 from ddm_mujoco.nav.planners.guard import Footprint, guard
-from ddm_mujoco.nav.prediction import _centres, static_hits
+from ddm_mujoco.nav.prediction import along, predicted_discs, static_hits
 
 COLLISION = 1e6  # cost of a trajectory that touches an obstacle
 COSTMAP_CELL = 0.05  # m, cell of the local distance field the obstacle critic reads
@@ -119,8 +119,9 @@ class MPPIPlanner:
         eps = np.stack([V - self.U[None, :, 0], W - self.U[None, :, 1]], axis=2)
         X, Y, TH = self._rollout(obs.pose, V, W)
         movers = obs.movers if c.predict else ()
+        hits = static_hits(obs.blockers, movers) if movers else obs.blockers  # the movers' own left out
         goal = self._goal(obs)
-        cost, ok = self._costs(obs, X, Y, TH, V, movers, goal)
+        cost, ok = self._costs(obs, X, Y, TH, V, movers, goal, hits)
         sig = np.array([c.noise_v, c.noise_omega]) ** 2
         cost = cost + c.gamma * c.temperature * np.einsum("tc,ktc->k", self.U / sig, eps)
         best = cost.min()
@@ -134,8 +135,7 @@ class MPPIPlanner:
         v, om = float(Vb[0, 0]), float(Wb[0, 0])
         note = "" if ok.any() else "every sample collides"
         if c.guard:
-            pts = static_hits(obs.blockers, movers) if movers else obs.blockers
-            v, om, changed = guard(self.footprint, obs.pose, v, om, pts)
+            v, om, changed = guard(self.footprint, obs.pose, v, om, hits)
             note += "; guard" if changed else ""
         path = np.column_stack([np.r_[obs.pose[0], Xb[0]], np.r_[obs.pose[1], Yb[0]]])
         return Plan(heading=None, speed=v, grid=self._grid.points, goal=(float(goal[0]), float(goal[1])),
@@ -171,22 +171,18 @@ class MPPIPlanner:
     def _goal(self, obs: Observation) -> np.ndarray:
         """The local goal of Grid & Goal (as ``dwa``'s); 3 m along the route when it has none."""
         c = self.config
-        walls = np.vstack([obs.mapped, obs.blockers]) if obs.mapped is not None and len(obs.mapped) \
-            else obs.walls
         self._grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                                 resolution=c.resolution, perception=c.perception,
-                                inflation=self.clearance, memory=obs.memory, walls=walls)
+                                inflation=self.clearance, memory=obs.memory, walls=obs.sight_walls)
         if self._grid.goal:
             return self._grid.points[self._grid.goal]
-        r = obs.route
-        s = min(obs.s_robot + 3.0, r.length)
-        return np.array([np.interp(s, r.s, r.points[:, 0]), np.interp(s, r.s, r.points[:, 1])])
+        return along(obs.route.points, np.array([obs.s_robot + 3.0]), obs.route.s)[0]
 
-    def _distance_field(self, obs: Observation, pts: np.ndarray, extent: float):
-        """Distance (m) from each of ``pts`` (N, 2) to the nearest obstacle point, read off a
-        local distance transform of the points within ``extent`` of the robot."""
-        x, y = obs.pose[0], obs.pose[1]
-        hits = static_hits(obs.blockers, obs.movers) if self.config.predict else obs.blockers
+    @staticmethod
+    def _distance_field(pose, hits: np.ndarray, pts: np.ndarray, extent: float):
+        """Distance (m) from each of ``pts`` (N, 2) to the nearest of ``hits``, read off a local
+        distance transform of the hits within ``extent`` of the robot at ``pose``."""
+        x, y = pose[0], pose[1]
         if len(hits):
             hits = hits[(np.abs(hits[:, 0] - x) < extent) & (np.abs(hits[:, 1] - y) < extent)]
         if not len(hits):
@@ -205,30 +201,23 @@ class MPPIPlanner:
         out[inside] = D[py[inside], px[inside]]
         return out
 
-    def _costs(self, obs: Observation, X, Y, TH, V, movers, goal):
+    def _costs(self, obs: Observation, X, Y, TH, V, movers, goal, hits):
         c = self.config
         K, T = X.shape
         reach = abs(c.speed) * c.horizon + self.robot_radius + c.inflation + 0.5
-        d = self._distance_field(obs, np.column_stack([X.ravel(), Y.ravel()]), reach).reshape(K, T)
+        d = self._distance_field(obs.pose, hits, np.column_stack([X.ravel(), Y.ravel()]), reach).reshape(K, T)
         d = d - self.clearance
         hit = (d < 0).any(axis=1)
         cost = c.w_obstacle * (np.clip(1.0 - d / c.inflation, 0.0, 1.0) ** 2).sum(axis=1) * c.dt
         if movers:
-            times = np.arange(1, T + 1) * c.dt
-            p = np.array([m.position for m in movers]).reshape(-1, 2)
-            v = np.array([m.velocity for m in movers]).reshape(-1, 2)
-            w = np.array([m.turn_rate for m in movers])
-            r = np.array([m.radius for m in movers])
-            centres = _centres(p, v, w, times)  # (T, k, 2)
+            centres, r = predicted_discs(movers, np.arange(1, T + 1) * c.dt)  # (T, k, 2), (k,)
             dm = (np.hypot(X[..., None] - centres[None, :, :, 0], Y[..., None] - centres[None, :, :, 1])
                   - r[None, None, :]).min(axis=2) - self.robot_radius
             hit |= (dm < 0).any(axis=1)
             cost += c.w_mover * (np.clip(1.0 - dm / c.mover_inflation, 0.0, 1.0) ** 2).sum(axis=1) * c.dt
         route = obs.route
         s0, s1 = obs.s_robot - 1.0, obs.s_robot + reach
-        ss = np.arange(max(s0, 0.0), min(s1, route.length) + 0.1, 0.1)
-        rp = np.column_stack([np.interp(ss, route.s, route.points[:, 0]),
-                              np.interp(ss, route.s, route.points[:, 1])])
+        rp = along(route.points, np.arange(max(s0, 0.0), min(s1, route.length) + 0.1, 0.1), route.s)
         sub = np.column_stack([X[:, ::3].ravel(), Y[:, ::3].ravel()])
         dpath, _ = cKDTree(rp).query(sub)
         cost += c.w_path * dpath.reshape(K, -1).mean(axis=1)
