@@ -1,5 +1,6 @@
 """Physics steps per second on the paper's hall map: rangefinders evaluated inside every mj_step
-versus only on scan steps (sensor stage disabled, a scan every planning period); with
+versus only on scan steps (sensor stage disabled, a scan every planning period), stepped as the
+loop steps (``Physics.step`` over the 0.05 s between two trajectory samples); with
 ``--families``, the same (scan steps only) on the worlds of benchmark families (their moving
 obstacles' scripts: random, patrol, DynaBARN curves).
 
@@ -15,6 +16,7 @@ import time
 import mujoco
 import numpy as np
 
+from ddm_mujoco.simulation import SAMPLE
 from ddm_mujoco.world.build import WorldSpec, build_world
 from ddm_mujoco.world.constants import map_path
 from ddm_mujoco.world.maps import load_map
@@ -35,11 +37,12 @@ def measure(every_step: bool, seconds: float, period: float, timestep: float) ->
     ph.set_unicycle(1.0, 0.05)
     steps = int(seconds / timestep)
     per_scan = max(1, round(period / timestep))
+    chunk = max(1, round(SAMPLE / timestep))  # the loop's stretch between two trajectory samples
     t0 = time.perf_counter()
-    for k in range(steps):
-        ph.step()
-        if k % per_scan == 0:
+    for k in range(0, steps, chunk):
+        if k % per_scan < chunk:
             ph.scan()
+        ph.step(min(chunk, steps - k))
     wall = time.perf_counter() - t0
     # The bare mj_step cost for reference (no Python around it).
     d = mujoco.MjData(model)

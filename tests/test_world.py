@@ -155,6 +155,50 @@ def test_random_obstacle_stays_in_free_space_for_ten_minutes():
     assert np.all(travelled > 400)  # they kept moving (1 m/s for 600 s, minus bounces)
 
 
+def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit():
+    """``MotionScripts.advance`` (straight stretches as one array operation) gives exactly the
+    positions, velocities, turn draws and wall budgets of one ``step`` at a time: random walks
+    that turn and bounce off the hall's walls, and a linear mover."""
+    hall = load_map(map_path("hall"))
+
+    def scripts():
+        specs = [ObstacleSpec(f"r{i}", p, radius=2.0, motion="random", speed=1.3, turn_interval=1.0)
+                 for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])]
+        specs.append(ObstacleSpec("l", (50.0, 50.0), radius=0.5, motion="linear", speed=0.7, heading=0.3))
+        return MotionScripts(specs, hall.box_array(), hall.bounds, np.random.default_rng(5))
+
+    one, batch = scripts(), scripts()
+    dt, bounced = 0.005, 0
+    for chunk in (1, 10, 7, 50, 3) * 60:  # ~76 s
+        step_by_step = []
+        for _ in range(chunk):
+            v = one.vel.copy()
+            one.step(dt)
+            bounced += int(np.any((np.sign(one.vel) != np.sign(v)) & (v != 0)))
+            step_by_step.append(one.pos.copy())
+        assert np.array_equal(batch.advance(dt, chunk), np.array(step_by_step))
+        assert np.array_equal(batch.vel, one.vel) and np.array_equal(batch._budget, one._budget)
+        assert batch.t == one.t
+    assert bounced > 0  # the walls were met on the way
+
+
+def test_clearances_of_many_steps_are_each_steps_clearance():
+    from ddm_mujoco.world.contacts import ContactMonitor
+
+    obs = (ObstacleSpec("m", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
+           ObstacleSpec("s", (-4.0, 2.0), radius=0.8))
+    model, info = build_world(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), 0)
+    mon = ContactMonitor(model, info)
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-8, 8, (40, 2))
+    movers = rng.uniform(-8, 8, (40, 1, 2))
+    many = mon.clearances(xy, movers)
+    each = [mon.clearance(xy[j], movers[j]) for j in range(40)]
+    assert many.tolist() == each
+    near = [mon.mover_clearance(xy[j], movers[j]) for j in range(40)]
+    assert mon.mover_clearances(xy, movers).tolist() == near
+
+
 def test_same_seed_gives_bit_identical_trajectories():
     def run(seed):
         obs = (ObstacleSpec("r", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),

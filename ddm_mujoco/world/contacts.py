@@ -97,13 +97,26 @@ class ContactMonitor:
         d = np.hypot(m[:, 0] - x, m[:, 1] - y) - self._mover_radii
         return float(d.min()) - self.info.robot_radius
 
-    def update_clearance(self, robot_xy, mover_xy, time: float) -> float:
-        """Compute the clearance and keep its minimum over the run."""
-        d = self.clearance(robot_xy, mover_xy)
-        if d < self.min_clearance:
-            self.min_clearance = d
-            self.min_clearance_time = time
-        return d
+    def clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray | None) -> np.ndarray:
+        """:meth:`clearance` for robot positions (n, 2) against movers at (n, k, 2) (None: no
+        movers), all at once; the same values, element by element."""
+        info = self.info
+        xy = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
+        d = clearance_to_boxes(xy, info.wall_boxes) if info.wall_boxes.size else np.full(len(xy), np.inf)
+        if info.static_discs.size:
+            s = info.static_discs
+            dd = np.hypot(s[None, :, 0] - xy[:, None, 0], s[None, :, 1] - xy[:, None, 1]) - s[None, :, 2]
+            d = np.minimum(d, dd.min(axis=1))
+        d = d - info.robot_radius
+        return d if mover_xy is None else np.minimum(d, self.mover_clearances(xy, mover_xy))
+
+    def mover_clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray) -> np.ndarray:
+        """:meth:`mover_clearance` for robot positions (n, 2) against movers at (n, k, 2)."""
+        if not mover_xy.shape[1]:
+            return np.full(len(robot_xy), np.inf)
+        x, y = robot_xy[:, 0:1], robot_xy[:, 1:2]
+        d = np.hypot(mover_xy[:, :, 0] - x, mover_xy[:, :, 1] - y) - self._mover_radii[None, :]
+        return d.min(axis=1) - self.info.robot_radius
 
     @property
     def active(self) -> bool:

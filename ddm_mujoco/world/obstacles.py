@@ -158,6 +158,56 @@ class MotionScripts:
         if self._patrol_idx.size:
             self._step_patrols(dt)
 
+    def advance(self, dt: float, n: int) -> np.ndarray:
+        """Positions (n, k, 2) after each of ``n`` steps of ``dt``: exactly ``n`` calls of
+        :meth:`step`, with the stretches in which no random walk turns or needs a wall check (and
+        no patrol moves) done as one array operation (the same sequential sums)."""
+        out = np.empty((n, len(self.specs), 2))
+        j = 0
+        while j < n:
+            m = self._free_steps(dt, n - j)
+            if m:
+                self._straight_on(dt, m, out[j:j + m])
+                j += m
+            else:
+                self.step(dt)
+                out[j] = self.pos
+                j += 1
+        return out
+
+    def _free_steps(self, dt: float, most: int) -> int:
+        """How many of the next steps (at most ``most``) are straight-line moves for every
+        obstacle: no patrol, no random turn due, every random walk's budget left."""
+        if self._patrol_idx.size:
+            return 0
+        t = np.cumsum(np.r_[self.t, np.full(most, dt)])[1:]  # self.t after each step, as step adds it
+        free = t < self._first_turn
+        idx = self._random_idx
+        if idx.size:
+            step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
+            left = np.cumsum(np.vstack([self._budget[idx], np.repeat(-step[None], most, axis=0)]), axis=0)[1:]
+            free &= (left >= step).all(axis=1)
+        return int(np.argmin(free)) if not free.all() else most
+
+    def _straight_on(self, dt: float, m: int, out: np.ndarray) -> None:
+        """``m`` steps in which every moving obstacle goes straight on (see :meth:`_free_steps`)."""
+        self.t = float(np.cumsum(np.r_[self.t, np.full(m, dt)])[-1])
+        moving = self._random | self._linear
+        if moving.any():
+            vd = self.vel[moving] * dt
+            track = np.cumsum(np.concatenate([self.pos[moving][None], np.repeat(vd[None], m, axis=0)]),
+                              axis=0)
+            out[:] = self.pos
+            out[:, moving] = track[1:]
+            self.pos[moving] = track[-1]
+        else:
+            out[:] = self.pos
+        idx = self._random_idx
+        if idx.size:
+            step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
+            self._budget[idx] = np.cumsum(np.vstack([self._budget[idx], np.repeat(-step[None], m, axis=0)]),
+                                          axis=0)[-1]
+
     def _step_random(self, dt: float) -> None:
         idx = self._random_idx
         if self.t >= self._first_turn:  # some obstacle turns now (in index order, as drawn)

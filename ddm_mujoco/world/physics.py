@@ -94,26 +94,54 @@ class Physics:
         return self.scripts.pos
 
     def step(self, n: int = 1) -> None:
+        """``n`` physics steps. The obstacle scripts' positions for all of them come first (one
+        array operation where they go straight on), then ``mj_step`` runs with the mocap bodies
+        set before each; the contact monitor looks at the steps where a contact is possible (the
+        exact clearance now, less what robot and obstacles can close in since, is within the
+        robot's reach); the clearance metrics are kept afterwards from every step's positions,
+        with the same values as step by step."""
         m, d = self.model, self.data
         dt = m.opt.timestep
-        for _ in range(n):
-            if self._mocap.size:
-                self.scripts.step(dt)
-                d.mocap_pos[self._mocap, :2] = self.scripts.pos
-            mujoco.mj_step(m, d)
+        movers = self._mocap.size > 0
+        q = self._qadr
+        P = None
+        if movers:
+            now = self.scripts.pos.copy()
+            P = self.scripts.advance(dt, n)
+        # A lower bound on the clearance during these steps: the exact one now, less the closing.
+        c0 = self.monitor.clearance(d.qpos[q:q + 2], now if movers else ())
+        t0, closing, reach = d.time, self._closing, self._contact_clearance
+        xy, ts = np.empty((n, 2)), np.empty(n)
+        mon, mocap, step = self.monitor, self._mocap, mujoco.mj_step
+        for j in range(n):
+            if movers:
+                d.mocap_pos[mocap, :2] = P[j]
+            step(m, d)
             t = d.time
-            bound = self._clear_last - self._closing * (t - self._clear_at)  # clearance now >= this
-            if self.monitor.active or bound <= self._contact_clearance:
-                self.monitor.update(d)
-            if bound < self.monitor.min_clearance - CLEARANCE_TOL:
-                x, y = d.qpos[self._qadr], d.qpos[self._qadr + 1]
-                self._clear_last = self.monitor.update_clearance((x, y), self.scripts.pos, t)
-                self._clear_at = t
-            # Only a clearance below the least so far or below NEAR_MOVER changes the metrics, and
-            # it cannot be below the bound: computed only when the bound is.
-            if self._mocap.size and (self._mover_last - self._closing * (t - self._mover_at)
+            ts[j] = t
+            xy[j] = d.qpos[q:q + 2]
+            if mon.active or c0 - closing * (t - t0) <= reach:
+                mon.update(d)
+        self._keep_clearance(xy, ts, P, dt)
+
+    def _keep_clearance(self, xy: np.ndarray, ts: np.ndarray, P: np.ndarray | None, dt: float) -> None:
+        """The minimum clearance and the time near movers over steps at ``ts`` (robot at ``xy``,
+        movers at ``P``): each step's clearance is the exact one wherever it could be below the
+        least so far (within CLEARANCE_TOL) or below NEAR_MOVER (the only values the metrics keep),
+        decided step by step from the last exact value, as the robot and obstacles close in at
+        most at ``_closing``; the values come from one array operation over all steps."""
+        mon = self.monitor
+        clear = mon.clearances(xy, P)
+        near = mon.mover_clearances(xy, P).tolist() if P is not None else None
+        closing = self._closing
+        for j, (t, c) in enumerate(zip(ts.tolist(), clear.tolist(), strict=True)):
+            if self._clear_last - closing * (t - self._clear_at) < mon.min_clearance - CLEARANCE_TOL:
+                if c < mon.min_clearance:
+                    mon.min_clearance, mon.min_clearance_time = c, t
+                self._clear_last, self._clear_at = c, t
+            if near is not None and (self._mover_last - closing * (t - self._mover_at)
                                      < max(self.min_mover_clearance, NEAR_MOVER)):
-                dm = self.monitor.mover_clearance(d.qpos[self._qadr:self._qadr + 2], self.scripts.pos)
+                dm = near[j]
                 self._mover_last, self._mover_at = dm, t
                 self.min_mover_clearance = min(self.min_mover_clearance, dm)
                 if dm < NEAR_MOVER:
