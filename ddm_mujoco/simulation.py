@@ -199,6 +199,8 @@ class Simulation:
             self.plan_ms.append(plan_ms)
             self.grid_points.append(len(p.grid))
             self.failures += int(p.failed)
+            if p.keepout is not None and self.mapper is not None:
+                self.mapper.keep_out(p.keepout[:2], p.keepout[2])
             if p.command is not None:
                 v, w = p.command
             else:  # with no heading the robot turns toward the route ahead

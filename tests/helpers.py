@@ -30,3 +30,29 @@ def u_shape(res=1.0):
 
 def index_of(pts, xy):
     return int(np.argmin(np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])))
+
+
+def cup_points(gap: float, depth: float = 0.6, step: float = 0.02):
+    """Points of a cup opening toward -x around the origin: a wall 0.3 m ahead and two side walls
+    ``gap`` / 2 to either side, ``depth`` m long (x from 0.3 - depth to 0.3)."""
+    ys = np.arange(-gap / 2, gap / 2 + 1e-9, step)
+    xs = np.arange(0.3 - depth, 0.3 + 1e-9, step)
+    return np.vstack([np.column_stack([np.full_like(ys, 0.3), ys]),
+                      np.column_stack([xs, np.full_like(xs, gap / 2)]),
+                      np.column_stack([xs, np.full_like(xs, -gap / 2)])])
+
+
+def scan_of_points(pts, fov: float, time: float, max_range: float = 10.0):
+    """A lidar scan from the origin facing +x (2 beams per degree over ``fov`` degrees: a full
+    ring, or centred ahead) whose ranges are the nearest of ``pts`` within 0.6 degrees of each beam."""
+    from ddm_mujoco.world.lidar import raw_to_scan
+
+    n = int(fov * 2)
+    ang = np.deg2rad(np.arange(n) * 0.5) if fov == 360.0 else np.deg2rad(np.linspace(-fov / 2, fov / 2, n))
+    rel = np.arctan2(pts[:, 1], pts[:, 0])
+    r = np.full(n, -1.0)
+    for k in range(n):
+        near = np.abs(np.angle(np.exp(1j * (rel - ang[k])))) < np.deg2rad(0.6)
+        if near.any():
+            r[k] = float(np.hypot(*pts[near].T).min())
+    return raw_to_scan(r, ang, max_range, time, (0.0, 0.0, 0.0))

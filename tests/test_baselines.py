@@ -1,6 +1,7 @@
 """Baselines written from their published descriptions: A* on the local grid, DWA."""
 
 import numpy as np
+import pytest
 from helpers import index_of, u_shape
 from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import cKDTree
@@ -35,22 +36,103 @@ ROOM = "resolution: 1.0\norigin: -10 -10\n---\n" + "\n".join(
     ["#" * 20] + ["#" + "." * 18 + "#"] * 18 + ["#" * 20]) + "\n"
 
 
-def test_dwa_stops_in_front_of_a_wall_it_cannot_pass():
+def test_dwa_stops_in_front_of_a_wall_it_cannot_pass_then_recovers_without_touching_it():
+    """The route runs straight through a wall: DWA drives up to it, stops short (no arc that
+    reaches it is admissible), then runs move_base's recoveries (a full turn in place, a back-up)
+    and never touches it."""
     model, info = build_world(WorldSpec(map=parse_map(ROOM), start=(4.0, 0.0, 0.0)))
     ph = Physics(model, info, np.random.default_rng(0))
     dwa = make_planner("dwa", {}, info.robot_radius, 1.0)
     route = RouteTrack.of(np.array([[4.0, 0.0], [30.0, 0.0]]))  # straight through the wall
     steps = round(0.25 / model.opt.timestep)
-    for _ in range(60):  # 15 s
+    xs, notes, cmds = [], [], []
+    for _ in range(80):  # 20 s
         fwd, _, w = ph.body_velocity()
         obs = Observation(ph.scan(), ph.pose(), route, 0.0, (30.0, 0.0), ph.time, (fwd, w))
         p = dwa.plan(obs)
+        cmds.append(p.command)
+        notes.append(p.note)
         ph.set_unicycle(*p.command)
         ph.step(steps)
-    x = ph.pose()[0]
+        xs.append(ph.pose()[0])
     assert ph.monitor.count == 0
-    assert x < 9.0 - info.robot_radius - 0.1  # stopped short of the wall at x = 9
-    assert abs(ph.body_velocity()[0]) < 0.05
+    assert max(xs) < 9.0 - info.robot_radius - dwa.config.padding  # short of the wall at x = 9
+    assert max(c[0] for c in cmds) > 0.8  # it drove toward the wall first
+    rotate = [k for k, n in enumerate(notes) if n == "recovery: rotate"]
+    back = [k for k, n in enumerate(notes) if n == "recovery: back up"]
+    assert rotate and back and max(rotate) < min(back)  # the full turn, then the back-up
+    assert len(rotate) * 0.25 * 1.0 == pytest.approx(2 * np.pi, abs=0.25)
+    assert all(cmds[k][0] < 0 for k in back)
+
+
+def test_inflation_cost_is_the_costmap_inflation_layer():
+    from ddm_mujoco.nav.planners.dwa import INSCRIBED, inflation_cost
+
+    d = np.array([0.0, 0.1, 0.2, 0.3, 0.5, 0.55, 0.6, 5.0])
+    c = inflation_cost(d, 0.2, 0.55, 10.0)
+    assert np.all(c[:3] == INSCRIBED) and INSCRIBED == 253
+    assert c[3] == pytest.approx(252 * np.exp(-1.0)) and c[4] == pytest.approx(252 * np.exp(-3.0))
+    assert c[5] > 0 and c[6] == 0 and c[7] == 0
+    assert np.all(np.diff(c) <= 0)
+
+
+def _slot(width: float, x: float = 0.8, step: float = 0.02):
+    """Points of a wall at ``x`` from y = -3 to 3 with a slot ``width`` m wide round y = 0."""
+    ys = np.arange(-3.0, 3.0 + 1e-9, step)
+    ys = ys[np.abs(ys) >= width / 2]
+    return np.column_stack([np.full_like(ys, x), ys])
+
+
+def test_dwa_checks_the_real_box_a_slot_the_box_fits_and_the_circle_does_not():
+    """A 0.6 m slot 0.8 m ahead: the Jackal's box (0.43 m wide, + 2 x 5 cm padding) fits through,
+    the disc of its half diagonal (0.333 m) does not. DWA with the box drives an arc through it
+    whose footprint touches no point; with the disc it keeps short of the wall."""
+    from ddm_mujoco.nav.planners.guard import Footprint, rollout, touches
+
+    wall = _slot(0.6)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    disc = Footprint(np.hypot(0.254, 0.215))
+    for fp, through in ((box, True), (disc, False)):
+        dwa = make_planner("dwa", {}, 0.254, 1.0, footprint=fp)
+        (v, w), path, ok = dwa.choose((0.0, 0.0, 0.0), (1.0, 0.0), wall, (5.0, 0.0), (), route, 0.0)
+        assert ok
+        end = path[-1, 0]
+        if through:
+            assert v > 0.5 and end > 0.8 + 0.3
+            poses = rollout((0.0, 0.0, 0.0), v, w, dwa.config.horizon, 34)
+            assert not touches(box, poses, wall, dwa.config.padding).any()
+        else:
+            assert end < 0.8 - disc.radius
+
+
+def test_dwa_drives_the_jackal_through_a_slot_only_its_box_fits():
+    """In MuJoCo: a wall of posts with a 0.6 m slot; DWA with the box footprint takes the Jackal
+    through it to the goal without a contact."""
+    from ddm_mujoco.world.build import LidarConfig
+    from ddm_mujoco.world.obstacles import ObstacleSpec
+
+    ys = [y for y in np.arange(-3.0, 3.0 + 1e-9, 0.1) if abs(y) >= 0.35]
+    posts = tuple(ObstacleSpec(f"p{k}", (2.0, float(y)), radius=0.05, height=1.0) for k, y in enumerate(ys))
+    model, info = build_world(WorldSpec(start=(0.0, 0.0, 0.0), obstacles=posts, robot="jackal",
+                                        lidar=LidarConfig(beams=720, fov=270.0, range=5.0)), 0)
+    ph = Physics(model, info, np.random.default_rng(0))
+    from ddm_mujoco.nav.planners.guard import Footprint
+
+    dwa = make_planner("dwa", {"margin": 0.05}, info.planning_radius, 1.0,
+                       footprint=Footprint(info.robot_radius, info.robot_box))
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    steps = round(0.25 / model.opt.timestep)
+    for _ in range(40):
+        fwd, _, w = ph.body_velocity()
+        s = float(ph.pose()[0])  # progress along the route
+        obs = Observation(ph.scan(), ph.pose(), route, s, (5.0, 0.0), ph.time, (fwd, w))
+        ph.set_unicycle(*dwa.plan(obs).command)
+        ph.step(steps)
+        if np.hypot(ph.pose()[0] - 5.0, ph.pose()[1]) < 0.5:
+            break
+    assert ph.monitor.count == 0
+    assert np.hypot(ph.pose()[0] - 5.0, ph.pose()[1]) < 0.5
 
 
 def _mppi_drive(planner, ph, route, dest, seconds):
@@ -118,3 +200,33 @@ def test_dwa_and_mppi_keys_are_scenario_keys_with_their_types(tmp_path):
         load_scenario(f)
     f.write_text(base + "n_v = 7\n")
     assert load_scenario(f).planner_params == {"n_v": 7}
+
+
+def test_dwa_recovery_backs_out_of_a_cup_only_where_it_sees_behind():
+    """The Jackal's box in a cup 0.5 m wide (no arc forward, no room to turn): after ``patience``
+    s without a moving sample the recoveries start, the turn in place is skipped (the box's
+    corners would touch) and it backs up along a clear reverse arc, with a 360-degree ring;
+    with a 270-degree lidar and no mapped memory it never reverses."""
+    from helpers import cup_points, scan_of_points
+
+    from ddm_mujoco.nav.planners.guard import Footprint
+
+    cup = cup_points(0.5, depth=1.0)
+    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    for fov, backs in ((360.0, True), (270.0, False)):
+        dwa = make_planner("dwa", {"margin": 0.05}, 0.254, 1.0, footprint=box)
+        plans = []
+        for k in range(14):
+            obs = Observation(scan_of_points(cup, fov, 0.25 * k), (0.0, 0.0, 0.0), route, 0.0, (5.0, 0.0),
+                              0.25 * k)
+            plans.append(dwa.plan(obs))
+        patience = round(dwa.config.patience / 0.25)
+        assert all(p.command[0] >= 0 and "recovery" not in p.note for p in plans[:patience])
+        later = plans[patience:]
+        assert all(p.note != "recovery: rotate" for p in plans)
+        assert all(p.command[0] < 0 for p in later) is backs, [p.command for p in later]
+        if backs:
+            assert later[0].keepout is not None  # the spot ahead is kept out of a mapping route
+            kx, ky, kr = later[0].keepout
+            assert kx == pytest.approx(0.254 + 0.15) and ky == pytest.approx(0.0) and kr > 0

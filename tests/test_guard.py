@@ -3,6 +3,7 @@ guarded command avoids and the raw one makes."""
 
 import numpy as np
 import pytest
+from helpers import cup_points, scan_of_points
 
 from ddm_mujoco.nav.localgrid import scan_points
 from ddm_mujoco.nav.planners.guard import Footprint, back_up, guard, rollout, touches
@@ -67,19 +68,9 @@ def test_a_clear_command_passes_unchanged():
     assert guard(fp, ph.pose(), 0.5, -0.5, scan_points(ph.scan())) == (0.5, -0.5, False)
 
 
-def _cup(gap: float, depth: float = 0.6, step: float = 0.02):
-    """Points of a cup opening toward -x around the origin: a wall 0.3 m ahead and two side walls
-    ``gap`` / 2 to either side, ``depth`` m long (x from 0.3 - depth to 0.3)."""
-    ys = np.arange(-gap / 2, gap / 2 + 1e-9, step)
-    xs = np.arange(0.3 - depth, 0.3 + 1e-9, step)
-    return np.vstack([np.column_stack([np.full_like(ys, 0.3), ys]),
-                      np.column_stack([xs, np.full_like(xs, gap / 2)]),
-                      np.column_stack([xs, np.full_like(xs, -gap / 2)])])
-
-
 def test_back_up_reverses_out_of_a_cup_and_refuses_when_boxed_in():
     fp = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))  # the Jackal's box
-    cup = _cup(0.5)
+    cup = cup_points(0.5)
     assert guard(fp, (0.0, 0.0, 0.0), 1.0, 0.0, cup)[:2] == (0.0, 0.0)  # nothing forward or turning
     v, w = back_up(fp, (0.0, 0.0, 0.0), cup, 0.3)
     assert v == -0.3 and w == 0.0
@@ -95,25 +86,15 @@ def test_ddm_backs_up_after_the_guard_held_it_still_and_only_where_it_sees_behin
     360-degree ring sees behind; with a 270-degree lidar and no mapped memory it never does."""
     from ddm_mujoco.nav.localgrid import RouteTrack
     from ddm_mujoco.nav.planners import Observation, make_planner
-    from ddm_mujoco.world.lidar import raw_to_scan
 
-    cup = _cup(0.5, depth=1.0)
+    cup = cup_points(0.5, depth=1.0)
     box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
     for fov, backs in ((360.0, True), (270.0, False)):
-        n = int(fov * 2)
-        ang = np.deg2rad(np.arange(n) * 0.5) if fov == 360.0 else np.deg2rad(np.linspace(-135, 135, n))
-        # ranges to the cup's points: the nearest point within half a beam of each direction
-        rel = np.arctan2(cup[:, 1], cup[:, 0])
-        r = np.full(n, -1.0)
-        for k in range(n):
-            near = np.abs(np.angle(np.exp(1j * (rel - ang[k])))) < np.deg2rad(0.6)
-            if near.any():
-                r[k] = float(np.hypot(*cup[near].T).min())
         pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=box)
         cmds = []
         for k in range(8):
-            scan = raw_to_scan(r, ang, 10.0, 0.25 * k, (0.0, 0.0, 0.0))
+            scan = scan_of_points(cup, fov, 0.25 * k)
             obs = Observation(scan, (0.0, 0.0, 0.0), route, 0.0, (5.0, 0.0), 0.25 * k)
             cmds.append(pl.plan(obs).command)
         assert all(c == (0.0, 0.0) for c in cmds[:4]), cmds  # held still for the first second

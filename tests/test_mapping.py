@@ -1,6 +1,7 @@
 """The ``mapping`` route mode: an occupancy grid from the robot's own scans, and the route on it."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +10,8 @@ from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 from ddm_mujoco.sim import run_episode
 from ddm_mujoco.world.lidar import Scan
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn"
 
 
 def ring_scan(origin, discs_at, max_range=5.0, beams=720, radius=0.05):
@@ -156,3 +159,35 @@ def test_a_pocket_deeper_than_the_perception_range_is_left(tmp_path):
     ep = run_episode(load_scenario(tmp_path / "pocket.toml"))
     assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
     assert ep.trajectory[:, 2].max() > 21.0  # it went out through the opening
+
+
+def test_a_kept_out_spot_sends_the_route_through_another_gap_and_is_passable_when_no_other_is():
+    """A wall with two gaps; the route takes the nearer one. A planner that could not pass it marks
+    it (``keep_out``): the route goes through the other gap. With the other gap closed the route
+    goes through the kept-out one again (the cost is high, not infinite)."""
+    lethal = 0.25
+    blocks = wall(3.0, -4.0, -0.4) + wall(3.0, 0.4, 2.6) + wall(3.0, 3.4, 6.0)  # 0.8 m gaps at x 0 and 3
+    m = MappingRoute(MappingConfig(lethal=lethal, padding=4.0), (0.0, 0.0), (0.0, 8.0))
+    m.integrate(ring_scan((0.0, 0.0, 0.0), blocks, max_range=8.0))
+
+    def crossing(route):
+        return route[np.argmin(np.abs(route[:, 1] - 3.0))][0]
+
+    assert abs(crossing(m.plan((0.0, 0.0)))) < 0.5
+    m.keep_out((0.0, 3.0), 0.3)
+    assert abs(crossing(m.plan((0.0, 0.0))) - 3.0) < 0.5
+    closed = MappingRoute(MappingConfig(lethal=lethal, padding=4.0), (0.0, 0.0), (0.0, 8.0))
+    closed.integrate(ring_scan((0.0, 0.0, 0.0), blocks + wall(3.0, 2.6, 3.4), max_range=8.0))
+    closed.keep_out((0.0, 3.0), 0.3)
+    route = closed.plan((0.0, 0.0))
+    assert len(route) > 2 and abs(crossing(route)) < 0.5
+
+
+@pytest.mark.skipif(not (SHARED / "world_283.json").exists(), reason="../shared/barn not present")
+def test_barn_283_the_pocket_the_box_backs_out_of_is_kept_out_of_the_route():
+    """BARN world 283: the mapped route leads into a pocket wide enough for the planning circle
+    but not for the Jackal's box; ``ddm`` backs out, marks the spot, and the route goes the other
+    way to the goal, without a contact."""
+    ep = run_episode(barn_scenario(load_barn_world(SHARED / "world_283.json"), "ddm"), keep_plans=True)
+    assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
+    assert any(p.keepout is not None for _, p in ep.plans)

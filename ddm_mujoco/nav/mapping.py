@@ -72,6 +72,7 @@ class MappingRoute:
         self.origin = lo  # world x, y of the grid's lower-left corner, m
         self.shape = (math.ceil(h / self.resolution), math.ceil(w / self.resolution))  # rows y, cols x
         self.logodds = np.zeros(self.shape)
+        self.keepout = np.zeros(self.shape, dtype=bool)  # cells the robot found it cannot pass
         self.destination = b
         self.scans = 0
         self._edges = self._grid_edges()
@@ -136,13 +137,24 @@ class MappingRoute:
         c = self.config
         occ = self.occupied
         if not occ.any():
-            return np.ones(self.shape)
-        dist = distance_transform_edt(~occ) * self.resolution
-        ramp = np.clip(1.0 - (dist - c.lethal) / max(c.inflation, 1e-9), 0.0, 1.0)
-        cost = 1.0 + c.penalty * ramp**2
-        cost[dist < c.lethal] = c.lethal_cost
+            cost = np.ones(self.shape)
+        else:
+            dist = distance_transform_edt(~occ) * self.resolution
+            ramp = np.clip(1.0 - (dist - c.lethal) / max(c.inflation, 1e-9), 0.0, 1.0)
+            cost = 1.0 + c.penalty * ramp**2
+            cost[dist < c.lethal] = c.lethal_cost
+        cost[self.keepout] = c.lethal_cost  # passable only where there is no other way
         cost[occ] = np.inf
         return cost
+
+    def keep_out(self, xy, radius: float) -> None:
+        """Cells whose centres lie within ``radius`` m of ``xy``: a spot the robot found it cannot
+        pass (``Plan.keepout``). From now on they cost as much as a lethal cell: the route goes
+        another way where there is one."""
+        rows, cols = np.indices(self.shape)
+        centres = self.cell_centres(rows.ravel(), cols.ravel())
+        near = np.hypot(centres[:, 0] - xy[0], centres[:, 1] - xy[1]) <= radius
+        self.keepout |= near.reshape(self.shape)
 
     def plan(self, xy) -> np.ndarray:
         """World points from ``xy`` to the destination (the straight line when either end is off

@@ -59,7 +59,7 @@ def make_planner(name: str, params: dict, robot_radius: float, speed: float,
     if name == "dwa":
         keep = {k: v for k, v in params.items() if k in DWAConfig.__dataclass_fields__}
         keep.setdefault("period", DEFAULT_PERIOD["dwa"])
-        return DWAPlanner(DWAConfig(speed=speed, **keep), robot_radius)
+        return DWAPlanner(DWAConfig(speed=speed, **keep), robot_radius, footprint=footprint)
     # astar sees exactly what ddm sees: the same grid, margins, goal and fallbacks.
     base = dict(DDM_PRODUCT) if name in ("ddm", "astar") else {}
     if base and top_speed is not None:

@@ -69,6 +69,9 @@ class Plan:
     failed: bool = False  # the planner could not plan this cycle (counted in the metrics)
     note: str = ""
     command: tuple[float, float] | None = None  # (v m/s, omega rad/s) to use as is (DWA)
+    # (x m, y m, radius m): a spot the robot found it cannot pass (it has to back out); in
+    # ``mapping`` mode the route keeps out of it from then on.
+    keepout: tuple[float, float, float] | None = None
 
 
 def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = K_TURN,

@@ -12,7 +12,7 @@ from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
 from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
-from ddm_mujoco.nav.planners.guard import Footprint, back_up, guard
+from ddm_mujoco.nav.planners.guard import BACKUP_SPEED, BACKUP_TIME, Footprint, back_up, guard, spot_ahead
 from ddm_mujoco.nav.prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
 
 
@@ -87,8 +87,6 @@ class DDMConfig:
 
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this (and not driving) holds still
-BACKUP_SPEED = 0.3  # m/s of the back-up manoeuvre ...
-BACKUP_TIME = 1.5  # s ... and how long it lasts (about 0.45 m)
 
 
 class DDMPlanner:
@@ -154,36 +152,38 @@ class DDMPlanner:
         pts = static_hits(obs.blockers, obs.movers) if p.note.endswith(EVADING) else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
         stopped = changed and v == 0.0 and abs(w) < STILL_TURN  # the guard holds the robot still
-        rev = self._back_up(obs, stopped)
-        if rev is not None:
-            return replace(p, command=rev, note=p.note + "; backing up")
+        rev, started = self._back_up(obs, stopped)
+        if rev is not None:  # the spot it could not pass is kept out of the mapping route
+            return replace(p, command=rev, note=p.note + "; backing up",
+                           keepout=spot_ahead(self.footprint, obs.pose) if started else None)
         return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
 
-    def _back_up(self, obs: Observation, stopped: bool) -> tuple[float, float] | None:
+    def _back_up(self, obs: Observation, stopped: bool) -> tuple[tuple[float, float] | None, bool]:
         """A reverse command when the guard has refused every command for ``backup_after`` s (then
         for up to BACKUP_TIME s while the way back stays clear), where the robot knows what is
-        behind it; else None."""
+        behind it, else None; and whether this back-up starts now."""
         c = self.config
         if c.backup_after <= 0:
-            return None
+            return None, False
         t = obs.time
         if not stopped and t >= self._backing_until:
             self._refused_since = None
-            return None
+            return None, False
         if stopped and self._refused_since is None:
             self._refused_since = t
         due = self._refused_since is not None and t - self._refused_since >= c.backup_after - 1e-9
         if t >= self._backing_until and not due:
-            return None
+            return None, False
         if not obs.scan.full_ring and obs.memory is None:  # the rear is unknown: never reverse blind
-            return None
-        if t >= self._backing_until:
+            return None, False
+        started = t >= self._backing_until
+        if started:
             self._backing_until = t + BACKUP_TIME
             self._refused_since = None
         rev = back_up(self.footprint, obs.pose, obs.blockers, BACKUP_SPEED)
         if rev is None:
             self._backing_until = -np.inf
-        return rev
+        return rev, started and rev is not None
 
     def _plan(self, obs: Observation) -> Plan:
         grid = self.local_grid(obs)

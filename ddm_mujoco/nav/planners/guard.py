@@ -27,15 +27,20 @@ class Footprint:
     box: tuple[float, float] | None = None  # m, half length (x, forward) and half width (y)
 
 
-def inside(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
-    """(K, M): whether point m lies in the footprint grown by ``margin`` at pose k."""
-    dx = pts[None, :, 0] - poses[:, None, 0]
-    dy = pts[None, :, 1] - poses[:, None, 1]
+def in_footprint(fp: Footprint, dx, dy, yaw, margin: float) -> np.ndarray:
+    """Whether offsets (dx, dy) (world frame, m) from a pose of heading ``yaw`` lie in the
+    footprint grown by ``margin`` (arrays broadcast against each other)."""
     if fp.box is None:
         return np.hypot(dx, dy) < fp.radius + margin
-    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    c, s = np.cos(yaw), np.sin(yaw)
     bx, by = c * dx + s * dy, -s * dx + c * dy
     return (np.abs(bx) < fp.box[0] + margin) & (np.abs(by) < fp.box[1] + margin)
+
+
+def inside(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
+    """(K, M): whether point m lies in the footprint grown by ``margin`` at pose k."""
+    return in_footprint(fp, pts[None, :, 0] - poses[:, None, 0], pts[None, :, 1] - poses[:, None, 1],
+                        poses[:, None, 2], margin)
 
 
 def touches(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
@@ -54,7 +59,7 @@ def rollout(pose, v: float, w: float, horizon: float, steps: int) -> np.ndarray:
     return np.column_stack([X[0], Y[0], TH[0]])
 
 
-def _in_reach(fp: Footprint, pose: np.ndarray, pts, margin: float, travel: float) -> np.ndarray:
+def in_reach(fp: Footprint, pose: np.ndarray, pts, margin: float, travel: float) -> np.ndarray:
     """The points a roll-out of ``travel`` m could touch, less those already inside the grown
     footprint (a touch in progress)."""
     pts = np.asarray(pts, dtype=float).reshape(-1, 2)
@@ -70,7 +75,7 @@ def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: 
     at the start (a touch in progress) are left out, so the guard never freezes the robot
     against them; the planner's own margins deal with those."""
     pose = np.asarray(pose, dtype=float)
-    pts = _in_reach(fp, pose, pts, margin, abs(v) * horizon)
+    pts = in_reach(fp, pose, pts, margin, abs(v) * horizon)
     if not len(pts):
         return v, w, False
     back = -w if abs(w) > 1e-6 else 1.0  # turning in place the other way round
@@ -82,6 +87,18 @@ def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: 
 
 
 BACKUP_TURNS = (0.0, 0.5, -0.5)  # rad/s: reverse straight, or turning one way or the other
+BACKUP_SPEED = 0.3  # m/s of the back-up manoeuvre ...
+BACKUP_TIME = 1.5  # s ... and how long it lasts at most (about 0.45 m)
+KEEPOUT_AHEAD = 0.15  # m beyond the footprint's front: where the spot it could not pass is ...
+KEEPOUT_RADIUS = 0.3  # m ... and how far round it the mapping route keeps out
+
+
+def spot_ahead(fp: Footprint, pose) -> tuple[float, float, float]:
+    """(x, y, radius): the spot just ahead of the footprint, which the robot found it cannot pass
+    when it has to back up (``Plan.keepout``: the mapping route keeps out of it from then on)."""
+    ahead = (fp.box[0] if fp.box is not None else fp.radius) + KEEPOUT_AHEAD
+    return (float(pose[0] + ahead * np.cos(pose[2])), float(pose[1] + ahead * np.sin(pose[2])),
+            KEEPOUT_RADIUS)
 
 
 def back_up(fp: Footprint, pose, pts: np.ndarray, speed: float, *, horizon: float = 1.0,
@@ -90,7 +107,7 @@ def back_up(fp: Footprint, pose, pts: np.ndarray, speed: float, *, horizon: floa
     footprint, rolled out over ``horizon`` s, touches none of ``pts`` (those already inside it
     left out, as in :func:`guard`); None when every one would."""
     pose = np.asarray(pose, dtype=float)
-    pts = _in_reach(fp, pose, pts, margin, speed * horizon)
+    pts = in_reach(fp, pose, pts, margin, speed * horizon)
     for w in BACKUP_TURNS:
         if not len(pts) or not touches(fp, rollout(pose, -speed, w, horizon, steps), pts, margin).any():
             return -speed, w
