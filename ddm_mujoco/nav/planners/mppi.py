@@ -14,8 +14,8 @@ model. Each trajectory is scored by the critics:
   predictions, as ``ddm``'s speed control), with ``mover_inflation``;
 * path follow: mean distance of the trajectory to the global route (weak: a prior route may run
   through obstacles it does not know);
-* goal: distance of the last point to the local goal, the same Grid & Goal point ``dwa`` and
-  ``ddm`` steer for (free, in sight, toward the destination along the route);
+* goal: distance of the last point to the local goal, the same Grid & Goal point ``ddm`` steers
+  for (free, in sight, toward the destination along the route);
 * path angle: the last heading against the direction to the goal;
 * prefer forward: reverse speed costs;
 * control: the MPPI importance term ``gamma * lambda * u^T Sigma^-1 eps``.
@@ -169,7 +169,7 @@ class MPPIPlanner:
         return X, Y, TH
 
     def _goal(self, obs: Observation) -> np.ndarray:
-        """The local goal of Grid & Goal (as ``dwa``'s); 3 m along the route when it has none."""
+        """The local goal of Grid & Goal (as ``ddm``'s); 3 m along the route when it has none."""
         c = self.config
         self._grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                                 resolution=c.resolution, perception=c.perception,
