@@ -110,6 +110,7 @@ class MotionScripts:
             if s.motion == "patrol" and s.moving:
                 self._route_for_patrol(i)
         self._random_idx = np.flatnonzero(self._random)
+        self._straight = np.flatnonzero(self._random | self._linear)  # what goes straight between events
         self._has_linear = bool(self._linear.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
         # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
@@ -165,9 +166,8 @@ class MotionScripts:
         out = np.empty((n, len(self.specs), 2))
         j = 0
         while j < n:
-            m = self._free_steps(dt, n - j)
+            m = self._straight_stretch(dt, n - j, out[j:])
             if m:
-                self._straight_on(dt, m, out[j:j + m])
                 j += m
             else:
                 self.step(dt)
@@ -175,38 +175,41 @@ class MotionScripts:
                 j += 1
         return out
 
-    def _free_steps(self, dt: float, most: int) -> int:
-        """How many of the next steps (at most ``most``) are straight-line moves for every
-        obstacle: no patrol, no random turn due, every random walk's budget left."""
+    def _straight_stretch(self, dt: float, most: int, out: np.ndarray) -> int:
+        """Up to ``most`` next steps in which every moving obstacle goes straight on (no patrol
+        moves, no random walk turns or needs a wall check), done at once, positions into
+        ``out``; how many (0: the next step needs :meth:`step`)."""
         if self._patrol_idx.size:
             return 0
-        t = np.cumsum(np.r_[self.t, np.full(most, dt)])[1:]  # self.t after each step, as step adds it
-        free = t < self._first_turn
+        t = np.full(most + 1, dt)
+        t[0] = self.t
+        np.cumsum(t, out=t)  # self.t after each step, summed as step sums it
+        m = int(np.searchsorted(t[1:], self._first_turn))  # steps before a random turn is due
         idx = self._random_idx
-        if idx.size:
+        if m and idx.size:
             step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
-            left = np.cumsum(np.vstack([self._budget[idx], np.repeat(-step[None], most, axis=0)]), axis=0)[1:]
-            free &= (left >= step).all(axis=1)
-        return int(np.argmin(free)) if not free.all() else most
-
-    def _straight_on(self, dt: float, m: int, out: np.ndarray) -> None:
-        """``m`` steps in which every moving obstacle goes straight on (see :meth:`_free_steps`)."""
-        self.t = float(np.cumsum(np.r_[self.t, np.full(m, dt)])[-1])
-        moving = self._random | self._linear
-        if moving.any():
-            vd = self.vel[moving] * dt
-            track = np.cumsum(np.concatenate([self.pos[moving][None], np.repeat(vd[None], m, axis=0)]),
-                              axis=0)
-            out[:] = self.pos
-            out[:, moving] = track[1:]
-            self.pos[moving] = track[-1]
-        else:
-            out[:] = self.pos
-        idx = self._random_idx
-        if idx.size:
-            step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
-            self._budget[idx] = np.cumsum(np.vstack([self._budget[idx], np.repeat(-step[None], m, axis=0)]),
-                                          axis=0)[-1]
+            left = np.empty((m + 1, idx.size))
+            left[0] = self._budget[idx]
+            left[1:] = -step
+            np.cumsum(left, axis=0, out=left)  # each step's budget, as _step_random subtracts
+            ok = (left[1:] >= step).all(axis=1)
+            if not ok.all():
+                m = int(np.argmin(ok))  # the first step that needs a wall check
+            if m:
+                self._budget[idx] = left[m]
+        if not m:
+            return 0
+        self.t = float(t[m])
+        mv = self._straight
+        out[:m] = self.pos
+        if mv.size:
+            track = np.empty((m + 1, mv.size, 2))
+            track[0] = self.pos[mv]
+            track[1:] = self.vel[mv] * dt
+            np.cumsum(track, axis=0, out=track)
+            out[:m, mv] = track[1:]
+            self.pos[mv] = track[m]
+        return m
 
     def _step_random(self, dt: float) -> None:
         idx = self._random_idx

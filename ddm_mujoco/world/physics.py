@@ -108,9 +108,12 @@ class Physics:
         if movers:
             now = self.scripts.pos.copy()
             P = self.scripts.advance(dt, n)
-        # A lower bound on the clearance during these steps: the exact one now, less the closing.
-        c0 = self.monitor.clearance(d.qpos[q:q + 2], now if movers else ())
+        # A lower bound on the clearance during these steps, less the closing: the metrics' running
+        # bound where it already keeps every step clear of a contact, else the exact clearance now.
         t0, closing, reach = d.time, self._closing, self._contact_clearance
+        c0 = self._clear_last - closing * (t0 - self._clear_at)
+        if c0 - closing * n * dt <= reach:
+            c0 = self.monitor.clearance(d.qpos[q:q + 2], now if movers else ())
         xy, ts = np.empty((n, 2)), np.empty(n)
         mon, mocap, step = self.monitor, self._mocap, mujoco.mj_step
         for j in range(n):
@@ -130,12 +133,20 @@ class Physics:
         least so far (within CLEARANCE_TOL) or below NEAR_MOVER (the only values the metrics keep),
         decided step by step from the last exact value, as the robot and obstacles close in at
         most at ``_closing``; the values come from one array operation over all steps."""
-        mon = self.monitor
-        clear = mon.clearances(xy, P)
-        near = mon.mover_clearances(xy, P).tolist() if P is not None else None
-        closing = self._closing
-        for j, (t, c) in enumerate(zip(ts.tolist(), clear.tolist(), strict=True)):
-            if self._clear_last - closing * (t - self._clear_at) < mon.min_clearance - CLEARANCE_TOL:
+        mon, closing = self.monitor, self._closing
+        # The bounds only fall within the batch until a value is computed: when neither could
+        # call for one at the last step, no step needs one.
+        t_end = float(ts[-1]) if len(ts) else 0.0
+        need = self._clear_last - closing * (t_end - self._clear_at) < mon.min_clearance - CLEARANCE_TOL
+        near = None
+        if P is not None and (self._mover_last - closing * (t_end - self._mover_at)
+                              < max(self.min_mover_clearance, NEAR_MOVER)):
+            near = mon.mover_clearances(xy, P).tolist()
+        if not need and near is None:
+            return
+        clear = mon.clearances(xy, P).tolist() if need else [np.inf] * len(ts)
+        for j, (t, c) in enumerate(zip(ts.tolist(), clear, strict=True)):
+            if need and self._clear_last - closing * (t - self._clear_at) < mon.min_clearance - CLEARANCE_TOL:
                 if c < mon.min_clearance:
                     mon.min_clearance, mon.min_clearance_time = c, t
                 self._clear_last, self._clear_at = c, t
