@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -40,7 +40,10 @@ PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius"
 # ... and the other built-in planners' own keys (their configs' fields; speed is robot.speed)
 PLANNER_KEYS |= (set(DWAConfig.__dataclass_fields__) | set(MPPIConfig.__dataclass_fields__)) - {"speed"}
 PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control", "predict_turn"}
-PLANNER_INT_KEYS = {"refine", "n_v", "n_omega", "samples"}
+PLANNER_INT_KEYS = {"refine"}
+for _cfg in (DWAConfig, MPPIConfig):  # their typed fields (annotations are strings here)
+    PLANNER_BOOL_KEYS |= {f.name for f in fields(_cfg) if f.type in (bool, "bool")}
+    PLANNER_INT_KEYS |= {f.name for f in fields(_cfg) if f.type in (int, "int")}
 PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}

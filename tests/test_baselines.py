@@ -200,6 +200,12 @@ def test_dwa_and_mppi_keys_are_scenario_keys_with_their_types(tmp_path):
         load_scenario(f)
     f.write_text(base + "n_v = 7\n")
     assert load_scenario(f).planner_params == {"n_v": 7}
+    f.write_text(base + "recovery = false\npath_bias = 16\n")  # dwa's switch is a boolean
+    assert load_scenario(f).planner_params == {"recovery": False, "path_bias": 16.0}
+    assert make_planner("dwa", load_scenario(f).planner_params, 0.25, 1.0).config.recovery is False
+    f.write_text(base + "recovery = 1\n")
+    with pytest.raises(ScenarioError, match=r"planner\.recovery must be true or false"):
+        load_scenario(f)
 
 
 def test_dwa_recovery_backs_out_of_a_cup_only_where_it_sees_behind():
