@@ -236,3 +236,31 @@ def test_dwa_recovery_backs_out_of_a_cup_only_where_it_sees_behind():
             assert later[0].keepout is not None  # the spot ahead is kept out of a mapping route
             kx, ky, kr = later[0].keepout
             assert kx == pytest.approx(0.254 + 0.15) and ky == pytest.approx(0.0) and kr > 0
+
+
+def test_dwa_turn_recovery_keeps_to_one_side_and_backs_up_where_it_cannot_go_on():
+    """The Jackal's box with a post 0.32 m to its left: it can turn about 34 degrees either way.
+    The turn-in-place recovery starts to one side; where it cannot turn on it stops turning and
+    backs up, instead of turning back the other way (turning back and forth kept it wedged in
+    BARN world 163)."""
+    from helpers import scan_of_points
+
+    from ddm_mujoco.nav.planners.guard import Footprint
+
+    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    post = np.array([[0.0, 0.32]])
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    dwa = make_planner("dwa", {}, 0.254, 1.0, footprint=box)
+    yaw, cmds = 0.0, []
+    for k in range(20):
+        t = 0.25 * k
+        obs = Observation(scan_of_points(post, 360.0, t), (0.0, 0.0, yaw), route, 0.0, (5.0, 0.0), t)
+        rec = dwa._recover(obs, post, moving=False)  # no arc moves it: the recoveries are due
+        cmds.append(None if rec is None else rec[0])
+        if rec is not None:
+            yaw += rec[0][1] * 0.25
+    turns = [c[1] for c in cmds if c is not None and c[0] == 0.0 and c[1] != 0.0]
+    assert turns and len({np.sign(w) for w in turns}) == 1  # one side only
+    assert abs(yaw) < np.radians(40)  # it never turned into the post
+    k = max(i for i, c in enumerate(cmds) if c is not None and c[0] == 0.0 and c[1] != 0.0)
+    assert cmds[k + 1] is not None and cmds[k + 1][0] < 0  # then it backs up

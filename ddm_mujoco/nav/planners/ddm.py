@@ -86,7 +86,8 @@ class DDMConfig:
 
 
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
-STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this (and not driving) holds still
+STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
+STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
 
 
 class DDMPlanner:
@@ -151,7 +152,8 @@ class DDMPlanner:
         # An evasion was chosen against the movers' predictions: only the static hits bind it.
         pts = static_hits(obs.blockers, obs.movers) if p.note.endswith(EVADING) else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
-        stopped = changed and v == 0.0 and abs(w) < STILL_TURN  # the guard holds the robot still
+        # The guard holds the robot still (or lets it creep: halving a tiny speed is no way out).
+        stopped = changed and abs(v) < STILL_SPEED and abs(w) < STILL_TURN
         rev, started = self._back_up(obs, stopped)
         if rev is not None:  # the spot it could not pass is kept out of the mapping route
             return replace(p, command=rev, note=p.note + "; backing up",

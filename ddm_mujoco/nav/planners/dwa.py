@@ -24,8 +24,9 @@ robot's centre to the nearest obstacle point or predicted disc), 0 beyond.
 
 Recovery behaviours (``move_base``'s, with Nav2's back-up): when no sample moves the robot for
 ``patience`` s, or it has made less than ``progress_distance`` m of way in ``progress_time`` s,
-the planner turns a full circle in place (where its footprint can turn; the Jackal's lidar sees
-the blind rear that way and the map fills in), then backs up for up to 1.5 s along a reverse arc
+the planner turns a full circle in place (where its footprint can turn, always to the side it
+started on: where it cannot go on it stops turning; the Jackal's lidar sees the blind rear that
+way and the map fills in), then backs up for up to 1.5 s along a reverse arc
 that keeps the footprint off every known point (only with a full lidar ring or a mapped memory:
 never blind). There is nothing to clear: the costmap is rebuilt from this scan and the mapped
 memory every cycle, and the map clears cells its beams pass through.
@@ -127,7 +128,8 @@ class DWAPlanner:
         self.prediction = PredictionConfig()
         self._moving_at = -np.inf  # the last time an admissible sample moved the robot
         self._way: deque = deque()  # (time, x, y) of the last progress_time s
-        self._rotate_left = 0.0  # rad still to turn in the rotate recovery
+        self._rotate_left = 0.0  # rad still to turn in the rotate recovery ...
+        self._rotate_dir = 0.0  # rad/s ... and the side it turns to (0: not chosen yet)
         self._backing_until = -np.inf  # s: the back-up recovery's end
 
     @property
@@ -172,15 +174,18 @@ class DWAPlanner:
             t - self._moving_at >= c.patience or no_way)
         if started:
             self._rotate_left = 2 * np.pi  # start the recoveries: a full turn, then a back-up
+            self._rotate_dir = 0.0
         if self._rotate_left > 0:
             pose = np.asarray(obs.pose, dtype=float)
-            for w in (ROTATE_SPEED, -ROTATE_SPEED):
+            sides = (self._rotate_dir,) if self._rotate_dir else (ROTATE_SPEED, -ROTATE_SPEED)
+            for w in sides:  # once turning, only on the same side (else it wiggles in a wedge)
                 if not self._collisions(pose, rollout(pose, 0.0, w, 0.5, 10)[None], hits, 0.5)[0][0]:
+                    self._rotate_dir = w
                     self._rotate_left -= ROTATE_SPEED * c.period
                     if self._rotate_left <= 0:
                         self._start_backup(t)
                     return (0.0, w), "recovery: rotate", started
-            self._rotate_left = 0.0  # it cannot turn here: straight to the back-up
+            self._rotate_left = 0.0  # it cannot turn (on): straight to the back-up
             self._start_backup(t)
         if t < self._backing_until:
             if obs.scan.full_ring or obs.memory is not None:  # never reverse blind
