@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
+from ddm_mujoco.nav.planners.ddm import DDMConfig
 from ddm_mujoco.nav.planners.dwa import DWAConfig
 from ddm_mujoco.nav.planners.mppi import MPPIConfig
 from ddm_mujoco.nav.tracking import TrackerConfig
@@ -39,11 +40,10 @@ PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius"
                 "alpha", "backup_after"}
 # ... and the other built-in planners' own keys (their configs' fields; speed is robot.speed)
 PLANNER_KEYS |= (set(DWAConfig.__dataclass_fields__) | set(MPPIConfig.__dataclass_fields__)) - {"speed"}
-PLANNER_BOOL_KEYS = {"escape", "backtrack", "guard", "predict", "speed_control", "predict_turn"}
-PLANNER_INT_KEYS = {"refine"}
-for _cfg in (DWAConfig, MPPIConfig):  # their typed fields (annotations are strings here)
-    PLANNER_BOOL_KEYS |= {f.name for f in fields(_cfg) if f.type in (bool, "bool")}
-    PLANNER_INT_KEYS |= {f.name for f in fields(_cfg) if f.type in (int, "int")}
+# Typed keys: the built-in planners' boolean and integer config fields (annotations are strings).
+_PLANNER_FIELDS = [f for cfg in (DDMConfig, DWAConfig, MPPIConfig) for f in fields(cfg)]
+PLANNER_BOOL_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (bool, "bool")}
+PLANNER_INT_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (int, "int")}
 PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
 OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
                  "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}

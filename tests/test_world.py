@@ -183,7 +183,12 @@ def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit():
 
 
 def test_clearances_of_many_steps_are_each_steps_clearance():
+    """The batched clearance (robot footprint to wall box, static disc or mover surface) is, step
+    by step, the distance worked out for that one position by hand."""
+    import math
+
     from ddm_mujoco.world.contacts import ContactMonitor
+    from ddm_mujoco.world.maps import clearance_to_boxes
 
     obs = (ObstacleSpec("m", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
            ObstacleSpec("s", (-4.0, 2.0), radius=0.8))
@@ -193,10 +198,15 @@ def test_clearances_of_many_steps_are_each_steps_clearance():
     xy = rng.uniform(-8, 8, (40, 2))
     movers = rng.uniform(-8, 8, (40, 1, 2))
     many = mon.clearances(xy, movers)
-    each = [mon.clearance(xy[j], movers[j]) for j in range(40)]
-    assert many.tolist() == each
-    near = [mon.mover_clearance(xy[j], movers[j]) for j in range(40)]
-    assert mon.mover_clearances(xy, movers).tolist() == near
+    (sx, sy, sr), = info.static_discs
+    near = [math.hypot(movers[j, 0, 0] - xy[j, 0], movers[j, 0, 1] - xy[j, 1]) - 0.6 - info.robot_radius
+            for j in range(40)]
+    each = [min(min(float(clearance_to_boxes(xy[j:j + 1], info.wall_boxes)[0]),
+                    math.hypot(sx - xy[j, 0], sy - xy[j, 1]) - sr) - info.robot_radius, near[j])
+            for j in range(40)]
+    assert np.allclose(many, each, rtol=0, atol=1e-12)
+    assert np.allclose(mon.mover_clearances(xy, movers), near, rtol=0, atol=1e-12)
+    assert mon.clearance(xy[7], movers[7]) == many[7]  # one position is a batch of one
 
 
 def test_same_seed_gives_bit_identical_trajectories():

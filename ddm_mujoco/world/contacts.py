@@ -79,27 +79,14 @@ class ContactMonitor:
                 self._active.pop(key).end = self._last_touch[key]
 
     def clearance(self, robot_xy, mover_xy) -> float:
-        """Footprint-to-surface distance (m) to walls, static and moving obstacles."""
-        info = self.info
-        xy = np.asarray(robot_xy, dtype=float).reshape(1, 2)
-        d = clearance_to_boxes(xy, info.wall_boxes)[0] if info.wall_boxes.size else np.inf
-        if info.static_discs.size:
-            d = min(d, float(np.min(np.hypot(*(info.static_discs[:, :2] - xy).T)
-                                    - info.static_discs[:, 2])))
-        return min(d - info.robot_radius, self.mover_clearance(xy, mover_xy))
-
-    def mover_clearance(self, robot_xy, mover_xy) -> float:
-        """Footprint-to-surface distance (m) to the nearest moving obstacle (inf without any)."""
-        if not len(mover_xy):
-            return np.inf
-        m = np.asarray(mover_xy)
-        x, y = np.asarray(robot_xy, dtype=float).ravel()
-        d = np.hypot(m[:, 0] - x, m[:, 1] - y) - self._mover_radii
-        return float(d.min()) - self.info.robot_radius
+        """Footprint-to-surface distance (m) to walls, static and moving obstacles (movers at
+        ``mover_xy``, (k, 2), possibly none)."""
+        movers = np.asarray(mover_xy, dtype=float).reshape(1, -1, 2)
+        return float(self.clearances(np.asarray(robot_xy, dtype=float).reshape(1, 2), movers)[0])
 
     def clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray | None) -> np.ndarray:
-        """:meth:`clearance` for robot positions (n, 2) against movers at (n, k, 2) (None: no
-        movers), all at once; the same values, element by element."""
+        """Footprint-to-surface distances (m) from robot positions (n, 2) to walls, static
+        obstacles and movers at (n, k, 2) (None: no movers), all at once."""
         info = self.info
         xy = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
         d = clearance_to_boxes(xy, info.wall_boxes) if info.wall_boxes.size else np.full(len(xy), np.inf)
@@ -111,7 +98,8 @@ class ContactMonitor:
         return d if mover_xy is None else np.minimum(d, self.mover_clearances(xy, mover_xy))
 
     def mover_clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray) -> np.ndarray:
-        """:meth:`mover_clearance` for robot positions (n, 2) against movers at (n, k, 2)."""
+        """Footprint-to-surface distances (m) from robot positions (n, 2) to the nearest of the
+        movers at (n, k, 2) (inf without any)."""
         if not mover_xy.shape[1]:
             return np.full(len(robot_xy), np.inf)
         x, y = robot_xy[:, 0:1], robot_xy[:, 1:2]

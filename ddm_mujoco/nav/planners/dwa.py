@@ -225,7 +225,7 @@ class DWAPlanner:
         X, Y, TH = X_all[:, :T], Y_all[:, :T], TH_all[:, :T]
         K = X.shape[0]
         pose_arr = np.asarray(pose, dtype=float)
-        bad, dist, near = self._collisions(pose_arr, np.stack([X, Y, TH], axis=2), hits,
+        bad, dist, tree = self._collisions(pose_arr, np.stack([X, Y, TH], axis=2), hits,
                                            c.speed * c.horizon + c.inflation_radius)
         ok = ~bad
         if not ok.any():
@@ -251,7 +251,7 @@ class DWAPlanner:
         gx, gy = goal
         d_goal = np.hypot(ends[:, 0] - gx, ends[:, 1] - gy) + np.hypot(front[:, 0] - gx, front[:, 1] - gy)
         cost += c.goal_bias * 0.5 * d_goal
-        free = self._free_route(route, s_robot, near, pose_arr)
+        free = self._free_route(route, s_robot, tree)
         if len(free):
             rt = cKDTree(free)
             cost += c.path_bias * 0.5 * (rt.query(ends)[0] + rt.query(front)[0])
@@ -263,7 +263,8 @@ class DWAPlanner:
     def _collisions(self, pose: np.ndarray, poses: np.ndarray, hits: np.ndarray, reach: float):
         """For arcs of poses (K, T, 3) from ``pose``: whether each touches an obstacle point with
         the padded footprint (K,), the distance from each pose to the nearest point (K, T; inf
-        beyond the inflation radius), and the points within ``reach`` that were checked."""
+        beyond the inflation radius), and a KD-tree of the points within ``reach`` that were
+        checked (None: there were none)."""
         c, fp = self.config, self.footprint
         K, T = poses.shape[:2]
         poses = poses.reshape(-1, 3)
@@ -274,6 +275,7 @@ class DWAPlanner:
             touching = touching[inside(fp, pose[None], touching, c.padding)[0]]
         bad = np.zeros(K, dtype=bool)
         dist = np.full(K * T, np.inf)
+        tree = None
         if len(near):
             tree = cKDTree(near)
             bound = max(fp.radius, c.inflation_radius) + c.padding + 1e-6
@@ -290,19 +292,19 @@ class DWAPlanner:
                 bad[np.unique(which[hit]) // T] = True
         if len(touching):
             bad |= inside(fp, poses, touching, 0.0).any(axis=1).reshape(K, T).any(axis=1)
-        return bad, dist.reshape(K, T), near
+        return bad, dist.reshape(K, T), tree
 
-    def _free_route(self, route, s_robot: float, near: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    def _free_route(self, route, s_robot: float, tree) -> np.ndarray:
         """The route's points from 0.5 m behind the robot to beyond the arcs' reach (every 0.1 m)
         that no known obstacle point comes within the inscribed radius + padding of (a prior route
-        may run through obstacles the map did not have)."""
+        may run through obstacles the map did not have); ``tree``: the obstacle points' KD-tree."""
         if route is None or len(route.points) < 2:
             return np.zeros((0, 2))
         c = self.config
         reach = c.speed * c.horizon + c.forward_point + 1.0
         s = np.arange(max(s_robot - 0.5, 0.0), min(s_robot + reach, route.length) + 0.1, 0.1)
         pts = along(route.points, s, route.s)
-        if len(near):
-            pts = pts[cKDTree(near).query(pts)[0] >= self.inscribed + c.padding]
+        if tree is not None:
+            pts = pts[tree.query(pts)[0] >= self.inscribed + c.padding]
         return pts
 
