@@ -9,12 +9,9 @@ scenario keys for every episode (e.g. ``planner.period=0.5``).
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
 import json
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 

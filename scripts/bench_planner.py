@@ -2,24 +2,22 @@
 
 Disc grids of perception radius 10 m with two circular obstacles at resolutions 1, 0.5, 0.25 and
 0.1 m. Prints a table and writes JSON (default ``bench_planner.json``). Dense is skipped where it
-would take minutes (n > --dense-max).
+would take minutes (n > --dense-max). Run it without any BLAS variable: the fast method limits
+BLAS to one thread itself; the dense one is timed on one thread too (its steadiest, here).
 """
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
 import json
+import os
 import platform
 import time
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from ddm_mujoco.core.diffusion import diffusion_map
+from ddm_mujoco.core.diffusion import diffusion_map, one_blas_thread
 from ddm_mujoco.demo import disc_grid
 
 TARGETS_MS = {1.0: 2.0, 0.25: 50.0, 0.1: 500.0}
@@ -61,10 +59,11 @@ def main() -> None:
             "target_speedup": TARGET_SPEEDUP.get(res),
         }
         if n <= args.dense_max:
-            td, dense = best_of(
-                lambda p=pts, s=res**2: diffusion_map(p, sigma=s, method="dense"),
-                max(1, reps // 4),
-            )
+            with one_blas_thread():
+                td, dense = best_of(
+                    lambda p=pts, s=res**2: diffusion_map(p, sigma=s, method="dense"),
+                    max(1, reps // 4),
+                )
             Df = cdist(fast.H, fast.H, "sqeuclidean")
             Dd = cdist(dense.H, dense.H, "sqeuclidean")
             row.update(

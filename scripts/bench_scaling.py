@@ -9,10 +9,6 @@ resolution, sigma = resolution^2). Prints a table, writes JSON and a log-log PNG
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
 import json
 import time

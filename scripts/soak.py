@@ -4,10 +4,6 @@ and whether any state went NaN. Writes JSON (default ``soak.json``)."""
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
 import json
 import time

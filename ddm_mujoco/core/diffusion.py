@@ -147,13 +147,18 @@ def diffusion_map(
 
 
 def _normalized_dense(pts: np.ndarray, sigma: float, alpha: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``P' = D^-1/2 K D^-1/2`` as a dense matrix and the degrees ``d`` (built in place: one n x n
+    array, no temporaries)."""
     K = dense_kernel(pts, sigma)
     if alpha:
         q = K.sum(axis=1) ** -alpha
-        K = K * q[:, None] * q[None, :]
+        K *= q[:, None]
+        K *= q[None, :]
     d = K.sum(axis=1)
     isd = 1.0 / np.sqrt(d)
-    return K * isd[:, None] * isd[None, :], d
+    K *= isd[:, None]
+    K *= isd[None, :]
+    return K, d
 
 
 def _dense_eigenpairs(pts: np.ndarray, sigma: float, r: int, alpha: float = 0.0):
@@ -227,7 +232,8 @@ class _ShiftedSolver:
             )
             self._chol = None
         else:
-            A = shift * np.eye(n) - Pp
+            A = np.negative(Pp)
+            A.flat[:: n + 1] += shift
             c, info = sla.lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1)
             if info != 0:
                 raise np.linalg.LinAlgError(
@@ -247,24 +253,31 @@ def _start_block(pts: np.ndarray, d: np.ndarray, b: int) -> np.ndarray:
     c = pts - pts.mean(axis=0)
     scale = np.abs(c).max() or 1.0
     x, y = c[:, 0] / scale, c[:, 1] / scale
-    cols = [
-        np.ones_like(x),
-        x,
-        y,
-        x * y,
-        x * x - y * y,
-        x * x + y * y,
-        x**3,
-        y**3,
-        x * x * y,
-        x * y * y,
-    ]
+    polys = (
+        lambda: np.ones_like(x),
+        lambda: x,
+        lambda: y,
+        lambda: x * y,
+        lambda: x * x - y * y,
+        lambda: x * x + y * y,
+        lambda: x**3,
+        lambda: y**3,
+        lambda: x * x * y,
+        lambda: x * y * y,
+    )
+    cols = [f() for f in polys[:b]]
     # Deterministic pseudo-random columns break any symmetry the polynomials share with the grid.
     rng = np.random.default_rng(12345)
     while len(cols) < b:
         cols.append(rng.standard_normal(x.size))
-    X = np.column_stack(cols[:b]) * np.sqrt(d)[:, None]
-    return X
+    return np.column_stack(cols) * np.sqrt(d)[:, None]
+
+
+def _orthonormal(X: np.ndarray) -> np.ndarray:
+    """An orthonormal basis of X's columns (Householder QR, LAPACK called directly: numpy's
+    ``qr`` costs 4x as much on these n x 4 blocks)."""
+    qr, tau, _, _ = sla.lapack.dgeqrf(X)
+    return sla.lapack.dorgqr(qr, tau)[0]
 
 
 def _orthogonalize(X: np.ndarray, W: np.ndarray) -> None:
@@ -273,7 +286,7 @@ def _orthogonalize(X: np.ndarray, W: np.ndarray) -> None:
         X -= W @ (W.T @ X)
 
 
-def _next_block(solve, block, W, rng, max_dim):
+def _next_block(solve, block, W, rng):
     """The next orthonormal Krylov block: (shift I - P')^-1 block, orthogonal to the basis W."""
     nxt = solve(block)
     scale = np.linalg.norm(nxt, axis=0)
@@ -282,14 +295,29 @@ def _next_block(solve, block, W, rng, max_dim):
     if dead.any():  # an invariant direction: continue with a fresh one instead
         nxt[:, dead] = rng.standard_normal((nxt.shape[0], int(dead.sum())))
         _orthogonalize(nxt, W)
-    return np.linalg.qr(nxt)[0][:, : max_dim - W.shape[1]]
+    return _orthonormal(nxt)
 
 
-def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: float = 0.0):
+def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) -> int:
+    """Basis size of the next Rayleigh-Ritz check after one at ``m`` whose largest weighted residual
+    was ``worst`` (``last``: the check before, (size, worst)). Ritz residuals fall about
+    geometrically with the basis size: the next check goes where the rate between the last two
+    checks meets the tolerance (at least one block on), so a call makes ~3 checks instead of one per
+    block. Only when the check is made changes, not what it tests."""
+    if last is None or not 0.0 < worst < last[1]:
+        return m + b
+    rate = np.log(worst / last[1]) / (m - last[0])  # per basis vector, < 0
+    need = np.log(RESIDUAL_TOL / worst) / rate
+    return m + b * max(1, int(np.ceil(need / b)))
+
+
+def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: float = 0.0,
+                       start: np.ndarray | None = None):
+    """The kept eigenpairs (lambda, S, d). ``start``: the first block (n x BLOCK) instead of the
+    polynomials of :func:`_start_block` (scripts/bench_eigensolvers.py measures warm starts)."""
     n = pts.shape[0]
     if n <= DENSE_LIMIT:
         Pp, d = _normalized_dense(pts, sigma, alpha)
-        apply_P = Pp.__matmul__
     else:
         K = sparse_kernel(pts, sigma)
         if alpha:
@@ -298,40 +326,46 @@ def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: flo
         d = np.asarray(K.sum(axis=1)).ravel()
         isd = sp.diags(1.0 / np.sqrt(d))
         Pp = (isd @ K @ isd).tocsr()
-        apply_P = Pp.__matmul__
     shift = 1.0 + 1.0 / t
     solve = _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma))
     b = min(BLOCK, n)
     max_dim = min(n, max(20 * b, 2 * r + b))
     rng = np.random.default_rng(12345)  # fixed: results must not depend on any caller state
-    W = np.linalg.qr(_start_block(pts, d, b))[0]
-    PW = apply_P(W)
-    block = W
+    # The basis W and P' W, preallocated (column-major: W[:, :m] is contiguous).
+    W = np.empty((n, max_dim), order="F")
+    PW = np.empty((n, max_dim), order="F")
+    W[:, :b] = _orthonormal(_start_block(pts, d, b) if start is None else start[:, :b])
+    PW[:, :b] = Pp @ W[:, :b]
+    m = b
+    check_at = min(max_dim, RR_FROM * b)  # too small to hold the answer before
+    last = None
     while True:
-        if W.shape[1] < min(max_dim, RR_FROM * b):  # too small to hold the answer yet
-            block = _next_block(solve, block, W, rng, max_dim)
-            W = np.hstack([W, block])
-            PW = np.hstack([PW, apply_P(block)])
-            continue
-        theta, Z = np.linalg.eigh(W.T @ PW)
-        theta, Z = theta[::-1], Z[:, ::-1]
-        k = min(_wanted(theta, t), r)
-        check = min(k + 1, theta.size)
-        R = PW @ Z[:, :check] - (W @ Z[:, :check]) * theta[None, :check]
-        # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
-        weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
-        res = np.linalg.norm(R, axis=0) * np.minimum(weight, 1.0)
-        if np.all(res <= RESIDUAL_TOL) or W.shape[1] >= max_dim:
-            if not np.all(res <= 1e2 * RESIDUAL_TOL):
-                # The Krylov space reached its cap unconverged: fall back to the exact method.
-                if n <= 4 * DENSE_LIMIT:
-                    lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
-                    lam, S = _negligible_dropped(lam, S, t)
-                    return lam, S, d2
-                raise RuntimeError(
-                    f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
-                )
-            return theta[:k], W @ Z[:, :k], d
-        block = _next_block(solve, block, W, rng, max_dim)
-        W = np.hstack([W, block])
-        PW = np.hstack([PW, apply_P(block)])
+        if m >= check_at:
+            Wm, PWm = W[:, :m], PW[:, :m]
+            theta, Z = np.linalg.eigh(Wm.T @ PWm)
+            theta, Z = theta[::-1], Z[:, ::-1]
+            k = min(_wanted(theta, t), r)
+            check = min(k + 1, theta.size)
+            R = PWm @ Z[:, :check] - (Wm @ Z[:, :check]) * theta[None, :check]
+            # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
+            weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
+            res = np.linalg.norm(R, axis=0) * np.minimum(weight, 1.0)
+            if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
+                if not np.all(res <= 1e2 * RESIDUAL_TOL):
+                    # The Krylov space reached its cap unconverged: fall back to the exact method.
+                    if n <= 4 * DENSE_LIMIT:
+                        lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
+                        lam, S = _negligible_dropped(lam, S, t)
+                        return lam, S, d2
+                    raise RuntimeError(
+                        f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
+                    )
+                return theta[:k], Wm @ Z[:, :k], d
+            worst = float(res.max())
+            check_at = min(max_dim, _next_check(m, worst, last, b))
+            last = (m, worst)
+        block = _next_block(solve, W[:, m - b:m], W[:, :m], rng)[:, : max_dim - m]
+        k_new = block.shape[1]
+        W[:, m:m + k_new] = block
+        PW[:, m:m + k_new] = Pp @ block
+        m += k_new

@@ -40,7 +40,9 @@ def check_sigma(sigma: float) -> float:
 def dense_kernel(points: np.ndarray, sigma: float) -> np.ndarray:
     """The full kernel matrix K of eq. (2)."""
     pts = check_points(points)
-    return np.exp(-cdist(pts, pts, "sqeuclidean") / check_sigma(sigma))
+    K = cdist(pts, pts, "sqeuclidean")
+    K /= -check_sigma(sigma)
+    return np.exp(K, out=K)  # in place: one n x n array
 
 
 def sparse_kernel(points: np.ndarray, sigma: float, cutoff: float = KERNEL_CUTOFF) -> sp.csr_matrix:
