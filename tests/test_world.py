@@ -155,16 +155,19 @@ def test_random_obstacle_stays_in_free_space_for_ten_minutes():
     assert np.all(travelled > 400)  # they kept moving (1 m/s for 600 s, minus bounces)
 
 
-def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit():
+@pytest.mark.parametrize("linear", [True, False])  # random walks only: the slices' path
+def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit(linear):
     """``MotionScripts.advance`` (straight stretches as one array operation) gives exactly the
     positions, velocities, turn draws and wall budgets of one ``step`` at a time: random walks
-    that turn and bounce off the hall's walls, and a linear mover."""
+    that turn and bounce off the hall's walls, with and without a linear mover."""
     hall = load_map(map_path("hall"))
 
     def scripts():
         specs = [ObstacleSpec(f"r{i}", p, radius=2.0, motion="random", speed=1.3, turn_interval=1.0)
                  for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])]
-        specs.append(ObstacleSpec("l", (50.0, 50.0), radius=0.5, motion="linear", speed=0.7, heading=0.3))
+        if linear:
+            specs.append(ObstacleSpec("l", (50.0, 50.0), radius=0.5, motion="linear", speed=0.7,
+                                      heading=0.3))
         return MotionScripts(specs, hall.box_array(), hall.bounds, np.random.default_rng(5))
 
     one, batch = scripts(), scripts()
@@ -180,6 +183,28 @@ def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit():
         assert np.array_equal(batch.vel, one.vel) and np.array_equal(batch._budget, one._budget)
         assert batch.t == one.t
     assert bounced > 0  # the walls were met on the way
+
+
+def test_mocap_rows_written_as_a_slice_or_by_index_give_the_same_run():
+    """Physics writes the movers' mocap positions through a slice of MjData when their mocap ids
+    are consecutive (as built) and by index otherwise: both runs are the same bit for bit."""
+    from ddm_mujoco.world.physics import Physics
+
+    obs = tuple(ObstacleSpec(f"m{i}", p, radius=0.5, motion="random", speed=1.0)
+                for i, p in enumerate([(3.0, 0.5), (-3.0, -1.0), (0.0, 3.0)]))
+    runs = []
+    for by_index in (False, True):
+        model, info = build_world(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), 0)
+        ph = Physics(model, info, np.random.default_rng(3))
+        assert ph._mocap_xy is not None  # the builder makes them consecutive
+        if by_index:
+            ph._mocap_xy = None
+        ph.set_unicycle(0.6, 0.4)
+        for _ in range(40):
+            ph.step(10)
+        runs.append((ph.data.qpos.copy(), ph.data.mocap_pos.copy(), ph.monitor.min_clearance))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    assert runs[0][2] == runs[1][2]
 
 
 def test_clearances_of_many_steps_are_each_steps_clearance():

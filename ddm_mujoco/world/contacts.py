@@ -41,9 +41,8 @@ class ContactMonitor:
         self.obstacle_of = np.full(model.ngeom, -1, dtype=int)  # geom -> event key (the geom)
         for g in info.geom_label:
             self.obstacle_of[g] = g
-        # Only the robot can touch an obstacle geom (static geoms, mocap bodies and walls never
-        # collide with each other), so "an obstacle geom in contact" is the cheap first test.
-        self.is_obstacle = self.obstacle_of >= 0
+        self._robot_list = self.is_robot.tolist()  # the same as lists, for update's few contacts
+        self._obstacle_list = self.obstacle_of.tolist()
         self.events: list[Collision] = []
         self._active: dict[int, Collision] = {}
         self._last_touch: dict[int, float] = {}
@@ -53,30 +52,39 @@ class ContactMonitor:
         self.min_clearance_time = 0.0
 
     def update(self, data: mujoco.MjData) -> None:
-        """Record this step's contacts (call after every mj_step)."""
+        """Record this step's contacts (call after every mj_step). A handful of contacts at a
+        time: plain Python lists beat numpy's per-call cost here."""
         ncon = data.ncon
         touching: set[int] = set()
-        g = data.contact.geom[:ncon] if ncon else None
-        if g is not None and self.is_obstacle[g].any():
-            r0, r1 = self.is_robot[g[:, 0]], self.is_robot[g[:, 1]]
-            o0, o1 = self.obstacle_of[g[:, 0]], self.obstacle_of[g[:, 1]]
-            hits = np.flatnonzero((r0 & (o1 >= 0)) | (r1 & (o0 >= 0)))
-            for c in hits:
-                key = int(o1[c] if r0[c] else o0[c])
+        if ncon:
+            robot, obstacle = self._robot_list, self._obstacle_list
+            dist = None
+            for c, (g0, g1) in enumerate(data.contact.geom[:ncon].tolist()):
+                o0, o1 = obstacle[g0], obstacle[g1]
+                if o1 >= 0 and robot[g0]:
+                    key = o1
+                elif o0 >= 0 and robot[g1]:
+                    key = o0
+                else:
+                    continue
+                if dist is None:
+                    dist = data.contact.dist
+                now = float(data.time)
                 touching.add(key)
-                self._last_touch[key] = float(data.time)
+                self._last_touch[key] = now
                 ev = self._active.get(key)
                 if ev is None:
                     name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, key) or str(key)
-                    ev = Collision(onset=float(data.time), obstacle=self.info.geom_label[key], geom=name)
+                    ev = Collision(onset=now, obstacle=self.info.geom_label[key], geom=name)
                     self._active[key] = ev
                     self.events.append(ev)
-                mujoco.mj_contactForce(self.model, data, int(c), self._force)
-                ev.max_penetration = max(ev.max_penetration, float(-data.contact.dist[c]))
+                mujoco.mj_contactForce(self.model, data, c, self._force)
+                ev.max_penetration = max(ev.max_penetration, float(-dist[c]))
                 ev.peak_force = max(ev.peak_force, float(abs(self._force[0])))
-        for key in list(self._active):
-            if key not in touching and data.time - self._last_touch[key] >= REARM_TIME:
-                self._active.pop(key).end = self._last_touch[key]
+        if self._active:
+            for key in list(self._active):
+                if key not in touching and data.time - self._last_touch[key] >= REARM_TIME:
+                    self._active.pop(key).end = self._last_touch[key]
 
     def clearance(self, robot_xy, mover_xy) -> float:
         """Footprint-to-surface distance (m) to walls, static and moving obstacles (movers at
@@ -87,15 +95,21 @@ class ContactMonitor:
     def clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray | None) -> np.ndarray:
         """Footprint-to-surface distances (m) from robot positions (n, 2) to walls, static
         obstacles and movers at (n, k, 2) (None: no movers), all at once."""
-        info = self.info
         xy = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
+        d = self.static_clearances(xy)
+        return d if mover_xy is None else np.minimum(d, self.mover_clearances(xy, mover_xy))
+
+    def static_clearances(self, robot_xy: np.ndarray) -> np.ndarray:
+        """Footprint-to-surface distances (m) from robot positions (n, 2) to walls and static
+        obstacles."""
+        info = self.info
+        xy = robot_xy
         d = clearance_to_boxes(xy, info.wall_boxes) if info.wall_boxes.size else np.full(len(xy), np.inf)
         if info.static_discs.size:
             s = info.static_discs
             dd = np.hypot(s[None, :, 0] - xy[:, None, 0], s[None, :, 1] - xy[:, None, 1]) - s[None, :, 2]
             d = np.minimum(d, dd.min(axis=1))
-        d = d - info.robot_radius
-        return d if mover_xy is None else np.minimum(d, self.mover_clearances(xy, mover_xy))
+        return d - info.robot_radius
 
     def mover_clearances(self, robot_xy: np.ndarray, mover_xy: np.ndarray) -> np.ndarray:
         """Footprint-to-surface distances (m) from robot positions (n, 2) to the nearest of the

@@ -102,7 +102,8 @@ def clearance_to_boxes(xy: np.ndarray, boxes: np.ndarray, bounds=None) -> np.nda
         out = d.min(axis=1)
     if bounds is not None:
         xmin, ymin, xmax, ymax = bounds
-        edge = np.minimum.reduce([xy[:, 0] - xmin, xmax - xy[:, 0], xy[:, 1] - ymin, ymax - xy[:, 1]])
+        x, y = xy[:, 0], xy[:, 1]
+        edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
         out = np.minimum(out, np.maximum(edge, 0.0))
     return out
 

@@ -111,6 +111,10 @@ class MotionScripts:
                 self._route_for_patrol(i)
         self._random_idx = np.flatnonzero(self._random)
         self._straight = np.flatnonzero(self._random | self._linear)  # what goes straight between events
+        # The same as selectors: a plain slice when they are every obstacle (the usual case;
+        # basic indexing costs a fraction of fancy indexing on these few rows).
+        self._random_sel = slice(None) if self._random_idx.size == k else self._random_idx
+        self._straight_sel = slice(None) if self._straight.size == k else self._straight
         self._has_linear = bool(self._linear.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
         # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
@@ -136,18 +140,19 @@ class MotionScripts:
         return d
 
     def _ok(self, idx: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        reg = self._regions[idx]
-        r = self.radius[idx]
-        inside = ((xy[:, 0] - r >= reg[:, 0]) & (xy[:, 0] + r <= reg[:, 2])
-                  & (xy[:, 1] - r >= reg[:, 1]) & (xy[:, 1] + r <= reg[:, 3]))
-        return inside & (self.clearance(xy) >= r)
+        return self._ok_room(idx, xy)[0]
 
-    def _room(self, idx: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    def _ok_room(self, idx: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whether obstacles ``idx`` at ``xy`` are inside their regions and clear of walls and
+        static obstacles, and how far each may travel from there before it could touch one."""
         reg = self._regions[idx]
         r = self.radius[idx]
-        edge = np.minimum.reduce([xy[:, 0] - reg[:, 0], reg[:, 2] - xy[:, 0],
-                                  xy[:, 1] - reg[:, 1], reg[:, 3] - xy[:, 1]]) - r
-        return np.maximum(np.minimum(edge, self.clearance(xy) - r), 0.0)
+        x, y = xy[:, 0], xy[:, 1]
+        clear = self.clearance(xy)
+        inside = (x - r >= reg[:, 0]) & (x + r <= reg[:, 2]) & (y - r >= reg[:, 1]) & (y + r <= reg[:, 3])
+        edge = np.minimum(np.minimum(x - reg[:, 0], reg[:, 2] - x),
+                          np.minimum(y - reg[:, 1], reg[:, 3] - y)) - r
+        return inside & (clear >= r), np.maximum(np.minimum(edge, clear - r), 0.0)
 
     def step(self, dt: float) -> None:
         """Advance every obstacle by ``dt`` seconds."""
@@ -181,29 +186,35 @@ class MotionScripts:
         ``out``; how many (0: the next step needs :meth:`step`)."""
         if self._patrol_idx.size:
             return 0
-        t = np.full(most + 1, dt)
-        t[0] = self.t
-        np.cumsum(t, out=t)  # self.t after each step, summed as step sums it
-        m = int(np.searchsorted(t[1:], self._first_turn))  # steps before a random turn is due
+        # self.t after each step, summed as step sums it, up to the step at which a turn is due.
+        t, first, times = self.t, self._first_turn, []
+        while len(times) < most:
+            t += dt
+            if t >= first:
+                break
+            times.append(t)
+        m = len(times)
         idx = self._random_idx
         if m and idx.size:
-            step = np.hypot(self.vel[idx, 0], self.vel[idx, 1]) * dt
+            sel = self._random_sel
+            vel = self.vel[sel]
+            step = np.hypot(vel[:, 0], vel[:, 1]) * dt
             left = np.empty((m + 1, idx.size))
-            left[0] = self._budget[idx]
+            left[0] = self._budget[sel]
             left[1:] = -step
             np.cumsum(left, axis=0, out=left)  # each step's budget, as _step_random subtracts
             ok = (left[1:] >= step).all(axis=1)
             if not ok.all():
                 m = int(np.argmin(ok))  # the first step that needs a wall check
             if m:
-                self._budget[idx] = left[m]
+                self._budget[sel] = left[m]
         if not m:
             return 0
-        self.t = float(t[m])
-        mv = self._straight
+        self.t = times[m - 1]
         out[:m] = self.pos
-        if mv.size:
-            track = np.empty((m + 1, mv.size, 2))
+        if self._straight.size:
+            mv = self._straight_sel
+            track = np.empty((m + 1, self._straight.size, 2))
             track[0] = self.pos[mv]
             track[1:] = self.vel[mv] * dt
             np.cumsum(track, axis=0, out=track)
@@ -229,9 +240,9 @@ class MotionScripts:
             return
         ok = np.ones(idx.size, dtype=bool)
         chk = idx[need]
-        ok[need] = self._ok(chk, nxt[need])
-        # Distance each checked obstacle may travel before it could touch a wall or region edge.
-        self._budget[chk] = self._room(chk, nxt[need])
+        # Whether the checked ones may go on, and how far each may travel before it could touch a
+        # wall or region edge.
+        ok[need], self._budget[chk] = self._ok_room(chk, nxt[need])
         for j in np.flatnonzero(~ok):
             i = idx[j]
             v = self.vel[i]

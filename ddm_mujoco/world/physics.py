@@ -29,6 +29,12 @@ class Physics:
         )
         self.monitor = ContactMonitor(model, info)
         self._mocap = info.mover_mocap
+        # Views into MjData written/read every step (a slice when the movers' mocap ids are
+        # consecutive, as the builder makes them: basic indexing costs a fraction of fancy indexing).
+        k = self._mocap.size
+        m0 = int(self._mocap[0]) if k else 0
+        consecutive = k and np.array_equal(self._mocap, np.arange(m0, m0 + k))
+        self._mocap_xy = self.data.mocap_pos[m0:m0 + k, :2] if consecutive else None
         self._qadr = model.jnt_qposadr[model.body_jntadr[info.robot_body]]
         self._dadr = model.jnt_dofadr[model.body_jntadr[info.robot_body]]
         # Clearance is exact but need not be recomputed while nothing can have come closer than
@@ -104,27 +110,30 @@ class Physics:
         dt = m.opt.timestep
         movers = self._mocap.size > 0
         q = self._qadr
-        P = None
-        if movers:
-            now = self.scripts.pos.copy()
-            P = self.scripts.advance(dt, n)
         # A lower bound on the clearance during these steps, less the closing: the metrics' running
         # bound where it already keeps every step clear of a contact, else the exact clearance now.
         t0, closing, reach = d.time, self._closing, self._contact_clearance
         c0 = self._clear_last - closing * (t0 - self._clear_at)
         if c0 - closing * n * dt <= reach:
-            c0 = self.monitor.clearance(d.qpos[q:q + 2], now if movers else ())
+            c0 = self.monitor.clearance(d.qpos[q:q + 2], self.scripts.pos if movers else ())
+        P = self.scripts.advance(dt, n) if movers else None
         xy, ts = np.empty((n, 2)), np.empty(n)
-        mon, mocap, step = self.monitor, self._mocap, mujoco.mj_step
+        mon, mocap, view, step = self.monitor, self._mocap, self._mocap_xy, mujoco.mj_step
+        robot_xy = d.qpos[q:q + 2]
+        active = mon.active  # changes only inside mon.update
         for j in range(n):
             if movers:
-                d.mocap_pos[mocap, :2] = P[j]
+                if view is not None:
+                    view[...] = P[j]
+                else:
+                    d.mocap_pos[mocap, :2] = P[j]
             step(m, d)
             t = d.time
             ts[j] = t
-            xy[j] = d.qpos[q:q + 2]
-            if mon.active or c0 - closing * (t - t0) <= reach:
+            xy[j] = robot_xy
+            if active or c0 - closing * (t - t0) <= reach:
                 mon.update(d)
+                active = mon.active
         self._keep_clearance(xy, ts, P, dt)
 
     def _keep_clearance(self, xy: np.ndarray, ts: np.ndarray, P: np.ndarray | None, dt: float) -> None:
@@ -138,13 +147,20 @@ class Physics:
         # call for one at the last step, no step needs one.
         t_end = float(ts[-1]) if len(ts) else 0.0
         need = self._clear_last - closing * (t_end - self._clear_at) < mon.min_clearance - CLEARANCE_TOL
-        near = None
+        near = movers = None
         if P is not None and (self._mover_last - closing * (t_end - self._mover_at)
                               < max(self.min_mover_clearance, NEAR_MOVER)):
-            near = mon.mover_clearances(xy, P).tolist()
+            movers = mon.mover_clearances(xy, P)
+            near = movers.tolist()
         if not need and near is None:
             return
-        clear = mon.clearances(xy, P).tolist() if need else [np.inf] * len(ts)
+        if need:  # mon.clearances(xy, P), with the movers' part computed once
+            clear = mon.static_clearances(xy)
+            if P is not None:
+                clear = np.minimum(clear, mon.mover_clearances(xy, P) if movers is None else movers)
+            clear = clear.tolist()
+        else:
+            clear = [np.inf] * len(ts)
         for j, (t, c) in enumerate(zip(ts.tolist(), clear, strict=True)):
             if need and self._clear_last - closing * (t - self._clear_at) < mon.min_clearance - CLEARANCE_TOL:
                 if c < mon.min_clearance:
