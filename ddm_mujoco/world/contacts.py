@@ -103,7 +103,7 @@ class ContactMonitor:
         """Footprint-to-surface distances (m) from robot positions (n, 2) to walls and static
         obstacles."""
         info = self.info
-        xy = robot_xy
+        xy = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
         d = clearance_to_boxes(xy, info.wall_boxes) if info.wall_boxes.size else np.full(len(xy), np.inf)
         if info.static_discs.size:
             s = info.static_discs
