@@ -309,13 +309,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    write_json_atomic(out / "metrics.json", ep.metrics)
-    write_trajectory(out / "trajectory.csv", ep.trajectory)
-    plot_trajectory(out / "trajectory.png", sc, ep)
-    if args.report:
-        from ddm_mujoco.output.report import write_report
+    try:
+        write_json_atomic(out / "metrics.json", ep.metrics)
+        write_trajectory(out / "trajectory.csv", ep.trajectory)
+        plot_trajectory(out / "trajectory.png", sc, ep)
+        if args.report:
+            from ddm_mujoco.output.report import write_report
 
-        write_report(out)
+            write_report(out)
+    except KeyboardInterrupt:  # Ctrl-C after the run, while its files were written
+        # The two files a run is read back from, whole (the interruption may have cut one).
+        write_json_atomic(out / "metrics.json", ep.metrics)
+        write_trajectory(out / "trajectory.csv", ep.trajectory)
+        print(f"ddm-mujoco: interrupted while writing the outputs; metrics and trajectory in {out}",
+              file=sys.stderr)
+        return 130
     m = ep.metrics
     if m.get("error"):
         print(f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "

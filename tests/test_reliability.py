@@ -124,11 +124,15 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
     import time
 
     out = tmp_path / "o"
+    # A slow robot: the episode lasts far longer than the wait below, however fast the loop runs.
     p = subprocess.Popen([sys.executable, "-m", "ddm_mujoco.cli", "run", "paper-dynamic",
-                          "--no-video", "--quiet", "--out", str(out)],
+                          "--no-video", "--quiet", "--out", str(out), "--set", "robot.speed=0.2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ, MUJOCO_GL="egl"))
-    time.sleep(6.0)
+    t0 = time.monotonic()
+    while not out.exists() and time.monotonic() - t0 < 60:  # the scenario is loaded ...
+        time.sleep(0.1)
+    time.sleep(3.0)  # ... and the episode is under way
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
@@ -137,3 +141,27 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert m["complete"] is False and m["outcome"] == "incomplete" and m["sim_time"] > 0
     assert (out / "trajectory.csv").stat().st_size > 0 and (out / "trajectory.png").exists()
+
+
+def test_ctrl_c_while_the_outputs_are_written_keeps_metrics_and_trajectory(tmp_path, monkeypatch):
+    """A Ctrl-C that lands after the run, while its plot is drawn: exit 130, and metrics.json and
+    trajectory.csv are there, whole."""
+    import json
+
+    from ddm_mujoco import cli
+    from ddm_mujoco.output import outputs
+
+    def interrupted(*_a, **_k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs, "plot_trajectory", interrupted)
+    out = tmp_path / "o"
+    try:
+        rc = cli.main(["run", "empty", "--no-video", "--quiet", "--out", str(out)])
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C escaped the command")
+    assert rc == 130
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["complete"] is True and m["outcome"] == "success"
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) > 100 and rows[-1].count(",") == rows[0].count(",")
