@@ -99,3 +99,27 @@ def test_ddm_backs_up_after_the_guard_held_it_still_and_only_where_it_sees_behin
             cmds.append(pl.plan(obs).command)
         assert all(c == (0.0, 0.0) for c in cmds[:4]), cmds  # held still for the first second
         assert all(c[0] < 0.0 for c in cmds[4:]) is backs, cmds  # then backing up (or still held)
+
+
+@pytest.mark.parametrize("creep,backs", [((1e-5, 0.0), True), ((0.05, 0.0), False)])
+def test_a_guarded_creep_counts_as_held_still(monkeypatch, creep, backs):
+    """The guard may halve a small command into a creep that goes nowhere (astar crept at 1e-5
+    m/s in BARN 283 and never backed up): a guarded command under STILL_SPEED and STILL_TURN holds
+    the robot still, so the back-up comes after ``backup_after`` s; a guarded crawl above it does
+    not."""
+    import ddm_mujoco.nav.planners.ddm as ddm_module
+    from ddm_mujoco.nav.localgrid import RouteTrack
+    from ddm_mujoco.nav.planners import Observation, make_planner
+
+    monkeypatch.setattr(ddm_module, "guard", lambda fp, pose, v, w, pts: (*creep, True))
+    cup = cup_points(0.5, depth=1.0)
+    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=box)
+    cmds = []
+    for k in range(8):
+        obs = Observation(scan_of_points(cup, 360.0, 0.25 * k), (0.0, 0.0, 0.0), route, 0.0,
+                          (5.0, 0.0), 0.25 * k)
+        cmds.append(pl.plan(obs).command)
+    assert all(c == creep for c in cmds[:4]), cmds
+    assert all(c[0] < 0.0 for c in cmds[4:]) is backs, cmds
