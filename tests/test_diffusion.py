@@ -147,3 +147,28 @@ def test_random_point_sets_give_finite_coordinates(raw, sigma):
     assert H.shape[0] == len(pts)
     assert 1 <= H.shape[1] <= max(2, int(0.1 * len(pts)))
     assert np.all(np.isfinite(H))
+
+
+def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
+    """The factor only accelerates the iteration; with a poor one (the kernel truncated at
+    16 sigma: the iteration stalls at its cap, residuals a little above the tolerance) the result
+    is still the dense method's to 1e-9 (it falls back to it), not the stalled Ritz vectors."""
+    import scipy.sparse as sp
+
+    pts = disc_with_obstacle(radius=9.0, res=0.5)
+    sigma = 0.25
+    assert len(pts) > diffusion.DENSE_LIMIT  # the sparse factor
+    real = diffusion._ShiftedSolver.__init__
+
+    def truncated(self, Pp, shift, p, width):
+        C = Pp.tocoo()
+        keep = np.sum((p[C.row] - p[C.col]) ** 2, axis=1) <= 16.0 * sigma
+        real(self, sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=Pp.shape),
+             shift, p, np.sqrt(16.0 * sigma))
+
+    monkeypatch.setattr(diffusion._ShiftedSolver, "__init__", truncated)
+    fast = diffusion_map(pts, sigma=sigma)
+    dense = diffusion_map(pts, sigma=sigma, method="dense")
+    Df = cdist(fast.H, fast.H, "sqeuclidean")
+    Dd = cdist(dense.H, dense.H, "sqeuclidean")
+    assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()

@@ -351,12 +351,14 @@ def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: flo
             weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
             res = np.linalg.norm(R, axis=0) * np.minimum(weight, 1.0)
             if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
+                converged = bool(np.all(res <= RESIDUAL_TOL))
+                if not converged and n <= 4 * DENSE_LIMIT:
+                    # The Krylov space reached its cap unconverged: the exact method, where it is
+                    # affordable (a residual short of the tolerance moved distances by 5e-8).
+                    lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
+                    lam, S = _negligible_dropped(lam, S, t)
+                    return lam, S, d2
                 if not np.all(res <= 1e2 * RESIDUAL_TOL):
-                    # The Krylov space reached its cap unconverged: fall back to the exact method.
-                    if n <= 4 * DENSE_LIMIT:
-                        lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
-                        lam, S = _negligible_dropped(lam, S, t)
-                        return lam, S, d2
                     raise RuntimeError(
                         f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
                     )
