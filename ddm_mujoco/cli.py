@@ -309,18 +309,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    try:
+    def write_record():  # the two files a run is read back from
         write_json_atomic(out / "metrics.json", ep.metrics)
         write_trajectory(out / "trajectory.csv", ep.trajectory)
+
+    try:
+        write_record()
         plot_trajectory(out / "trajectory.png", sc, ep)
         if args.report:
             from ddm_mujoco.output.report import write_report
 
             write_report(out)
     except KeyboardInterrupt:  # Ctrl-C after the run, while its files were written
-        # The two files a run is read back from, whole (the interruption may have cut one).
-        write_json_atomic(out / "metrics.json", ep.metrics)
-        write_trajectory(out / "trajectory.csv", ep.trajectory)
+        write_record()  # whole again (the interruption may have cut one)
         print(f"ddm-mujoco: interrupted while writing the outputs; metrics and trajectory in {out}",
               file=sys.stderr)
         return 130

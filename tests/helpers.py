@@ -56,3 +56,24 @@ def scan_of_points(pts, fov: float, time: float, max_range: float = 10.0):
         if near.any():
             r[k] = float(np.hypot(*pts[near].T).min())
     return raw_to_scan(r, ang, max_range, time, (0.0, 0.0, 0.0))
+
+
+def plans_in_a_cup(planner, fov: float, cycles: int, period: float = 0.25):
+    """``planner``'s plans over ``cycles`` cycles of ``period`` s with the robot standing at the
+    origin, facing +x, in a cup 0.5 m wide and 1 m deep (:func:`cup_points`), the route straight
+    ahead 5 m, a lidar of ``fov`` degrees."""
+    from ddm_mujoco.nav.localgrid import RouteTrack
+    from ddm_mujoco.nav.planners import Observation
+
+    cup = cup_points(0.5, depth=1.0)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    return [planner.plan(Observation(scan_of_points(cup, fov, period * k), (0.0, 0.0, 0.0), route,
+                                     0.0, (5.0, 0.0), period * k))
+            for k in range(cycles)]
+
+
+def jackal_box():
+    """The Jackal's footprint: a box 0.508 x 0.43 m."""
+    from ddm_mujoco.nav.planners.guard import Footprint
+
+    return Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import index_of, u_shape
+from helpers import index_of, jackal_box, plans_in_a_cup, scan_of_points, u_shape
 from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import cKDTree
 
@@ -91,7 +91,7 @@ def test_dwa_checks_the_real_box_a_slot_the_box_fits_and_the_circle_does_not():
 
     wall = _slot(0.6)
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
-    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    box = jackal_box()
     disc = Footprint(np.hypot(0.254, 0.215))
     for fp, through in ((box, True), (disc, False)):
         dwa = make_planner("dwa", {}, 0.254, 1.0, footprint=fp)
@@ -213,20 +213,9 @@ def test_dwa_recovery_backs_out_of_a_cup_only_where_it_sees_behind():
     s without a moving sample the recoveries start, the turn in place is skipped (the box's
     corners would touch) and it backs up along a clear reverse arc, with a 360-degree ring;
     with a 270-degree lidar and no mapped memory it never reverses."""
-    from helpers import cup_points, scan_of_points
-
-    from ddm_mujoco.nav.planners.guard import Footprint
-
-    cup = cup_points(0.5, depth=1.0)
-    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
-    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
     for fov, backs in ((360.0, True), (270.0, False)):
-        dwa = make_planner("dwa", {"margin": 0.05}, 0.254, 1.0, footprint=box)
-        plans = []
-        for k in range(14):
-            obs = Observation(scan_of_points(cup, fov, 0.25 * k), (0.0, 0.0, 0.0), route, 0.0, (5.0, 0.0),
-                              0.25 * k)
-            plans.append(dwa.plan(obs))
+        dwa = make_planner("dwa", {"margin": 0.05}, 0.254, 1.0, footprint=jackal_box())
+        plans = plans_in_a_cup(dwa, fov, 14)
         patience = round(dwa.config.patience / 0.25)
         assert all(p.command[0] >= 0 and "recovery" not in p.note for p in plans[:patience])
         later = plans[patience:]
@@ -243,11 +232,7 @@ def test_dwa_turn_recovery_keeps_to_one_side_and_backs_up_where_it_cannot_go_on(
     The turn-in-place recovery starts to one side; where it cannot turn on it stops turning and
     backs up, instead of turning back the other way (turning back and forth kept it wedged in
     BARN world 163)."""
-    from helpers import scan_of_points
-
-    from ddm_mujoco.nav.planners.guard import Footprint
-
-    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+    box = jackal_box()
     post = np.array([[0.0, 0.32]])
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
     dwa = make_planner("dwa", {}, 0.254, 1.0, footprint=box)

@@ -3,7 +3,7 @@ guarded command avoids and the raw one makes."""
 
 import numpy as np
 import pytest
-from helpers import cup_points, scan_of_points
+from helpers import cup_points, jackal_box, plans_in_a_cup
 
 from ddm_mujoco.nav.localgrid import scan_points
 from ddm_mujoco.nav.planners.guard import Footprint, back_up, guard, rollout, touches
@@ -69,7 +69,7 @@ def test_a_clear_command_passes_unchanged():
 
 
 def test_back_up_reverses_out_of_a_cup_and_refuses_when_boxed_in():
-    fp = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))  # the Jackal's box
+    fp = jackal_box()
     cup = cup_points(0.5)
     assert guard(fp, (0.0, 0.0, 0.0), 1.0, 0.0, cup)[:2] == (0.0, 0.0)  # nothing forward or turning
     v, w = back_up(fp, (0.0, 0.0, 0.0), cup, 0.3)
@@ -84,19 +84,11 @@ def test_ddm_backs_up_after_the_guard_held_it_still_and_only_where_it_sees_behin
     """The Jackal's box in a cup 0.5 m wide, its end 0.3 m ahead: the guard holds it still (no
     forward command and no turn fits); after ``backup_after`` s the planner reverses where its
     360-degree ring sees behind; with a 270-degree lidar and no mapped memory it never does."""
-    from ddm_mujoco.nav.localgrid import RouteTrack
-    from ddm_mujoco.nav.planners import Observation, make_planner
+    from ddm_mujoco.nav.planners import make_planner
 
-    cup = cup_points(0.5, depth=1.0)
-    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
-    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
     for fov, backs in ((360.0, True), (270.0, False)):
-        pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=box)
-        cmds = []
-        for k in range(8):
-            scan = scan_of_points(cup, fov, 0.25 * k)
-            obs = Observation(scan, (0.0, 0.0, 0.0), route, 0.0, (5.0, 0.0), 0.25 * k)
-            cmds.append(pl.plan(obs).command)
+        pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=jackal_box())
+        cmds = [p.command for p in plans_in_a_cup(pl, fov, 8)]
         assert all(c == (0.0, 0.0) for c in cmds[:4]), cmds  # held still for the first second
         assert all(c[0] < 0.0 for c in cmds[4:]) is backs, cmds  # then backing up (or still held)
 
@@ -108,18 +100,10 @@ def test_a_guarded_creep_counts_as_held_still(monkeypatch, creep, backs):
     the robot still, so the back-up comes after ``backup_after`` s; a guarded crawl above it does
     not."""
     import ddm_mujoco.nav.planners.ddm as ddm_module
-    from ddm_mujoco.nav.localgrid import RouteTrack
-    from ddm_mujoco.nav.planners import Observation, make_planner
+    from ddm_mujoco.nav.planners import make_planner
 
     monkeypatch.setattr(ddm_module, "guard", lambda fp, pose, v, w, pts: (*creep, True))
-    cup = cup_points(0.5, depth=1.0)
-    box = Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
-    route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
-    pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=box)
-    cmds = []
-    for k in range(8):
-        obs = Observation(scan_of_points(cup, 360.0, 0.25 * k), (0.0, 0.0, 0.0), route, 0.0,
-                          (5.0, 0.0), 0.25 * k)
-        cmds.append(pl.plan(obs).command)
+    pl = make_planner("ddm", {"backup_after": 1.0}, 0.254, 1.0, footprint=jackal_box())
+    cmds = [p.command for p in plans_in_a_cup(pl, 360.0, 8)]
     assert all(c == creep for c in cmds[:4]), cmds
     assert all(c[0] < 0.0 for c in cmds[4:]) is backs, cmds
