@@ -17,36 +17,27 @@ from ddm_mujoco.nav.planners.ddm import DDMConfig
 from ddm_mujoco.nav.planners.dwa import DWAConfig
 from ddm_mujoco.nav.planners.mppi import MPPIConfig
 from ddm_mujoco.nav.tracking import TrackerConfig
+from ddm_mujoco.schema import FAULTS, LIDAR, OBSTACLES, PLANNER, ROBOT, ROUTE, ROUTE_MARGIN, TOP, TRACKING
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
 from ddm_mujoco.world.obstacles import MOTIONS, ObstacleSpec
 
-TOP_KEYS = {"name", "description", "map", "start", "destination", "time_limit", "timestep",
-            "seed", "goal_tolerance", "stuck_time", "robot", "lidar", "planner", "obstacles",
-            "faults", "mapping", "tracking", "route"}
-ROUTE_KEYS = {"margin"}
-ROUTE_MARGIN = 0.25  # m beyond the robot radius kept free by the global path (route.margin)
-FAULT_KEYS = {"noise_std", "dropout", "nan_rate", "inf_rate", "freeze_every", "freeze_cycles",
-              "delay_cycles"}
-TRACKING_KEYS = set(TrackerConfig.__dataclass_fields__)
+# The keys of each table: the schema's (ddm_mujoco/schema.py), the one description of them.
+TOP_KEYS = TOP.names
+ROUTE_KEYS = ROUTE.names
+FAULT_KEYS = FAULTS.names
+TRACKING_KEYS = TRACKING.names
 TRACKING_INT_KEYS = {"min_points", "evidence_cycles"}
-ROBOT_KEYS = {"speed", "preset"}
-LIDAR_KEYS = {"beams", "range", "fov"}
-PLANNER_KEYS = {"name", "period", "resolution", "perception", "neighbour_radius", "margin",
-                "t_factor", "r_factor", "lookahead", "moving_margin", "motion_window", "escape",
-                "escape_radius", "footprint", "backtrack", "guard", "predict", "speed_control",
-                "predict_horizon", "predict_margin", "predict_turn", "min_margin", "evade_speed", "refine",
-                "alpha", "backup_after"}
-# ... and the other built-in planners' own keys (their configs' fields; speed is robot.speed)
-PLANNER_KEYS |= (set(DWAConfig.__dataclass_fields__) | set(MPPIConfig.__dataclass_fields__)) - {"speed"}
+ROBOT_KEYS = ROBOT.names
+LIDAR_KEYS = LIDAR.names
+PLANNER_KEYS = PLANNER.names
 # Typed keys: the built-in planners' boolean and integer config fields (annotations are strings).
 _PLANNER_FIELDS = [f for cfg in (DDMConfig, DWAConfig, MPPIConfig) for f in fields(cfg)]
 PLANNER_BOOL_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (bool, "bool")}
 PLANNER_INT_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (int, "int")}
 PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
-OBSTACLE_KEYS = {"name", "position", "radius", "height", "motion", "speed", "heading",
-                 "waypoints", "region", "turn_interval", "speed_profile", "speed_interval"}
+OBSTACLE_KEYS = OBSTACLES.names
 
 
 ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles

@@ -14,6 +14,7 @@ physics time.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 
@@ -24,7 +25,7 @@ from ddm_mujoco.nav.planners import Observation, Plan, heading_to_unicycle, make
 from ddm_mujoco.nav.planners.base import route_heading
 from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.plugins import PlannerContext
-from ddm_mujoco.nav.route import path_length, plan_route
+from ddm_mujoco.nav.route import path_length, plan_fitted_route
 from ddm_mujoco.nav.tracking import Tracker
 from ddm_mujoco.scenario import Scenario, builtin_path, load_scenario
 from ddm_mujoco.world.build import LidarConfig, WorldSpec, build_world
@@ -78,6 +79,7 @@ class Simulation:
     def reset(self) -> Observation:
         """Build the world, plan the route, and return the first observation."""
         sc, seed = self.scenario, self.seed
+        self.route_margin_used = sc.route_margin if sc.map is not None and sc.route is None else None
         model, info = build_world(world_of(sc), seed)
         self.model, self.info = model, info
         start_xy = np.array(sc.start[:2])
@@ -85,7 +87,12 @@ class Simulation:
         if sc.route is not None:
             route_pts = np.array(sc.route, dtype=float)
         elif sc.map is not None:
-            route_pts = plan_route(sc.map, start_xy, dest, info.robot_radius + sc.route_margin)
+            route_pts, self.route_margin_used = plan_fitted_route(sc.map, start_xy, dest, info.robot_radius,
+                                                                  sc.route_margin)
+            if self.route_margin_used < sc.route_margin:
+                print(f"ddm-mujoco: {sc.name}: route.margin {sc.route_margin:g} m closes the way to the "
+                      f"destination; the route keeps {self.route_margin_used:.2f} m (the widest way)",
+                      file=sys.stderr)
         else:
             route_pts = np.array([start_xy, dest])
         self._route_pts = route_pts
@@ -290,6 +297,9 @@ class Simulation:
             "collisions": mon.count,
             "collision_events": [e.to_dict() for e in mon.events],
             "time_to_goal": float(ph.time) if reached else None,
+            # m beyond the robot radius the route keeps (less than route.margin where that closed
+            # the way; None: no route planned on a map)
+            "route_margin_used": self.route_margin_used,
             "path_length": path_length(traj_a[:, 1:3]),
             "route_length": route_m.length,
             "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,

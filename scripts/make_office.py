@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ddm_mujoco.bench.families import INDOOR_PLANNER, INDOOR_ROUTE_MARGIN
 from ddm_mujoco.world.floorplan import floor_plan
 from ddm_mujoco.world.maps import format_map
 
@@ -57,13 +56,6 @@ def main(argv=None) -> None:
         f"start = {_toml_value(fp.start)}",
         f"destination = {_toml_value(fp.destination)}",
         "time_limit = 180.0",
-        "",
-        "[route]",
-        f"margin = {INDOOR_ROUTE_MARGIN}",
-        "",
-        "[planner]",
-        'name = "ddm"',
-        *[f"{k} = {_toml_value(v)}" for k, v in INDOOR_PLANNER.items()],
     ]
     for o in fp.obstacles:
         lines += ["", "[[obstacles]]", f'name = "{o.name}"', f"position = {_toml_value(o.position)}",

@@ -77,3 +77,17 @@ def jackal_box():
     from ddm_mujoco.nav.planners.guard import Footprint
 
     return Footprint(np.hypot(0.254, 0.215), (0.254, 0.215))
+
+
+def door_map(gap_cells: int):
+    """10 x 6 m at 0.1 m: a wall across x = 5 with a door of ``gap_cells`` cells centred on y = 3."""
+    from ddm_mujoco.world.maps import parse_map
+
+    rows = []
+    lo = 30 - gap_cells // 2
+    for r in range(60):
+        row = ["."] * 100
+        if not lo <= r < lo + gap_cells:
+            row[50] = "#"
+        rows.append("".join(row))
+    return parse_map("resolution: 0.1\n---\n" + "\n".join(rows[::-1]) + "\n")

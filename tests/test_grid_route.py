@@ -4,6 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers import door_map
 
 from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, newly_occupied
 from ddm_mujoco.nav.route import RouteError, astar, path_length, plan_route
@@ -126,7 +127,7 @@ def test_a_gap_the_lattice_closes_at_the_margin_opens_at_min_margin():
     route = RouteTrack.of(np.array([[0.5, 0.5], [8.5, 0.5]]))
     obs = Observation(scan, pose, route, 1.0, (8.5, 0.5), 0.0)
     for min_margin, through in ((0.0, False), (0.25, True)):
-        pl = make_planner("ddm", {"min_margin": min_margin}, 0.25, 1.0)
+        pl = make_planner("ddm", {"min_margin": min_margin, "adapt": False, "refine": 0}, 0.25, 1.0)
         g = pl.local_grid(obs)
         assert bool(g.points[g.goal][0] > 3.0) is through, (min_margin, g.points[g.goal])
         if through:  # kept 0.5 m from every hit, and no farther out than it needs to
@@ -203,23 +204,11 @@ def test_a_crash_mid_run_keeps_what_was_simulated_with_the_error():
     assert "simulated planner bug" in m["error"] and m["sim_time"] > 0
 
 
-def _door_map(gap_cells: int):
-    """10 x 6 m at 0.1 m: a wall across x = 5 with a door of ``gap_cells`` cells centred on y = 3."""
-    rows = []
-    lo = 30 - gap_cells // 2
-    for r in range(60):
-        row = ["."] * 100
-        if not lo <= r < lo + gap_cells:
-            row[50] = "#"
-        rows.append("".join(row))
-    return parse_map("resolution: 0.1\n---\n" + "\n".join(rows[::-1]) + "\n")
-
-
 def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_opens_it(tmp_path):
     from ddm_mujoco.nav.route import widest_way
     from ddm_mujoco.scenario import ScenarioError
 
-    door = _door_map(8)  # a 0.8 m door: the robot's centre can keep 0.4 m from both jambs
+    door = door_map(8)  # a 0.8 m door: the robot's centre can keep 0.4 m from both jambs
     with pytest.raises(RouteError) as e:
         plan_route(door, (2.0, 3.0), (8.0, 3.0), 0.25 + 0.25)  # robot radius + the default margin
     msg = str(e.value)
@@ -232,7 +221,7 @@ def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_op
     assert best == pytest.approx(0.35) and at[1] == 50  # cell-centre clearance: 0.4 - half a cell
     r = plan_route(door, (2.0, 3.0), (8.0, 3.0), 0.25 + 0.1)  # route.margin = 0.1 fits
     assert door.clearance(r).min() >= 0.35 - 1e-9
-    closed = _door_map(0)
+    closed = door_map(0)
     with pytest.raises(RouteError, match="at all"):
         plan_route(closed, (2.0, 3.0), (8.0, 3.0), 0.1)
     (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n'

@@ -4,7 +4,7 @@ walls in the goal choice, and the generated floor plans."""
 import numpy as np
 import pytest
 
-from ddm_mujoco.bench.families import INDOOR_PLANNER, INDOOR_ROUTE_MARGIN, generate_case
+from ddm_mujoco.bench.families import generate_case
 from ddm_mujoco.core.diffusion import diffusion_map
 from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, passage_points, scan_points
 from ddm_mujoco.scenario import Scenario
@@ -143,17 +143,19 @@ def test_the_local_goal_is_never_chosen_across_a_wall_of_the_prior_map():
 @pytest.mark.parametrize("cells", [18, 20])  # 0.9 and 1.0 m
 def test_a_narrow_doorway_is_passed_by_the_05_m_robot(cells):
     """The diffbot (0.5 m wide) crosses from one room into the next through a 0.9 / 1.0 m doorway
-    in a 0.2 m wall, without touching it, with the indoor family's planner settings."""
+    in a 0.2 m wall, without touching it, with no planner settings at all: the grid fits itself to
+    the doorway and the route falls back to the widest way (the default route.margin closes it)."""
     res = 0.05
     occ = np.zeros((120, 200), dtype=bool)
     occ[:4, :] = occ[-4:, :] = occ[:, :4] = occ[:, -4:] = True
     occ[:, 98:102] = True  # the wall x = 4.9-5.1
     occ[60 - cells // 2:60 + cells // 2, 98:102] = False  # the doorway, centred on y = 3
     m = OccupancyMap(occ, res, (0.0, 0.0), name="door")
-    sc = Scenario(name="door", map=m, start=(2.0, 1.5, 0.0), destination=(8.0, 4.5), time_limit=60.0,
-                  planner_params=dict(INDOOR_PLANNER), route_margin=INDOOR_ROUTE_MARGIN)
+    sc = Scenario(name="door", map=m, start=(2.0, 1.5, 0.0), destination=(8.0, 4.5), time_limit=60.0)
     ep = run_episode(sc)
     assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
+    assert ep.metrics["route_margin_used"] < sc.route_margin  # the widest way: half the door less 0.25 m
+    assert ep.metrics["route_margin_used"] == pytest.approx(cells * res / 2 - 0.25 - res / 2, abs=1e-3)
     tr = ep.trajectory
     k = int(np.argmin(np.abs(tr[:, 1] - 5.0)))
     half = cells * res / 2

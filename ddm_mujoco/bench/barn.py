@@ -21,11 +21,13 @@ from ddm_mujoco.scenario import Scenario, ScenarioError, check_planner_keys
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
 ROUTE_MODES = ("mapping", "straight", "reference")
-# Local planner settings at BARN scale: a fine grid over a small perception disc; for ``mppi`` an
-# obstacle cost over 0.2 m at weight 5 (its 0.5 m / 20 for open spaces priced every way through
-# BARN's 0.15 m gaps alike: 3 of 11 sample worlds against 10 of 11, README "BARN").
-BARN_PLANNER = {"resolution": 0.15, "perception": 3.0, "neighbour_radius": 0.3, "margin": 0.05,
-                "moving_margin": 0.0, "inflation": 0.2, "w_obstacle": 5.0}
+# ``ddm`` and ``astar`` take no BARN settings: their grid fits itself to what the robot sees
+# (nav/gridscale.py). The baselines keep theirs: ``dwa``'s reach and margin, and ``mppi``'s own grid
+# with an obstacle cost over 0.2 m at weight 5 (its 0.5 m / 20 for open spaces priced every way
+# through BARN's 0.15 m gaps alike: 3 of 11 sample worlds against 10 of 11).
+BASELINE_BARN = {"dwa": {"perception": 3.0, "margin": 0.05},
+                 "mppi": {"resolution": 0.15, "perception": 3.0, "margin": 0.05, "inflation": 0.2,
+                          "w_obstacle": 5.0}}
 BARN_LIDAR_RANGE = 5.0  # m (the Hokuyo reads 30 m; the planner looks 3 m ahead)
 BARN_LIDAR = {"lidar_beams": 720, "lidar_fov": 270.0}  # the Jackal's Hokuyo UST-10LX
 
@@ -141,7 +143,8 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
 def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
                   speed: float = 1.0, seed: int = 0, robot: str = "jackal",
                   params: dict | None = None) -> Scenario:
-    """``params``: planner parameters on top of :data:`BARN_PLANNER` (keys of ``[planner]``)."""
+    """``params``: planner parameters (keys of ``[planner]``; for ``dwa`` and ``mppi`` on top of
+    :data:`BASELINE_BARN`)."""
     if route not in ROUTE_MODES:
         raise BarnError(f"unknown route mode {route!r}; valid: {', '.join(ROUTE_MODES)}")
     try:
@@ -156,5 +159,6 @@ def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
                     goal_tolerance=w.goal_tolerance, stuck_time=20.0, speed=speed,
                     lidar_range=BARN_LIDAR_RANGE, robot=robot,
                     **(BARN_LIDAR if robot == "jackal" else {}), planner=planner,
-                    planner_params={**BARN_PLANNER, **(params or {})}, obstacles=obstacles, route=ref,
+                    planner_params={**BASELINE_BARN.get(planner, {}), **(params or {})},
+                    obstacles=obstacles, route=ref,
                     mapping=route == "mapping", source=w.source)

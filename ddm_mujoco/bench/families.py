@@ -4,8 +4,9 @@ motion (static, random, linear crossing, head-on, patrol, DynaBARN curves) and m
 corridor, the paper's hall, an open arena).
 
 Only solvable cases are generated: a draw whose static obstacles leave no path with the robot's
-route clearance (radius + the scenario's ``route_margin``) between start and destination is rejected and the
-case drawn again from the next generator of the seed (:func:`generate_case` says how many were).
+route clearance (radius + the scenario's ``route_margin``; for ``indoor``, radius +
+``INDOOR_SOLVABLE_MARGIN``) between start and destination is rejected and the case drawn again from
+the next generator of the seed (:func:`generate_case` says how many were).
 
 The ``dynabarn-*`` families follow the DynaBARN generator (Nair, Xiao et al., "DynaBARN:
 Benchmarking Metric Ground Navigation in Dynamic Environments", SSRR 2022): the Jackal crosses a
@@ -37,19 +38,10 @@ from ddm_mujoco.world.obstacles import ObstacleSpec
 SOLVABLE_CELL = 0.1  # m, cell size of the solvability check
 MAX_DRAWS = 50  # draws of one case before the family is declared unsatisfiable
 DYNABARN_ARENA = (-5.0, 0.0, 5.0, 10.0)  # x0, y0, x1, y1 of the arena, m
-# The local planner at arena scale; the tracks' predictions replace the moving margin here (measured:
-# dynabarn-medium / -hard success 0.80 / 0.45 with a 0.5 m moving margin, 0.85 / 0.55 without).
-DYNABARN_PLANNER = {"resolution": 0.5, "perception": 5.0, "neighbour_radius": 1.0, "margin": 0.3,
-                    "moving_margin": 0.0}
-
-
-# The local planner at building scale (0.5 m grid within 5 m, R = 1 m), margins that shrink to 0.1 m
-# in a doorway (the diffbot is 0.5 m wide: a 0.9 m doorway leaves 0.2 m on each side), passage points
-# of a 4x finer lattice through doorways the 0.5 m one misses, and the density-normalised kernel for
-# them (measured, seeds 0-19: success 1.00 with both, 0.50 without; README "Indoor spaces").
-INDOOR_PLANNER = {"resolution": 0.5, "perception": 5.0, "neighbour_radius": 1.0, "margin": 0.3,
-                  "min_margin": 0.1, "moving_margin": 0.0, "refine": 2, "alpha": 1.0}
-INDOOR_ROUTE_MARGIN = 0.1  # m beyond the robot radius: a 0.9 m doorway keeps 0.2 m each side
+# The indoor generator draws only floor plans whose doorways the robot passes with this much room
+# beyond its radius (a 0.9 m doorway keeps 0.2 m on each side of the 0.5 m-wide diffbot); the route
+# itself is the scenario's, falling back to the widest way (nav.route.plan_fitted_route).
+INDOOR_SOLVABLE_MARGIN = 0.1  # m
 
 
 @dataclass(frozen=True)
@@ -103,10 +95,11 @@ def generate_case(family: str, seed: int, planner: str = "ddm") -> tuple[Scenari
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; valid: {', '.join(FAMILIES)}")
     f = FAMILIES[family]
+    margin = INDOOR_SOLVABLE_MARGIN if f.motion == "indoor" else None
     for k in range(MAX_DRAWS):
         key = [zlib.crc32(family.encode()), seed] + ([k] if k else [])
         sc = _draw(f, seed, planner, np.random.default_rng(key))
-        if solvable(sc, preset_planning_radius(f.robot) + sc.route_margin):
+        if solvable(sc, preset_planning_radius(f.robot) + (sc.route_margin if margin is None else margin)):
             return sc, k
     raise RuntimeError(f"family {family!r}, seed {seed}: no solvable case in {MAX_DRAWS} draws")
 
@@ -178,13 +171,12 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
         return Scenario(name=f"{f.name}#{seed}", map=None, start=f.start, destination=f.destination,
                         description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
                         robot="jackal", lidar_beams=720, lidar_fov=270.0, goal_tolerance=1.0,
-                        stuck_time=20.0, planner_params=dict(DYNABARN_PLANNER),
+                        stuck_time=20.0,
                         obstacles=tuple(_dynabarn(f, rng, n)), source=f"family {f.name}")
     if f.motion == "indoor":
         fp = floor_plan(rng, name=f"{f.name}#{seed}")
         return Scenario(name=f"{f.name}#{seed}", map=fp.map, start=fp.start, destination=fp.destination,
                         description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
-                        planner_params=dict(INDOOR_PLANNER), route_margin=INDOOR_ROUTE_MARGIN,
                         obstacles=fp.obstacles, source=f"family {f.name}")
     family = f.name
     mp = load_map(C.map_path(f.map))

@@ -30,6 +30,7 @@ class LocalGrid:
     # the goal's route progress less its distance from the route (m; inf at the destination,
     # -inf with no goal): how far on the goal leads
     score: float = float("-inf")
+    refined: int = 0  # passage points of a finer lattice among ``points`` (> 0: a mixed lattice)
 
 
 @dataclass(frozen=True)
@@ -159,10 +160,12 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if len(blockers) and len(P):
         dmin, _ = cKDTree(blockers).query(P, k=1)
         P = P[dmin > inflation]
+    refined = 0
     if refine > 0 and len(blockers):
         F = passage_points(blockers, (x, y), perception, res, res / 2**refine, inflation)
         if len(F):
             fd, ff = seen_free(scan, F)
+            refined = int(np.count_nonzero(fd < ff))
             P = np.vstack([P, F[fd < ff]])
     if moving_margin > 0 and before is not None and len(hits) and len(P):
         movers = hits[newly_occupied(hits, before)]
@@ -188,9 +191,9 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     if np.hypot(x - dest[0], y - dest[1]) <= perception and _sees(scan, dest, hits, inflation):
         dd = np.hypot(*(pts - dest).T)
         if dd[1:].min() <= 1.5 * res if len(pts) > 1 else True:
-            return LocalGrid(np.vstack([pts, dest]), len(pts), True, float("inf"))
+            return LocalGrid(np.vstack([pts, dest]), len(pts), True, float("inf"), refined)
     if len(pts) == 1:
-        return LocalGrid(pts, 0, False)
+        return LocalGrid(pts, 0, False, refined=refined)
     # Toward the destination: closest to the route and farthest along it (paper III.A), traded
     # off one metre of progress for one metre of distance from the route, so that a route point
     # hidden behind an obstacle gives way to the free points beside it.
@@ -200,7 +203,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
         best = int(np.argmax(score))
     else:
         best = _goal_in_sight_of_route(pts[1:], score, d_route, s, route, walls)
-    return LocalGrid(pts, 1 + best, False, float(score[best]))
+    return LocalGrid(pts, 1 + best, False, float(score[best]), refined)
 
 
 SIGHT_TOL = 0.1  # m: an obstacle point this close to a candidate's line to the route blocks it

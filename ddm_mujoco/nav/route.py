@@ -161,5 +161,35 @@ def _why_unreachable(m: OccupancyMap, a, b, clearance: float) -> str:
             f"{clearance - best:.2f} m or more, or use a smaller robot")
 
 
+ROUTE_FLOOR = 0.05  # m beyond the robot radius: the least margin a route falls back to
+
+
+def plan_fitted_route(m: OccupancyMap, start_xy, goal_xy, radius: float, margin: float,
+                      floor: float = ROUTE_FLOOR) -> tuple[np.ndarray, float]:
+    """The route with ``margin`` (m beyond the robot ``radius``) where that margin joins start and
+    destination, else with the largest margin that does, down to ``floor``: (points, margin used).
+    Raises :class:`RouteError` (saying where the way is narrowest) when even ``radius + floor``
+    closes it."""
+    try:
+        return plan_route(m, start_xy, goal_xy, radius + margin), margin
+    except RouteError as first:
+        res, (ox, oy) = m.resolution, m.origin
+
+        def cell(p):
+            return math.floor((p[1] - oy) / res), math.floor((p[0] - ox) / res)
+
+        a, b = cell(start_xy), cell(goal_xy)
+        inside = all(0 <= c[0] < m.occupied.shape[0] and 0 <= c[1] < m.occupied.shape[1] for c in (a, b))
+        best = widest_way(m, a, b)[0] if inside else None
+        if best is None or best - 1e-6 < radius + floor:
+            msg = str(first)
+            if best is not None:
+                msg += (f"; the robot's bare footprint ({radius:.2f} m + {floor:.2f} m) does not pass "
+                        "either")
+            raise RouteError(msg) from None
+        used = min(margin, best - 1e-6 - radius)
+        return plan_route(m, start_xy, goal_xy, radius + used), used
+
+
 def path_length(pts: np.ndarray) -> float:
     return float(np.sum(np.hypot(*np.diff(np.asarray(pts), axis=0).T))) if len(pts) > 1 else 0.0

@@ -33,10 +33,11 @@ PLANNERS = ("ddm", "ddm-paper", "astar", "dwa", "mppi", "straight")
 DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "mppi": 0.25, "straight": 0.25}
 # What `ddm` changes relative to the paper (keys of DDMConfig).
 DDM_PRODUCT = {"margin": 0.6, "min_margin": 0.25, "moving_margin": 1.5, "escape": True, "backtrack": True,
-               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True, "backup_after": 1.0}
-# The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its uniform lattice and
-# alpha = 0 (a scenario's refined lattice or density-normalised kernel applies to ddm and astar).
-PAPER_FIXED = ("refine", "alpha")
+               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True, "backup_after": 1.0,
+               "adapt": True, "refine": 2, "alpha": 1.0}
+# The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its one uniform lattice and
+# alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm and astar).
+PAPER_FIXED = ("refine", "alpha", "adapt")
 
 
 def make_planner(name: str, params: dict, robot_radius: float, speed: float,

@@ -33,8 +33,8 @@ class AStarPlanner(DDMPlanner):
     """Grid & Goal and fallbacks exactly as the DDM planner configured the same way; only the
     path search differs."""
 
-    def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
-        path = grid_astar(pts, 0, goal, self.config.neighbour_radius)
+    def search(self, pts: np.ndarray, goal: int, mixed: bool = False) -> tuple[list[int], bool, str]:
+        path = grid_astar(pts, 0, goal, self.level.neighbour_radius)
         if path is None:
             return [0], False, "goal not reachable on the local grid"
         return path, True, ""

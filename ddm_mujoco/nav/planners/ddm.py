@@ -10,10 +10,12 @@ from threadpoolctl import ThreadpoolController
 
 from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
+from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
 from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
 from ddm_mujoco.nav.planners.guard import BACKUP_SPEED, BACKUP_TIME, Footprint, back_up, guard, spot_ahead
 from ddm_mujoco.nav.prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
+from ddm_mujoco.world.lidar import Scan
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,13 @@ class DDMConfig:
     alpha: float = 0.0
     # m/s, how fast an evasion may drive off (0: V, the paper's; ``ddm``: the robot's top speed)
     evade_speed: float = 0.0
+    # The grid fits its scale to what the robot sees (nav/gridscale.py): ``resolution``,
+    # ``perception``, ``neighbour_radius`` and the margins describe the coarsest lattice of a ladder
+    # that halves down to ``finest``; each cycle takes the coarsest that leads along the route
+    # (paper: one fixed lattice)
+    adapt: bool = False
+    finest: float = 0.0  # m, the finest lattice of the ladder (0: 0.6 x the robot's planning radius)
+    min_perception: float = 3.0  # m, the least reach of a finer level (never beyond the lidar's range)
 
     def __post_init__(self):
         for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor",
@@ -67,7 +76,7 @@ class DDMConfig:
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
         for k in ("margin", "min_margin", "moving_margin", "motion_window", "footprint", "lookahead",
-                  "backup_after", "predict_margin", "evade_speed"):
+                  "backup_after", "predict_margin", "evade_speed", "finest", "min_perception"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if float(self.refine) != int(self.refine) or not 0 <= self.refine <= 4:
@@ -85,6 +94,7 @@ class DDMConfig:
                              "perception")
 
 
+PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
 STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
@@ -104,41 +114,79 @@ class DDMPlanner:
         self._refused_since = None  # s: time the guard started refusing every command (None: it is not)
         self._backing_until = -np.inf  # s: backing up until then
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
+        self._ladders: dict[float, tuple[GridLevel, ...]] = {}  # by the lidar's range
+        self.level: GridLevel = self.levels(config.perception)[0]  # the last cycle's lattice
+
+    def levels(self, max_range: float) -> tuple[GridLevel, ...]:
+        """The lattices the grid may take for a lidar of range ``max_range`` (m), coarse to fine;
+        one, the configuration as it is, unless ``adapt``."""
+        c = self.config
+        if max_range not in self._ladders:
+            if c.adapt:
+                finest = c.finest or FINEST_PER_RADIUS * self.robot_radius
+                lv = ladder(resolution=c.resolution, perception=c.perception,
+                            neighbour_radius=c.neighbour_radius, margin=c.margin,
+                            min_margin=c.min_margin, moving_margin=c.moving_margin, refine=c.refine,
+                            finest=finest, min_perception=c.min_perception, max_range=max_range)
+            else:
+                lv = (GridLevel(resolution=c.resolution, perception=c.perception,
+                                neighbour_radius=c.neighbour_radius, margin=c.margin,
+                                min_margin=c.min_margin, moving_margin=c.moving_margin,
+                                refine=c.refine),)
+            self._ladders[max_range] = lv
+        return self._ladders[max_range]
 
     @property
     def clearance(self) -> float:
-        """m: how far from every hit the planner keeps its grid (the mapping route uses it too)."""
-        return self.robot_radius + self.config.margin
+        """m: how far from every hit the planner keeps its grid at the least (its finest lattice's
+        margin; the mapping route uses it too)."""
+        return self.robot_radius + self.levels(self.config.perception)[-1].margin
 
-    def local_grid(self, obs: Observation):
+    def local_grid(self, obs: Observation, levels: tuple[GridLevel, ...] | None = None,
+                   before: Scan | None = None):
+        """Grid & Goal on the lattice of ``levels`` (default: the whole ladder) fitted to this scan
+        (``self.level`` says which). ``before``: the earlier scan that tells moving hits apart
+        (default: this cycle's from the scan history)."""
         c = self.config
-        before = self._history.push(obs.scan) if c.moving_margin > 0 else None
+        if before is None and c.moving_margin > 0:
+            before = self._history.push(obs.scan)
         movers = obs.movers if c.predict else ()
         blocked = None
         if movers:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
 
-        def grid_at(inflation):
-            return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
-                              resolution=c.resolution, perception=c.perception,
-                              inflation=inflation, moving_margin=c.moving_margin, before=before,
-                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=c.refine)
+        def grid_on(lv: GridLevel):
+            def grid_at(inflation):
+                return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
+                                  resolution=lv.resolution, perception=lv.perception,
+                                  inflation=inflation, moving_margin=lv.moving_margin, before=before,
+                                  memory=obs.memory, blocked=blocked, walls=obs.sight_walls,
+                                  refine=lv.refine)
 
-        grid = grid_at(self.clearance)
-        if 0 < c.min_margin < c.margin and grid.score < obs.s_robot + c.resolution:
-            narrow = grid_at(self.robot_radius + c.min_margin)
-            if narrow.score > grid.score + c.resolution:
-                return narrow
+            grid = grid_at(self.robot_radius + lv.margin)
+            if 0 < lv.min_margin < lv.margin and grid.score < obs.s_robot + lv.resolution:
+                narrow = grid_at(self.robot_radius + lv.min_margin)
+                if narrow.score > grid.score + lv.resolution:
+                    return narrow
+            return grid
+
+        if levels is None:  # coarsening goes one level a cycle (no flapping between far levels)
+            levels = self.levels(obs.scan.max_range)
+            levels = levels[max(0, levels.index(self.level) - 1):] if self.level in levels else levels
+        self.level, grid = choose(levels, grid_on, obs.s_robot, obs.route.length - obs.s_robot)
         return grid
 
-    def search(self, pts: np.ndarray, goal: int) -> tuple[list[int], bool, str]:
-        """Diffusion Maps + Path Finder from point 0 to ``goal``: (path, reached, reason)."""
-        c = self.config
+    def search(self, pts: np.ndarray, goal: int, mixed: bool = False) -> tuple[list[int], bool, str]:
+        """Diffusion Maps + Path Finder from point 0 to ``goal`` on the lattice of ``self.level``:
+        (path, reached, reason). ``mixed``: the grid holds passage points of a finer lattice (with
+        ``adapt``, the density-normalised kernel is used only then)."""
+        c, lv = self.config, self.level
         n = len(pts)
-        H = diffusion_coordinates(pts, sigma=c.resolution**2, t=max(1, int(c.t_factor * n)),
-                                  r=min(n, max(2, int(c.r_factor * n))), alpha=c.alpha, blas=self._blas)
-        res = find_path(pts, H, 0, goal, c.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
+        alpha = c.alpha if mixed or not c.adapt else 0.0
+        H = diffusion_coordinates(pts, sigma=lv.resolution**2, t=max(1, int(c.t_factor * n)),
+                                  r=min(n, max(2, int(c.r_factor * n))), alpha=alpha, blas=self._blas)
+        res = find_path(pts, H, 0, goal, lv.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
         return res.path, res.success, res.reason
 
     def plan(self, obs: Observation) -> Plan:
@@ -188,18 +236,32 @@ class DDMPlanner:
         return rev, started and rev is not None
 
     def _plan(self, obs: Observation) -> Plan:
-        grid = self.local_grid(obs)
-        pts = grid.points
-        if len(pts) < 2 or grid.goal == 0:
-            return self._fallback(obs, pts, "empty local grid")
-        path_idx, reached, reason = self.search(pts, grid.goal)
+        levels = self.levels(obs.scan.max_range)
+        if self.level in levels:  # coarsening goes one level a cycle (no flapping between far levels)
+            levels = levels[max(0, levels.index(self.level) - 1):]
+        before = self._history.push(obs.scan) if self.config.moving_margin > 0 else None
+        while True:
+            grid = self.local_grid(obs, levels, before)
+            pts = grid.points
+            if len(pts) < 2 or grid.goal == 0:
+                return self._fallback(obs, pts, "empty local grid")
+            path_idx, reached, reason = self.search(pts, grid.goal, grid.refined > 0)
+            # A coarse lattice is fine enough where its path keeps the robot clear: a step between
+            # two free lattice points can pass a thin obstacle between them (a post, a corner).
+            k = levels.index(self.level)
+            lv = self.level
+            if k + 1 == len(levels) or len(path_idx) < 2 or path_clear(
+                    pts[path_idx], obs.blockers, self.robot_radius + lv.min_margin,
+                    PATH_CHECK_STEPS * lv.neighbour_radius):
+                break
+            levels = levels[k + 1:]
         if len(path_idx) < 2:
             return self._fallback(obs, pts, f"{self.name}: {reason}")
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         d = path[self._carrot(path, obs)] - path[0]
-        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed, grid=pts, goal=goal,
-                    path=path, failed=not reached, note=reason)
+        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed * self.level.speed_share,
+                    grid=pts, goal=goal, path=path, failed=not reached, note=reason)
         if self.config.speed_control and obs.movers:
             return self._yield(obs, plan)
         self._evasion = None
@@ -209,7 +271,7 @@ class DDMPlanner:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
-        ch = choose_speed(path, self.config.speed, obs.movers, self.robot_radius,
+        ch = choose_speed(path, self.config.speed * self.level.speed_share, obs.movers, self.robot_radius,
                           static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2],
                           previous=self._evasion, sprint=self.config.evade_speed)
         self._evasion = ch if ch.evading else None
@@ -219,7 +281,7 @@ class DDMPlanner:
             return replace(plan, heading=ch.heading, speed=speed, command=ch.command,
                            note=plan.note + sep + EVADING)
         if ch.factor < 1.0:
-            return replace(plan, speed=ch.factor * self.config.speed,
+            return replace(plan, speed=ch.factor * self.config.speed * self.level.speed_share,
                            note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
         return plan
 
