@@ -1,6 +1,6 @@
 """BLAS threading and the diffusion maps, in a process with no BLAS environment variable.
 
-    python scripts/bench_blas_threads.py --out docs/bench_blas_threads.json
+    python scripts/bench_blas_threads.py --out benchmarks/results/bench_blas_threads.json
 
 Times ``diffusion_coordinates`` on the grids of ``scripts/bench_planner.py``: the fast method,
 which limits BLAS to one thread itself (through a reused ``threadpoolctl`` controller, as the ddm

@@ -8,7 +8,7 @@ tracks with no moving obstacle near them, and the fastest track (of any kind) aw
 
     python scripts/bench_tracking.py [--scenario paper-dynamic --family patrol ...] [--seeds 0-4]
 
-Writes docs/bench_tracking.json.
+Writes benchmarks/results/bench_tracking.json.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def main() -> None:
     ap.add_argument("--scenario", action="append", default=None)
     ap.add_argument("--family", action="append", default=None)
     ap.add_argument("--seeds", default="0-2")
-    ap.add_argument("--out", default="docs/bench_tracking.json")
+    ap.add_argument("--out", default="benchmarks/results/bench_tracking.json")
     ap.add_argument("--set", action="append", default=[], metavar="tracking.KEY=VALUE",
                     help="a tracker parameter for every episode (e.g. tracking.process_noise=0.5)")
     args = ap.parse_args()

@@ -3,7 +3,7 @@ a BARN world and a 0.9 m doorway. Each scene is driven with the default ``ddm`` 
 until the given time; that cycle's grid, path, local goal and lidar hits are drawn and the lattice
 it chose is written beside the picture.
 
-    python scripts/plot_grid_scale.py --barn ../shared/barn     # docs/grid_scale.png + .json
+    python scripts/plot_grid_scale.py --barn ../shared/barn     # benchmarks/results/grid_scale.png + .json
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--barn", default="../shared/barn", help="folder of BARN world files")
     ap.add_argument("--world", type=int, default=0, help="BARN world index")
-    ap.add_argument("--out", default="docs/grid_scale.png")
+    ap.add_argument("--out", default="benchmarks/results/grid_scale.png")
     a = ap.parse_args()
     from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 

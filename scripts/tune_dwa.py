@@ -1,6 +1,6 @@
 """The tuning record of ``dwa``: ROS's default weights against one change at a time.
 
-    python scripts/tune_dwa.py --data ../shared/barn --out docs/tune_dwa.json
+    python scripts/tune_dwa.py --data ../shared/barn --out benchmarks/results/tune_dwa.json
 
 Each variant runs on every 5th shared BARN world (50 worlds; mapping route, Jackal) and on
 seeds 0-9 of ``open-random``, ``dynabarn-medium`` and ``indoor``. Prints a table (success /

@@ -85,7 +85,7 @@ def test_one_real_world_loads_and_runs():
     from ddm_mujoco.sim import run_episode
 
     m = run_episode(barn_scenario(w)).metrics
-    assert m["outcome"] == "success" and m["collisions"] == 0  # as in docs/barn/results.csv
+    assert m["outcome"] == "success" and m["collisions"] == 0  # as in benchmarks/results/barn/results.csv
 
 
 def test_a_barn_sweep_is_journaled_and_never_overwritten(tmp_path, capsys):
