@@ -21,7 +21,7 @@ from ddm_mujoco.schema import FAULTS, LIDAR, OBSTACLES, PLANNER, ROBOT, ROUTE, R
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
-from ddm_mujoco.world.obstacles import MOTIONS, ObstacleSpec
+from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, ObstacleSpec
 
 # The keys of each table: the schema's (ddm_mujoco/schema.py), the one description of them.
 TOP_KEYS = TOP.names
@@ -184,6 +184,10 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     for k in ("name", "start", "destination"):
         if k not in data:
             raise ScenarioError(f"{src}: missing key {k!r}")
+    for k in ("name", "description"):
+        if (k in data and not isinstance(data[k], str)) or (k == "name" and not data[k]):
+            raise ScenarioError(f"{src}: {k} must be a{' non-empty' if k == 'name' else ''} string, "
+                                f"got {data[k]!r}")
     mp = None
     if "map" in data:
         mname = data["map"]
@@ -258,6 +262,14 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         motion = o.get("motion", "static")
         if motion not in MOTIONS:
             raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
+        idle = sorted(set(o) & {k for ks in MOTION_KEYS.values() for k in ks} - set(MOTION_KEYS[motion]))
+        if idle:
+            own = MOTION_KEYS[motion]
+            takes = f"takes {', '.join(own)}" if own else "takes no motion keys"
+            raise ScenarioError(f"{src}: {where}{idle[0]} does nothing for a {motion} obstacle (a {motion} "
+                                f"obstacle {takes})")
+        if "name" in o and not (isinstance(o["name"], str) and o["name"]):
+            raise ScenarioError(f"{src}: {where}name must be a non-empty string, got {o['name']!r}")
         kw = dict(name=str(o.get("name", f"o{i}")), position=_vec(o["position"], 2, where + "position", src),
                   motion=motion)
         if "speed_profile" in o:
@@ -274,6 +286,9 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         if "heading" in o:
             kw["heading"] = _num(o["heading"], where + "heading", src)
         if "waypoints" in o:
+            if not isinstance(o["waypoints"], list) or not o["waypoints"]:
+                raise ScenarioError(f"{src}: {where}waypoints must be a non-empty list of [x, y] points, "
+                                    f"got {o['waypoints']!r}")
             kw["waypoints"] = tuple(_vec(w, 2, where + "waypoints", src) for w in o["waypoints"])
         if "region" in o:
             kw["region"] = _vec(o["region"], 4, where + "region", src)

@@ -165,3 +165,34 @@ def test_ctrl_c_while_the_outputs_are_written_keeps_metrics_and_trajectory(tmp_p
     assert m["complete"] is True and m["outcome"] == "success"
     rows = (out / "trajectory.csv").read_text().splitlines()
     assert len(rows) > 100 and rows[-1].count(",") == rows[0].count(",")
+
+
+@pytest.mark.parametrize("obstacle, message", [
+    ({"motion": "patrol", "waypoints": True}, r"obstacles\[0\]\.waypoints must be a non-empty list"),
+    ({"motion": "patrol", "waypoints": float("inf")}, r"obstacles\[0\]\.waypoints must be a non-empty list"),
+    ({"speed": 1e12}, r"obstacles\[0\]\.speed does nothing for a static obstacle"),
+    ({"heading": 1e12}, r"obstacles\[0\]\.heading does nothing for a static obstacle"),
+    ({"motion": "random", "waypoints": [[1.0, 1.0]]}, r"obstacles\[0\]\.waypoints does nothing for a random"),
+    ({"motion": "linear", "region": [0, 0, 9, 9]}, r"obstacles\[0\]\.region does nothing for a linear"),
+    ({"name": 3}, r"obstacles\[0\]\.name must be a non-empty string"),
+])
+def test_an_obstacle_key_of_the_wrong_shape_or_for_another_motion_is_refused(obstacle, message):
+    data = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0],
+            "obstacles": [{"position": [2.0, 2.0], **obstacle}]}
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(data, "s.toml")
+
+
+@pytest.mark.parametrize("key, value", [("name", 0), ("name", [1, 2, 3]), ("name", {"a": 1}), ("name", ""),
+                                        ("description", float("nan")), ("description", 3)])
+def test_a_name_or_description_that_is_not_a_string_is_refused(key, value):
+    data = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0], key: value}
+    with pytest.raises(ScenarioError, match=rf"s\.toml: {key} must be a"):
+        parse_scenario(data, "s.toml")
+
+
+def test_every_built_in_scenario_loads():
+    from ddm_mujoco.scenario import builtin_names
+
+    for name in builtin_names():
+        assert load_scenario(builtin_path(name)).name == name

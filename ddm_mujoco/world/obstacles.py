@@ -15,6 +15,11 @@ import numpy as np
 from ddm_mujoco.world.maps import clearance_to_boxes
 
 MOTIONS = ("static", "random", "patrol", "linear")
+# The keys each motion reads beyond name, position, radius, height and motion (a scenario that
+# gives an obstacle a key its motion ignores is refused: it would do nothing).
+MOTION_KEYS = {"static": (), "random": ("speed", "heading", "region", "turn_interval"),
+               "patrol": ("speed", "waypoints", "speed_profile", "speed_interval"),
+               "linear": ("speed", "heading")}
 
 
 @dataclass(frozen=True)
