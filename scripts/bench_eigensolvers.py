@@ -1,5 +1,5 @@
-"""What else could find the diffusion maps' eigenpairs, measured against the library's fast method
-(issue 13): warm starts across planning cycles, and an AMG-preconditioned LOBPCG.
+"""What else could find the diffusion maps' eigenpairs, measured against the library's fast method:
+warm starts across planning cycles, and an AMG-preconditioned LOBPCG.
 
 * ``--warm`` (default on): the grids one ``ddm`` episode of ``paper-dynamic`` hands to the diffusion
   maps (seed 0, the first ``--cycles`` cycles) are recorded; on each, the library's block Krylov

@@ -1,4 +1,4 @@
-"""The large-grid solver of the fast diffusion maps, measured against alternatives (issue 13).
+"""The large-grid solver of the fast diffusion maps, measured against alternatives.
 
 The fast method factors the shifted matrix ``sigma_s I - P'`` once per call and solves blocks of 4
 right-hand sides with it some 20-60 times. For grids above ``DENSE_LIMIT`` points that factor is

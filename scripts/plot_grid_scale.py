@@ -49,13 +49,14 @@ def snapshot(sc, at: float) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--barn", default="../shared/barn", help="folder of BARN world files")
-    ap.add_argument("--world", type=int, default=0, help="BARN world index")
+    ap.add_argument("--world", type=int, default=3, help="BARN world index")
+    ap.add_argument("--at", type=float, default=3.0, help="s: when the BARN world is drawn")
     ap.add_argument("--out", default="benchmarks/results/grid_scale.png")
     a = ap.parse_args()
     from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 
     scenes = [(load_scenario(builtin_path("paper-static")), 4.0, "open space (paper-static)"),
-              (barn_scenario(load_barn_world(Path(a.barn) / f"world_{a.world:03d}.json")), 4.0,
+              (barn_scenario(load_barn_world(Path(a.barn) / f"world_{a.world:03d}.json")), a.at,
                f"BARN world {a.world}"),
               (load_scenario(builtin_path("doorway")), 5.0, "a 0.9 m doorway (doorway)")]
     shots = [snapshot(sc, t) for sc, t, _ in scenes]
@@ -81,7 +82,7 @@ def main() -> None:
     fig.savefig(out, dpi=110)
     summary = [{k: v for k, v in s.items() if k not in ("grid", "path", "hits")} for s in shots]
     out.with_suffix(".json").write_text(json.dumps(
-        {"command": f"python scripts/plot_grid_scale.py --barn {a.barn} --world {a.world}",
+        {"command": f"python scripts/plot_grid_scale.py --barn {a.barn} --world {a.world} --at {a.at:g}",
          "scenes": summary}, indent=1) + "\n")
     for s in summary:
         print(f"{s['scene']:>14s} t={s['time']:5.2f} s: {s['resolution']:.3f} m lattice within "
