@@ -97,7 +97,8 @@ def config_keys(cls, skip=(), planners: tuple[str, ...] = ()) -> list[Key]:
     return out
 
 
-def _value(v) -> str:
+def format_value(v) -> str:
+    """A default or value as the reference pages show it (`-` for none)."""
     if v is None:
         return "-"
     if isinstance(v, bool):
@@ -121,7 +122,7 @@ def _planner_keys() -> tuple[Key, ...]:
         for k in config_keys(cls, skip=("speed", "period")):
             if cls is DDMConfig and k.name in DDM_PRODUCT and DDM_PRODUCT[k.name] != k.default:
                 k = Key(k.name, k.type, k.unit, k.default,
-                        f"{k.meaning} (`ddm` and `astar`: {_value(DDM_PRODUCT[k.name])})", who)
+                        f"{k.meaning} (`ddm` and `astar`: {format_value(DDM_PRODUCT[k.name])})", who)
             if k.name in keys:
                 keys[k.name] = Key(k.name, k.type, k.unit, keys[k.name].default, keys[k.name].meaning,
                                    keys[k.name].planners + who)
@@ -191,7 +192,7 @@ def reference_markdown() -> str:
         for k in t.keys:
             meaning = k.meaning.replace("|", "\\|") or "-"
             row = (f"| `{t.name + '.' if t.name else ''}{k.name}` | {k.type} | {k.unit or '-'} | "
-                   f"{_value(k.default)} | {meaning} |")
+                   f"{format_value(k.default)} | {meaning} |")
             if planner:
                 row += f" {', '.join(k.planners) or 'all'} |"
             lines.append(row)

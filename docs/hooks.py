@@ -28,7 +28,7 @@ def planner_parameters_page() -> str:
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
     from ddm_mujoco.nav.planners.straight import StraightConfig
-    from ddm_mujoco.schema import _value, config_keys
+    from ddm_mujoco.schema import config_keys, format_value
 
     lines = ["# Planner parameters", "",
              "Generated from the planners' configuration dataclasses (their fields and the comments "
@@ -51,9 +51,9 @@ def planner_parameters_page() -> str:
         lines += ["| key | type | unit | default |" + (" ddm |" if ddm else "") + " meaning |",
                   "| --- | --- | --- | --- |" + (" --- |" if ddm else "") + " --- |"]
         for k in config_keys(cls, skip=("speed",)):
-            row = f"| `{k.name}` | {k.type} | {k.unit or '-'} | {_value(k.default)} |"
+            row = f"| `{k.name}` | {k.type} | {k.unit or '-'} | {format_value(k.default)} |"
             if ddm:
-                row += f" {_value(DDM_PRODUCT[k.name]) if k.name in DDM_PRODUCT else ''} |"
+                row += f" {format_value(DDM_PRODUCT[k.name]) if k.name in DDM_PRODUCT else ''} |"
             lines.append(row + f" {k.meaning.replace('|', chr(92) + '|') or '-'} |")
         lines.append("")
     return "\n".join(lines)

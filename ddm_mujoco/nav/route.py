@@ -89,8 +89,8 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
     ox, oy = m.origin
 
     def cell(p, what):
-        c = (math.floor((p[1] - oy) / res), math.floor((p[0] - ox) / res))
-        if not (0 <= c[0] < blocked.shape[0] and 0 <= c[1] < blocked.shape[1]):
+        c = map_cell(m, p)
+        if c is None:
             raise RouteError(f"{what} {tuple(p)} is outside the map")
         if blocked[c]:
             raise RouteError(f"{what} {tuple(p)} is inside an obstacle (or within {clearance} m of one: "
@@ -106,6 +106,12 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
     pts[0] = start_xy
     pts[-1] = goal_xy
     return pts
+
+
+def map_cell(m: OccupancyMap, p) -> tuple[int, int] | None:
+    """The (row, col) of the map cell holding point ``p`` (m), None outside the map."""
+    c = (math.floor((p[1] - m.origin[1]) / m.resolution), math.floor((p[0] - m.origin[0]) / m.resolution))
+    return c if 0 <= c[0] < m.occupied.shape[0] and 0 <= c[1] < m.occupied.shape[1] else None
 
 
 def cell_clearance(m: OccupancyMap) -> np.ndarray:
@@ -173,14 +179,8 @@ def plan_fitted_route(m: OccupancyMap, start_xy, goal_xy, radius: float, margin:
     try:
         return plan_route(m, start_xy, goal_xy, radius + margin), margin
     except RouteError as first:
-        res, (ox, oy) = m.resolution, m.origin
-
-        def cell(p):
-            return math.floor((p[1] - oy) / res), math.floor((p[0] - ox) / res)
-
-        a, b = cell(start_xy), cell(goal_xy)
-        inside = all(0 <= c[0] < m.occupied.shape[0] and 0 <= c[1] < m.occupied.shape[1] for c in (a, b))
-        best = widest_way(m, a, b)[0] if inside else None
+        a, b = map_cell(m, start_xy), map_cell(m, goal_xy)
+        best = widest_way(m, a, b)[0] if a is not None and b is not None else None
         if best is None or best - 1e-6 < radius + floor:
             msg = str(first)
             if best is not None:

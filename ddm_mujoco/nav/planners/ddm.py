@@ -94,6 +94,7 @@ class DDMConfig:
                              "perception")
 
 
+_FROM_HISTORY = object()  # local_grid's default ``before``: this cycle's earlier scan from the history
 PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
@@ -142,38 +143,50 @@ class DDMPlanner:
         margin; the mapping route uses it too)."""
         return self.robot_radius + self.levels(self.config.perception)[-1].margin
 
+    @property
+    def cruise(self) -> float:
+        """m/s the robot drives at on the last cycle's lattice (V on the coarsest)."""
+        return self.config.speed * self.level.speed_share
+
+    def candidate_levels(self, obs: Observation) -> tuple[GridLevel, ...]:
+        """The lattices this cycle may take: the ladder from one level coarser than the last
+        cycle's on (coarsening goes one level a cycle: no flapping between far levels)."""
+        levels = self.levels(obs.scan.max_range)
+        return levels[max(0, levels.index(self.level) - 1):] if self.level in levels else levels
+
     def local_grid(self, obs: Observation, levels: tuple[GridLevel, ...] | None = None,
-                   before: Scan | None = None):
-        """Grid & Goal on the lattice of ``levels`` (default: the whole ladder) fitted to this scan
-        (``self.level`` says which). ``before``: the earlier scan that tells moving hits apart
-        (default: this cycle's from the scan history)."""
+                   before: Scan | object | None = _FROM_HISTORY, built: dict | None = None):
+        """Grid & Goal on the lattice of ``levels`` (default: :meth:`candidate_levels`) fitted to
+        this scan (``self.level`` says which). ``before``: the earlier scan that tells moving hits
+        apart (default: this cycle's from the scan history). ``built``: grids already built this
+        cycle, by level (filled in; a level is never built twice in a cycle)."""
         c = self.config
-        if before is None and c.moving_margin > 0:
-            before = self._history.push(obs.scan)
+        if before is _FROM_HISTORY:
+            before = self._history.push(obs.scan) if c.moving_margin > 0 else None
+        built = {} if built is None else built
         movers = obs.movers if c.predict else ()
         blocked = None
         if movers:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
 
+        def grid_at(lv: GridLevel, inflation: float):
+            return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
+                              resolution=lv.resolution, perception=lv.perception,
+                              inflation=inflation, moving_margin=lv.moving_margin, before=before,
+                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=lv.refine)
+
         def grid_on(lv: GridLevel):
-            def grid_at(inflation):
-                return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
-                                  resolution=lv.resolution, perception=lv.perception,
-                                  inflation=inflation, moving_margin=lv.moving_margin, before=before,
-                                  memory=obs.memory, blocked=blocked, walls=obs.sight_walls,
-                                  refine=lv.refine)
+            if lv not in built:
+                grid = grid_at(lv, self.robot_radius + lv.margin)
+                if 0 < lv.min_margin < lv.margin and grid.score < obs.s_robot + lv.resolution:
+                    narrow = grid_at(lv, self.robot_radius + lv.min_margin)
+                    if narrow.score > grid.score + lv.resolution:
+                        grid = narrow
+                built[lv] = grid
+            return built[lv]
 
-            grid = grid_at(self.robot_radius + lv.margin)
-            if 0 < lv.min_margin < lv.margin and grid.score < obs.s_robot + lv.resolution:
-                narrow = grid_at(self.robot_radius + lv.min_margin)
-                if narrow.score > grid.score + lv.resolution:
-                    return narrow
-            return grid
-
-        if levels is None:  # coarsening goes one level a cycle (no flapping between far levels)
-            levels = self.levels(obs.scan.max_range)
-            levels = levels[max(0, levels.index(self.level) - 1):] if self.level in levels else levels
+        levels = levels or self.candidate_levels(obs)
         self.level, grid = choose(levels, grid_on, obs.s_robot, obs.route.length - obs.s_robot)
         return grid
 
@@ -236,12 +249,11 @@ class DDMPlanner:
         return rev, started and rev is not None
 
     def _plan(self, obs: Observation) -> Plan:
-        levels = self.levels(obs.scan.max_range)
-        if self.level in levels:  # coarsening goes one level a cycle (no flapping between far levels)
-            levels = levels[max(0, levels.index(self.level) - 1):]
+        levels = self.candidate_levels(obs)
         before = self._history.push(obs.scan) if self.config.moving_margin > 0 else None
+        built: dict[GridLevel, object] = {}
         while True:
-            grid = self.local_grid(obs, levels, before)
+            grid = self.local_grid(obs, levels, before, built)
             pts = grid.points
             if len(pts) < 2 or grid.goal == 0:
                 return self._fallback(obs, pts, "empty local grid")
@@ -260,8 +272,8 @@ class DDMPlanner:
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         d = path[self._carrot(path, obs)] - path[0]
-        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.config.speed * self.level.speed_share,
-                    grid=pts, goal=goal, path=path, failed=not reached, note=reason)
+        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.cruise, grid=pts, goal=goal, path=path,
+                    failed=not reached, note=reason)
         if self.config.speed_control and obs.movers:
             return self._yield(obs, plan)
         self._evasion = None
@@ -271,7 +283,7 @@ class DDMPlanner:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
-        ch = choose_speed(path, self.config.speed * self.level.speed_share, obs.movers, self.robot_radius,
+        ch = choose_speed(path, self.cruise, obs.movers, self.robot_radius,
                           static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2],
                           previous=self._evasion, sprint=self.config.evade_speed)
         self._evasion = ch if ch.evading else None
@@ -281,7 +293,7 @@ class DDMPlanner:
             return replace(plan, heading=ch.heading, speed=speed, command=ch.command,
                            note=plan.note + sep + EVADING)
         if ch.factor < 1.0:
-            return replace(plan, speed=ch.factor * self.config.speed * self.level.speed_share,
+            return replace(plan, speed=ch.factor * self.cruise,
                            note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
         return plan
 
