@@ -17,11 +17,23 @@ from ddm_mujoco.nav.planners.ddm import DDMConfig
 from ddm_mujoco.nav.planners.dwa import DWAConfig
 from ddm_mujoco.nav.planners.mppi import MPPIConfig
 from ddm_mujoco.nav.tracking import TrackerConfig
-from ddm_mujoco.schema import FAULTS, LIDAR, OBSTACLES, PLANNER, ROBOT, ROUTE, ROUTE_MARGIN, TOP, TRACKING
+from ddm_mujoco.schema import (
+    CROWD,
+    FAULTS,
+    LIDAR,
+    OBSTACLES,
+    PLANNER,
+    ROBOT,
+    ROUTE,
+    ROUTE_MARGIN,
+    TOP,
+    TRACKING,
+)
 from ddm_mujoco.world import constants as C
+from ddm_mujoco.world.crowd import PERSON_RADIUS, CrowdConfig
 from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
-from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, ObstacleSpec
+from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, PEOPLE, ObstacleSpec
 
 # The keys of each table: the schema's (ddm_mujoco/schema.py), the one description of them.
 TOP_KEYS = TOP.names
@@ -38,6 +50,7 @@ PLANNER_BOOL_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (bool, "bool")
 PLANNER_INT_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (int, "int")}
 PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
 OBSTACLE_KEYS = OBSTACLES.names
+CROWD_KEYS = CROWD.names
 
 
 ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles
@@ -69,6 +82,7 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...] = ()
     faults: FaultConfig = field(default_factory=FaultConfig)
     tracking: TrackerConfig = field(default_factory=TrackerConfig)  # perception of moving obstacles
+    crowd: CrowdConfig = field(default_factory=CrowdConfig)  # how people (orca, social_force) react
     route: tuple[tuple[float, float], ...] | None = None  # a given global path (else A* / line)
     # Route mode ``mapping``: no prior map; A* replanned every cycle on an occupancy grid the
     # robot builds from its own scans (the map, if any, still makes the walls).
@@ -249,6 +263,20 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         tracking = TrackerConfig(**tkw)
     except ValueError as e:
         raise ScenarioError(f"{src}: {e}") from None
+    ctab = _table(data, "crowd", src)
+    _check_keys(ctab, CROWD_KEYS, "crowd.", src)
+    ckw = {}
+    for k, v in ctab.items():
+        if k == "visible":
+            ckw[k] = _bool(v, "crowd.visible", src)
+        elif k == "max_neighbors":
+            ckw[k] = _int(v, "crowd.max_neighbors", src, lo=1)
+        else:
+            ckw[k] = _num(v, f"crowd.{k}", src)
+    try:
+        crowd = CrowdConfig(**ckw)
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {e}") from None
     obstacles = []
     if not isinstance(data.get("obstacles", []), list):
         raise ScenarioError(f"{src}: obstacles must be an array of tables ([[obstacles]])")
@@ -272,6 +300,19 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             raise ScenarioError(f"{src}: {where}name must be a non-empty string, got {o['name']!r}")
         kw = dict(name=str(o.get("name", f"o{i}")), position=_vec(o["position"], 2, where + "position", src),
                   motion=motion)
+        if motion in PEOPLE:
+            kw["radius"] = PERSON_RADIUS  # unless the file says otherwise (below)
+        if "goal" in o:
+            kw["goal"] = _vec(o["goal"], 2, where + "goal", src)
+        if "goals" in o:
+            if not isinstance(o["goals"], list) or not o["goals"]:
+                raise ScenarioError(f"{src}: {where}goals must be a non-empty list of [x, y] points, "
+                                    f"got {o['goals']!r}")
+            kw["goals"] = tuple(_vec(w, 2, where + "goals", src) for w in o["goals"])
+        if "loop" in o:
+            kw["loop"] = _bool(o["loop"], where + "loop", src)
+        if "v_pref" in o:
+            kw["v_pref"] = _num(o["v_pref"], where + "v_pref", src, nonneg=True)
         if "speed_profile" in o:
             sp = o["speed_profile"]
             if not isinstance(sp, list) or not sp:
@@ -328,7 +369,7 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
             lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
             planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
-            tracking=tracking,
+            tracking=tracking, crowd=crowd,
             mapping=_bool(data.get("mapping", False), "mapping", src), route_margin=route_margin,
             source=src,
         )

@@ -19,6 +19,7 @@ from ddm_mujoco.nav.planners.ddm import DDMConfig
 from ddm_mujoco.nav.planners.dwa import DWAConfig
 from ddm_mujoco.nav.planners.mppi import MPPIConfig
 from ddm_mujoco.nav.tracking import TrackerConfig
+from ddm_mujoco.world.crowd import CrowdConfig
 from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
@@ -152,6 +153,7 @@ TOP = Table("", "top level", (
     Key("planner", "table", "", None, "[planner]"),
     Key("tracking", "table", "", None, "[tracking]"),
     Key("faults", "table", "", None, "[faults]"),
+    Key("crowd", "table", "", None, "[crowd]"),
     Key("obstacles", "array of tables", "", None, "[[obstacles]]"),
 ))
 ROBOT = Table("robot", "[robot]", (
@@ -172,10 +174,11 @@ ROUTE = Table("route", "[route]", (
 PLANNER = Table("planner", "[planner]", _planner_keys())
 TRACKING = Table("tracking", "[tracking]", tuple(config_keys(TrackerConfig)))
 FAULTS = Table("faults", "[faults]", tuple(config_keys(FaultConfig)))
+CROWD = Table("crowd", "[crowd]", tuple(config_keys(CrowdConfig)))
 OBSTACLES = Table("obstacles", "[[obstacles]]", tuple(
     Key("name", "string", "", "o<index>", "the obstacle's name (in collision events)") if k.name == "name"
     else k for k in config_keys(ObstacleSpec)))
-TABLES = (TOP, ROBOT, LIDAR, ROUTE, PLANNER, TRACKING, FAULTS, OBSTACLES)
+TABLES = (TOP, ROBOT, LIDAR, ROUTE, PLANNER, TRACKING, FAULTS, CROWD, OBSTACLES)
 
 
 def reference_markdown() -> str:

@@ -84,6 +84,7 @@ class Simulation:
         self.model, self.info = model, info
         start_xy = np.array(sc.start[:2])
         self.destination = dest = np.array(sc.destination, dtype=float)
+        self.straight_time = float(np.hypot(*(dest - start_xy))) / sc.speed  # s, the straight line at V
         if sc.route is not None:
             route_pts = np.array(sc.route, dtype=float)
         elif sc.map is not None:
@@ -109,7 +110,7 @@ class Simulation:
                                     rng=np.random.default_rng([seed, 2])) \
             if arg is None or isinstance(arg, str) else arg
         # The physics last: a bad route, speed or planner raises before there is anything to report.
-        self.physics = Physics(model, info, np.random.default_rng(seed))
+        self.physics = Physics(model, info, np.random.default_rng(seed), crowd=sc.crowd)
         self.mapper = self._route_first = None
         if sc.mapping:
             from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
@@ -309,6 +310,12 @@ class Simulation:
             "min_mover_clearance": float(ph.min_mover_clearance) if np.isfinite(ph.min_mover_clearance)
             else None,
             "time_near_movers": float(ph.time_near_movers),
+            # CrowdNav's discomfort: the share of the episode spent closer than physics.DISCOMFORT
+            # (surface to surface) to a moving obstacle
+            "discomfort_frequency": float(ph.discomfort_time / ph.time) if ph.time > 0 else 0.0,
+            # time to goal over the straight line's time at V (None: not reached)
+            "time_ratio": (float(ph.time) / self.straight_time) if reached and self.straight_time > 0
+            else None,
             "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
                              "max": float(pm.max())},
             "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},

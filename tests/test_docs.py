@@ -27,6 +27,7 @@ def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
     from ddm_mujoco.nav.tracking import TrackerConfig
+    from ddm_mujoco.world.crowd import CrowdConfig
     from ddm_mujoco.world.faults import FaultConfig
     from ddm_mujoco.world.obstacles import ObstacleSpec
 
@@ -35,10 +36,11 @@ def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
     expected = set(S.TOP_KEYS)
     for prefix, keys in (("robot", S.ROBOT_KEYS), ("lidar", S.LIDAR_KEYS), ("route", S.ROUTE_KEYS),
                          ("planner", S.PLANNER_KEYS), ("tracking", S.TRACKING_KEYS),
-                         ("faults", S.FAULT_KEYS), ("obstacles", S.OBSTACLE_KEYS)):
+                         ("faults", S.FAULT_KEYS), ("crowd", S.CROWD_KEYS), ("obstacles", S.OBSTACLE_KEYS)):
         expected |= {f"{prefix}.{k}" for k in keys}
     for prefix, cls in (("planner", DDMConfig), ("planner", DWAConfig), ("planner", MPPIConfig),
-                        ("tracking", TrackerConfig), ("faults", FaultConfig), ("obstacles", ObstacleSpec)):
+                        ("tracking", TrackerConfig), ("faults", FaultConfig), ("crowd", CrowdConfig),
+                        ("obstacles", ObstacleSpec)):
         expected |= {f"{prefix}.{f.name}" for f in fields(cls) if f.name != "speed"}
     assert expected - listed == set()
     assert listed - expected == set()  # and nothing the loader refuses

@@ -19,7 +19,7 @@ from ddm_mujoco.bench.sweep import DEFAULT_TIMEOUT, run_cases
 
 COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
            "path_length", "route_length", "min_clearance", "min_mover_clearance", "time_near_movers",
-           "max_route_deviation", "rejected_draws",
+           "discomfort_frequency", "time_ratio", "max_route_deviation", "rejected_draws",
            "plan_ms_p50", "plan_ms_p95", "plan_ms_max", "grid_points_mean", "grid_points_max",
            "planner_failures", "cycles", "sim_time", "wall_time", "real_time_factor", "error"]
 TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
@@ -60,7 +60,8 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None) -
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
     row.update({k: m[k] for k in ("outcome", "success", "collisions", "time_to_goal", "path_length",
                                   "route_length", "min_clearance", "min_mover_clearance",
-                                  "time_near_movers", "max_route_deviation",
+                                  "time_near_movers", "discomfort_frequency", "time_ratio",
+                                  "max_route_deviation",
                                   "planner_failures", "cycles", "sim_time", "wall_time",
                                   "real_time_factor")})
     row.update(plan_ms_p50=m["plan_time_ms"]["p50"], plan_ms_p95=m["plan_time_ms"]["p95"],
@@ -144,6 +145,8 @@ def summarize(rows: list[dict]) -> list[dict]:
                 "min_clearance": _mean(r["min_clearance"] for r in ok),
                 "min_mover_clearance": _mean(r.get("min_mover_clearance") for r in ok),
                 "time_near_movers": _mean(r.get("time_near_movers") for r in ok),
+                "discomfort_frequency": _mean(r.get("discomfort_frequency") for r in ok),
+                "time_ratio": _mean(r.get("time_ratio") for r in succ),
                 "plan_ms_p50": _mean(r["plan_ms_p50"] for r in ok),
                 "plan_ms_p95": _mean(r["plan_ms_p95"] for r in ok),
             })
@@ -158,16 +161,18 @@ def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
     if command:
         lines += [f"`{command}`", ""]
     lines += ["| family | planner | n | success | collision | timeout | stuck | errors | "
-              "time to goal s | path / route | min clearance m | min mover clearance m | "
-              "s near movers | plan ms p50 | plan ms p95 |",
-              "| --- | --- |" + " ---: |" * 13]
+              "time to goal s | time ratio | path / route | min clearance m | min mover clearance m | "
+              "s near movers | discomfort | plan ms p50 | plan ms p95 |",
+              "| --- | --- |" + " ---: |" * 15]
     for s in summary:
         lines.append(
             f"| {s['family']} | {s['planner']} | {s['episodes']} | {s['success']:.2f} | "
             f"{s['collision']:.2f} | {s['timeout']:.2f} | {s['stuck']:.2f} | {s['errors']} | "
-            f"{f(s['time_to_goal'], '{:.1f}')} | {f(s['path_ratio'], '{:.2f}')} | "
+            f"{f(s['time_to_goal'], '{:.1f}')} | {f(s.get('time_ratio'), '{:.2f}')} | "
+            f"{f(s['path_ratio'], '{:.2f}')} | "
             f"{f(s['min_clearance'], '{:.2f}')} | {f(s.get('min_mover_clearance'), '{:.2f}')} | "
-            f"{f(s.get('time_near_movers'), '{:.2f}')} | {f(s['plan_ms_p50'], '{:.2f}')} | "
+            f"{f(s.get('time_near_movers'), '{:.2f}')} | {f(s.get('discomfort_frequency'), '{:.3f}')} | "
+            f"{f(s['plan_ms_p50'], '{:.2f}')} | "
             f"{f(s['plan_ms_p95'], '{:.2f}')} |")
     path.write_text("\n".join(lines) + "\n")
 

@@ -14,6 +14,15 @@ Benchmarking Metric Ground Navigation in Dynamic Environments", SSRR 2022): the 
 border along random cubic curves, there and back, at piecewise-constant speeds drawn around the
 level's mean (easy 0.5 m/s, medium 1.0, hard 1.5).
 
+The ``crowdnav-*`` families follow CrowdNav's test protocol (Chen, Liu, Kreiss, Alahi, "Crowd-Robot
+Interaction", ICRA 2019): people of radius 0.3 m walk at 1 m/s with ORCA, each from a point to the
+point opposite; ``circle``: the points lie on a circle of radius 4 m (each drawn with up to 0.5 m of
+noise in x and y), ``square``: people cross a 10 m square from one side to the other. A draw closer
+than the two radii plus 0.2 m (CrowdNav's discomfort distance) to another person, or to the robot,
+at the start or at the goal, is drawn again. The robot crosses from (0, -4) to (0, 4) within 25 s to
+a goal tolerance of 0.3 m. ``-visible``: the people see the robot and avoid it too (else they walk
+as if it were not there, CrowdNav's default).
+
 The ``indoor`` family draws office floor plans (:mod:`ddm_mujoco.world.floorplan`): rooms on both
 sides of a corridor 1.2-2.5 m wide, doorways 0.9-1.5 m, dead ends, furniture, and 1-3 people
 walking the corridor (when it is at least 1.6 m wide, keeping to one side); the robot goes from a
@@ -31,6 +40,7 @@ from scipy import ndimage
 from ddm_mujoco.scenario import Scenario
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.build import preset_planning_radius
+from ddm_mujoco.world.crowd import CrowdConfig
 from ddm_mujoco.world.floorplan import floor_plan
 from ddm_mujoco.world.maps import load_map
 from ddm_mujoco.world.obstacles import ObstacleSpec
@@ -62,6 +72,13 @@ class Family:
     # the prior map does not show: a route that never learns of them runs into the discs' clusters
     # and leaves every planner at a dead end (open-static seeds 1, 3, 17 without it).
     mapping: bool = False
+    visible: bool = False  # crowdnav: the people see the robot
+
+
+CROWDNAV_CIRCLE = 4.0  # m, circle_radius
+CROWDNAV_SQUARE = 10.0  # m, square_width
+CROWDNAV_DISCOMFORT = 0.2  # m, discomfort_dist
+CROWDNAV_DRAWS = 10_000  # draws of one person's start and goal before the case is drawn again
 
 
 FAMILIES = {f.name: f for f in [
@@ -81,6 +98,13 @@ FAMILIES = {f.name: f for f in [
              (0.5, 0.5), (mean, mean), 60.0,
              f"DynaBARN {level}: Jackal, 2-6 discs (r 0.5 m) on random curves at ~{mean} m/s", "jackal")
       for level, mean in (("easy", 0.5), ("medium", 1.0), ("hard", 1.5))],
+    *[Family(f"crowdnav-{layout}{'' if n == 5 else f'-{n}'}{'-visible' if visible else ''}", None,
+             (0.0, -CROWDNAV_CIRCLE, np.pi / 2), (0.0, CROWDNAV_CIRCLE), f"crowd-{layout}", (n, n),
+             (0.3, 0.3), (1.0, 1.0), 25.0,
+             f"CrowdNav {layout} crossing: {n} ORCA people at 1 m/s, the robot "
+             f"{'visible' if visible else 'invisible'} to them", visible=visible)
+      for layout, n, visible in (("circle", 5, False), ("circle", 5, True), ("square", 5, False),
+                                 ("square", 5, True), ("circle", 10, False), ("circle", 20, False))],
     Family("indoor", None, (0.0, 0.0, 0.0), (0.0, 0.0), "indoor", (1, 3), (0.25, 0.25), (0.4, 1.0), 180.0,
            "office floor plans: rooms, a 1.2-2.5 m corridor, 0.9-1.5 m doorways, up to 3 people walking"),
 ]}
@@ -165,6 +189,41 @@ def _dynabarn(f: Family, rng: np.random.Generator, n: int) -> list[ObstacleSpec]
     return out
 
 
+def _crowdnav(f: Family, rng: np.random.Generator) -> tuple[ObstacleSpec, ...]:
+    """CrowdNav's people for ``f`` (``crowd-circle`` or ``crowd-square``): starts and goals drawn
+    as CrowdNav draws them, rejected within the two radii + the discomfort distance of another
+    person's (or the robot's) start or goal."""
+    r, v = f.radius[0], f.speed[0]
+    robot_r = preset_planning_radius(f.robot)
+    starts, goals, radii = [np.array(f.start[:2])], [np.array(f.destination)], [robot_r]
+    out = []
+    for i in range(f.count[0]):
+        for _ in range(CROWDNAV_DRAWS):
+            if f.motion == "crowd-circle":
+                a = rng.random() * 2 * np.pi
+                noise = (rng.random(2) - 0.5) * v
+                p = CROWDNAV_CIRCLE * np.array([np.cos(a), np.sin(a)]) + noise
+                g = -p
+            else:
+                sign = -1.0 if rng.random() > 0.5 else 1.0
+                p = np.array([rng.random() * CROWDNAV_SQUARE * 0.5 * sign,
+                              (rng.random() - 0.5) * CROWDNAV_SQUARE])
+                g = np.array([rng.random() * CROWDNAV_SQUARE * 0.5 * -sign,
+                              (rng.random() - 0.5) * CROWDNAV_SQUARE])
+            need = np.array(radii) + r + CROWDNAV_DISCOMFORT
+            if (np.hypot(*(np.array(starts) - p).T) >= need).all() and \
+                    (np.hypot(*(np.array(goals) - g).T) >= need).all():
+                break
+        else:
+            raise RuntimeError(f"family {f.name}: no room for person {i} in {CROWDNAV_DRAWS} draws")
+        starts.append(p)
+        goals.append(g)
+        radii.append(r)
+        out.append(ObstacleSpec(name=f"p{i}", position=(float(p[0]), float(p[1])), radius=r, height=1.7,
+                                motion="orca", goal=(float(g[0]), float(g[1])), v_pref=v))
+    return tuple(out)
+
+
 def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scenario:
     if f.motion == "dynabarn":
         n = int(rng.integers(f.count[0], f.count[1] + 1))
@@ -173,6 +232,12 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
                         robot="jackal", lidar_beams=720, lidar_fov=270.0, goal_tolerance=1.0,
                         stuck_time=20.0,
                         obstacles=tuple(_dynabarn(f, rng, n)), source=f"family {f.name}")
+    if f.motion.startswith("crowd-"):
+        people = _crowdnav(f, rng)
+        return Scenario(name=f"{f.name}#{seed}", map=None, start=f.start, destination=f.destination,
+                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
+                        goal_tolerance=0.3, obstacles=people, crowd=CrowdConfig(visible=f.visible),
+                        source=f"family {f.name}")
     if f.motion == "indoor":
         fp = floor_plan(rng, name=f"{f.name}#{seed}")
         return Scenario(name=f"{f.name}#{seed}", map=fp.map, start=fp.start, destination=fp.destination,

@@ -129,7 +129,8 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
                resolution: float, perception: float, inflation: float,
                moving_margin: float = 0.0, before: Scan | None = None,
                memory: np.ndarray | None = None, blocked=None,
-               walls: np.ndarray | None = None, refine: int = 0) -> LocalGrid:
+               walls: np.ndarray | None = None, refine: int = 0,
+               own: np.ndarray | None = None) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
@@ -156,6 +157,8 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     visible = dist < free
     P = P[visible]
     hits = scan_points(scan)
+    if own is not None and own.any():
+        hits = hits[~own]
     blockers = hits if memory is None or not len(memory) else np.vstack([hits, memory])
     if len(blockers) and len(P):
         dmin, _ = cKDTree(blockers).query(P, k=1)
@@ -168,7 +171,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
             refined = int(np.count_nonzero(fd < ff))
             P = np.vstack([P, F[fd < ff]])
     if moving_margin > 0 and before is not None and len(hits) and len(P):
-        movers = hits[newly_occupied(hits, before)]
+        movers = hits[newly_occupied(hits, before)]  # moving hits no track accounts for
         if len(movers):
             dmin, _ = cKDTree(movers).query(P, k=1)
             P = P[dmin > inflation + moving_margin]

@@ -41,6 +41,10 @@ class PredictionConfig:
     backoff: float = 1.0  # m an evasion in reverse may drive (the robot may not see behind)
     dt: float = 0.1  # s, time step of the speed check
     turn: bool = True  # the speed check predicts tracks turning at their turn rate (else straight)
+    # When the path at full speed is not clear of the predictions: also try heading this many
+    # directions either side of the path's (SIDESTEP_STEP apart) at full speed, and take whichever
+    # clear candidate gets closest to the path's end (0: slow down along the path or stop)
+    sidesteps: int = 0
 
     def __post_init__(self):
         for k in ("horizon", "speed_horizon", "dt", "backoff"):
@@ -49,18 +53,26 @@ class PredictionConfig:
         for k in ("window_before", "window_after", "margin", "sigmas", "accel"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.predict_{k} must be >= 0, got {getattr(self, k)!r}")
+        if not 0 <= self.sidesteps <= 12:
+            raise ValueError(f"sidesteps must be 0-12, got {self.sidesteps!r}")
 
 
 MOVER_HIT_SLACK = 0.3  # m beyond a track's radius within which a hit is the track's own
 
 
+def mover_hits(hits: np.ndarray, movers) -> np.ndarray:
+    """(M,) bool: which of ``hits`` (M, 2) lie within a moving track's radius + ``MOVER_HIT_SLACK``
+    (the track's own hits)."""
+    own = np.zeros(len(hits), dtype=bool)
+    for tr in movers:
+        if len(hits):
+            own |= np.hypot(*(hits - tr.position).T) < tr.radius + MOVER_HIT_SLACK
+    return own
+
+
 def static_hits(hits: np.ndarray, movers) -> np.ndarray:
     """``hits`` (M, 2) less those within a moving track's radius + ``MOVER_HIT_SLACK``."""
-    for tr in movers:
-        if not len(hits):
-            break
-        hits = hits[np.hypot(*(hits - tr.position).T) >= tr.radius + MOVER_HIT_SLACK]
-    return hits
+    return hits[~mover_hits(hits, movers)] if len(movers) and len(hits) else hits
 
 
 def _arrays(tracks):
@@ -201,12 +213,15 @@ class SpeedChoice:
     heading: float | None = None  # rad (world): evade by turning this way and driving ...
     speed: float = 0.0  # ... at this speed, m/s
     command: tuple[float, float] | None = None  # (v m/s, omega rad/s): evade in reverse instead
+    sidestep: bool = False  # ``heading`` is a sidestep from a blocked path, not an evasion
 
     @property
     def evading(self) -> bool:
-        return self.heading is not None or self.command is not None
+        return (self.heading is not None or self.command is not None) and not self.sidestep
 
 
+SIDESTEP_STEP = np.pi / 12  # rad between sidestep directions (15 degrees)
+SIDESTEP_AHEAD = 1.0  # m: a sidestep turns from the direction to the path point this far along
 EVADE_HEADINGS = 16  # directions (evenly spaced) the robot may turn to and drive off in
 EVADE_SPEEDS = (1.0, 0.5)  # fractions of V for driving off (and the sprint, see choose_speed)
 ARC_SPEEDS = (-1.0, -0.5, 0.5, 1.0)  # fractions of V of held arcs (in reverse for <= ``backoff`` m) ...
@@ -241,6 +256,48 @@ def _out_of_reach(xy, speed: float, tracks, need: float, horizon: float, c: Pred
     return bool(np.all(gap > 0.0))
 
 
+def _off_static(trajs: np.ndarray, o: np.ndarray, static_hits: np.ndarray, robot_radius: float,
+                reach: float) -> np.ndarray:
+    """(K,) bool: which trajectories (K, T, 2) from ``o`` keep the robot's circle (+ 0.05 m) off
+    every static hit within ``reach`` of ``o``."""
+    if not len(static_hits):
+        return np.ones(len(trajs), dtype=bool)
+    near = static_hits[np.hypot(*(static_hits - o).T) < reach]
+    if not len(near):
+        return np.ones(len(trajs), dtype=bool)
+    d = np.hypot(trajs[..., None, 0] - near[:, 0], trajs[..., None, 1] - near[:, 1]).min(axis=(1, 2))
+    return d >= robot_radius + 0.05
+
+
+def _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times,
+              c: PredictionConfig) -> SpeedChoice | None:
+    """The candidate clear of every prediction (and of the static hits) that ends closest to the
+    path's end: the path at one of its slower speeds, or a heading ``c.sidesteps`` steps either
+    side of the path's direction at ``speed``; None when no candidate is clear or the path's is
+    best at full stop (the caller's slow-down then decides)."""
+    o = np.asarray(pose[:2], dtype=float)
+    aim = along(path, np.array([SIDESTEP_AHEAD]))[0] - o
+    base = float(np.arctan2(aim[1], aim[0])) if np.hypot(*aim) > 1e-6 else float(pose[2])
+    k = np.arange(1, c.sidesteps + 1)
+    # Either side of the path's direction, and on as the robot heads (a path that flips sides
+    # between cycles must not turn the robot back and forth)
+    H = np.concatenate([base + SIDESTEP_STEP * np.concatenate([k, -k]),
+                        pose[2] + SIDESTEP_STEP * np.arange(-2, 3)])
+    side = steer(pose, H, np.full(len(H), speed), times)
+    side_clear = dynamic_clearance(side, times, tracks, c) - (robot_radius + c.margin)
+    ok_side = (side_clear.min(axis=1) >= 0) & _off_static(
+        side, o, static_hits, robot_radius, speed * times[-1] + robot_radius + 0.5)
+    ok_path = clear.min(axis=1) >= 0
+    goal = path[-1]
+    gap_path = np.where(ok_path, np.hypot(*(trajs[:, -1] - goal).T), np.inf)
+    gap_side = np.where(ok_side, np.hypot(*(side[:, -1] - goal).T), np.inf)
+    if not np.isfinite(gap_side).any() or gap_side.min() >= gap_path.min():
+        return None
+    j = int(np.argmin(gap_side))
+    return SpeedChoice(0.0, float(side_clear[j].min()), heading=float(H[j]), speed=float(speed),
+                       sidestep=True)
+
+
 def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
                  c: PredictionConfig, yaw: float = 0.0, previous: SpeedChoice | None = None,
                  sprint: float = 0.0) -> SpeedChoice:
@@ -262,6 +319,10 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     pose = (float(o[0]), float(o[1]), float(yaw))
     trajs = follow(path, pose, speed * np.asarray(c.speeds), times)
     clear = dynamic_clearance(trajs, times, tracks, c) - need
+    if c.sidesteps and len(path) > 1 and clear[0].min() < 0:
+        side = _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times, c)
+        if side is not None:
+            return side
     for f, cl in zip(c.speeds, clear.min(axis=1), strict=True):
         if cl >= 0:
             return SpeedChoice(f, float(cl))
@@ -278,12 +339,10 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     cand = np.concatenate([trajs, steer(pose, H, F, times), np.stack([X, Y], axis=2)])
     cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs):], times, tracks, c) - need])
     cost = conflict_cost(cl_all, times, c.margin)
-    if len(static_hits):  # the robot's circle must stay off every static hit
-        near = static_hits[np.hypot(*(static_hits - o).T) < speed * c.speed_horizon + robot_radius + 0.5]
-        if len(near):
-            ev = cand[len(trajs):]
-            d = np.hypot(ev[..., None, 0] - near[:, 0], ev[..., None, 1] - near[:, 1]).min(axis=(1, 2))
-            cost[len(trajs):][d < robot_radius + 0.05] = np.inf
+    # the robot's circle must stay off every static hit
+    off = _off_static(cand[len(trajs):], o, static_hits, robot_radius,
+                      speed * c.speed_horizon + robot_radius + 0.5)
+    cost[len(trajs):][~off] = np.inf
     lo = cl_all.min(axis=1)
     to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
     # The first predicted contact of the real discs: the later, the better (the next cycles can

@@ -108,6 +108,18 @@ def clearance_to_boxes(xy: np.ndarray, boxes: np.ndarray, bounds=None) -> np.nda
     return out
 
 
+def clearance_to_walls(xy: np.ndarray, boxes: np.ndarray, bounds, discs: np.ndarray) -> np.ndarray:
+    """:func:`clearance_to_boxes` with static discs ``discs`` (S, 3: x, y, r) too (surface to point,
+    0 inside one)."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    d = clearance_to_boxes(xy, boxes, bounds)
+    if len(discs):
+        dd = (np.hypot(xy[:, None, 0] - discs[None, :, 0], xy[:, None, 1] - discs[None, :, 1])
+              - discs[None, :, 2])
+        d = np.minimum(d, np.maximum(dd.min(axis=1), 0.0))
+    return d
+
+
 def merge_boxes(m: OccupancyMap) -> list[Box]:
     """Merge occupied cells into few boxes: horizontal runs per row, stacked while identical."""
     occ = m.occupied

@@ -1,4 +1,5 @@
-"""Scripted obstacle motion: ``static``, ``random``, ``patrol``, ``linear``.
+"""Obstacle motion: the scripts ``static``, ``random``, ``patrol``, ``linear``, and people who react
+(``orca``, ``social_force``: :mod:`ddm_mujoco.world.crowd`).
 
 Moving obstacles are MuJoCo mocap bodies (vertical cylinders). Mocap bodies do not collide with
 static geoms, so the scripts keep them inside the free space themselves: a ``random`` obstacle
@@ -12,14 +13,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ddm_mujoco.world.maps import clearance_to_boxes
+from ddm_mujoco.world.crowd import PEOPLE, SOCIAL_FORCE_TOP, Crowd, CrowdConfig, RobotState
+from ddm_mujoco.world.maps import clearance_to_walls
 
-MOTIONS = ("static", "random", "patrol", "linear")
+SCRIPTS = ("static", "random", "patrol", "linear")
+MOTIONS = (*SCRIPTS, *PEOPLE)
 # The keys each motion reads beyond name, position, radius, height and motion (a scenario that
 # gives an obstacle a key its motion ignores is refused: it would do nothing).
 MOTION_KEYS = {"static": (), "random": ("speed", "heading", "region", "turn_interval"),
                "patrol": ("speed", "waypoints", "speed_profile", "speed_interval"),
-               "linear": ("speed", "heading")}
+               "linear": ("speed", "heading"),
+               **{m: ("goal", "goals", "loop", "v_pref") for m in PEOPLE}}
 
 
 @dataclass(frozen=True)
@@ -28,7 +32,7 @@ class ObstacleSpec:
 
     name: str
     position: tuple[float, float]  # m, initial centre
-    radius: float = 2.5  # m (the paper's)
+    radius: float = 2.5  # m (the paper's; a person's, orca / social_force: 0.3, CrowdNav's)
     height: float = 1.5  # m
     motion: str = "static"  # one of MOTIONS
     speed: float = 1.0  # m/s (the paper's)
@@ -39,6 +43,12 @@ class ObstacleSpec:
     # patrol: piecewise-constant speeds (m/s), each held ``speed_interval`` s, cycled; () = ``speed``
     speed_profile: tuple[float, ...] = ()
     speed_interval: float = 1.0  # s
+    # orca / social_force: the person walks to ``goal``, then to each of ``goals`` in turn, and
+    # stays at the last (``loop``: walks back to where it started and round again)
+    goal: tuple[float, float] | None = None  # m
+    goals: tuple[tuple[float, float], ...] = ()  # m
+    loop: bool = False
+    v_pref: float = 1.0  # m/s, orca / social_force: preferred walking speed (CrowdNav's)
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
@@ -57,6 +67,10 @@ class ObstacleSpec:
             raise ValueError(f"obstacle {self.name!r}: speed_interval must be > 0")
         if self.motion == "patrol" and len(self.waypoints) < 1:
             raise ValueError(f"obstacle {self.name!r}: patrol needs at least one waypoint")
+        if not self.v_pref >= 0:
+            raise ValueError(f"obstacle {self.name!r}: v_pref must be >= 0, got {self.v_pref}")
+        if self.motion in PEOPLE and not self.goal_list:
+            raise ValueError(f"obstacle {self.name!r}: a {self.motion} person needs a goal (or goals)")
         if self.region is not None:
             x0, y0, x1, y1 = self.region
             if not (x1 > x0 and y1 > y0):
@@ -67,8 +81,20 @@ class ObstacleSpec:
         return self.motion != "static" and self.max_speed > 0
 
     @property
+    def person(self) -> bool:
+        """Whether this obstacle is a person who reacts (``orca``, ``social_force``)."""
+        return self.motion in PEOPLE
+
+    @property
+    def goal_list(self) -> tuple[tuple[float, float], ...]:
+        """A person's goals in order: ``goal``, then ``goals``."""
+        return ((self.goal,) if self.goal is not None else ()) + tuple(self.goals)
+
+    @property
     def max_speed(self) -> float:
         """m/s, the fastest this obstacle ever moves."""
+        if self.person:
+            return self.v_pref * (SOCIAL_FORCE_TOP if self.motion == "social_force" else 1.0)
         return max((self.speed, *self.speed_profile))
 
     def speed_at(self, t: float) -> float:
@@ -87,6 +113,7 @@ class MotionScripts:
     bounds: tuple[float, float, float, float]  # the map's outer rectangle
     rng: np.random.Generator
     static_discs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (S, 3) x, y, r
+    crowd_config: CrowdConfig = field(default_factory=CrowdConfig)  # how the people react
     pos: np.ndarray = field(init=False)
     vel: np.ndarray = field(init=False)
     t: float = field(init=False, default=0.0)
@@ -99,6 +126,12 @@ class MotionScripts:
         self._next_turn = np.full(k, np.inf)
         self._random = np.array([s.motion == "random" for s in self.specs], dtype=bool)
         self._linear = np.array([s.motion == "linear" for s in self.specs], dtype=bool)
+        people = np.array([s.person for s in self.specs], dtype=bool)
+        self._people_idx = np.flatnonzero(people)
+        self.crowd = (Crowd([self.specs[i] for i in self._people_idx], self.crowd_config, self.wall_boxes,
+                            self.bounds, self.static_discs) if self._people_idx.size else None)
+        self._steps = 0  # physics steps taken (the people decide every ``_every`` of them)
+        self._every = 0  # set from the first step's dt
         patrols = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.moving]
         self._leg = np.zeros(k, dtype=int)
         self._budget = np.zeros(k)  # m each obstacle can still travel before a wall check
@@ -115,12 +148,14 @@ class MotionScripts:
             if s.motion == "patrol" and s.moving:
                 self._route_for_patrol(i)
         self._random_idx = np.flatnonzero(self._random)
-        self._straight = np.flatnonzero(self._random | self._linear)  # what goes straight between events
+        # What goes straight between events (a random turn, a wall check, a person's decision).
+        self._straight = np.flatnonzero(self._random | self._linear | people)
+        self._straight_move = self._linear | people  # what step() moves straight on
         # The same as selectors: a plain slice when they are every obstacle (the usual case;
         # basic indexing costs a fraction of fancy indexing on these few rows).
         self._random_sel = slice(None) if self._random_idx.size == k else self._random_idx
         self._straight_sel = slice(None) if self._straight.size == k else self._straight
-        self._has_linear = bool(self._linear.any())
+        self._has_linear = bool(self._straight_move.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
         # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
         self._patrol_idx = np.array(patrols, dtype=int)
@@ -137,12 +172,7 @@ class MotionScripts:
 
     def clearance(self, xy: np.ndarray) -> np.ndarray:
         """Distance from centres to walls and static obstacles (surface to centre)."""
-        d = clearance_to_boxes(xy, self.wall_boxes, self.bounds)
-        if self.static_discs.size:
-            dd = np.hypot(xy[:, None, 0] - self.static_discs[None, :, 0],
-                          xy[:, None, 1] - self.static_discs[None, :, 1]) - self.static_discs[None, :, 2]
-            d = np.minimum(d, np.maximum(dd.min(axis=1), 0.0))
-        return d
+        return clearance_to_walls(xy, self.wall_boxes, self.bounds, self.static_discs)
 
     def _ok(self, idx: np.ndarray, xy: np.ndarray) -> np.ndarray:
         return self._ok_room(idx, xy)[0]
@@ -159,20 +189,31 @@ class MotionScripts:
                           np.minimum(y - reg[:, 1], reg[:, 3] - y)) - r
         return inside & (clear >= r), np.maximum(np.minimum(edge, clear - r), 0.0)
 
-    def step(self, dt: float) -> None:
-        """Advance every obstacle by ``dt`` seconds."""
+    def step(self, dt: float, robot: RobotState | None = None) -> None:
+        """Advance every obstacle by ``dt`` seconds (``robot``: what the people see of it, when
+        they decide in this step)."""
+        if self.crowd is not None and self._decision_due(dt):
+            idx = self._people_idx
+            self.vel[idx] = self.crowd.decide(self.pos[idx], self.vel[idx], robot)
+        self._steps += 1
         self.t += dt
         if self._random_idx.size:
             self._step_random(dt)
         if self._has_linear:
-            self.pos[self._linear] += self.vel[self._linear] * dt
+            self.pos[self._straight_move] += self.vel[self._straight_move] * dt
         if self._patrol_idx.size:
             self._step_patrols(dt)
 
-    def advance(self, dt: float, n: int) -> np.ndarray:
+    def _decision_due(self, dt: float) -> bool:
+        if not self._every:
+            self._every = max(1, round(self.crowd_config.period / dt))
+        return self._steps % self._every == 0
+
+    def advance(self, dt: float, n: int, robot: RobotState | None = None) -> np.ndarray:
         """Positions (n, k, 2) after each of ``n`` steps of ``dt``: exactly ``n`` calls of
-        :meth:`step`, with the stretches in which no random walk turns or needs a wall check (and
-        no patrol moves) done as one array operation (the same sequential sums)."""
+        :meth:`step`, with the stretches in which no random walk turns or needs a wall check, no
+        person decides (and no patrol moves) done as one array operation (the same sequential
+        sums)."""
         out = np.empty((n, len(self.specs), 2))
         j = 0
         while j < n:
@@ -180,17 +221,21 @@ class MotionScripts:
             if m:
                 j += m
             else:
-                self.step(dt)
+                self.step(dt, robot)
                 out[j] = self.pos
                 j += 1
         return out
 
     def _straight_stretch(self, dt: float, most: int, out: np.ndarray) -> int:
         """Up to ``most`` next steps in which every moving obstacle goes straight on (no patrol
-        moves, no random walk turns or needs a wall check), done at once, positions into
-        ``out``; how many (0: the next step needs :meth:`step`)."""
+        moves, no random walk turns or needs a wall check, no person decides), done at once,
+        positions into ``out``; how many (0: the next step needs :meth:`step`)."""
         if self._patrol_idx.size:
             return 0
+        if self.crowd is not None:
+            if self._decision_due(dt):
+                return 0
+            most = min(most, self._every - self._steps % self._every)
         # self.t after each step, summed as step sums it, up to the step at which a turn is due.
         t, first, times = self.t, self._first_turn, []
         while len(times) < most:
@@ -215,6 +260,7 @@ class MotionScripts:
                 self._budget[sel] = left[m]
         if not m:
             return 0
+        self._steps += m
         self.t = times[m - 1]
         out[:m] = self.pos
         if self._straight.size:

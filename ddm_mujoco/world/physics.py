@@ -8,25 +8,30 @@ import numpy as np
 
 from ddm_mujoco.world.build import WorldInfo
 from ddm_mujoco.world.contacts import ContactMonitor
+from ddm_mujoco.world.crowd import CrowdConfig, RobotState
 from ddm_mujoco.world.lidar import Scan, disable_sensors_between_scans, take_scan
 from ddm_mujoco.world.obstacles import MotionScripts
 
 CLEARANCE_TOL = 0.02  # m: the reported minimum clearance is exact to this
-NEAR_MOVER = 0.3  # m: time spent closer than this to a moving obstacle is counted (CrowdNav)
+NEAR_MOVER = 0.3  # m: time spent closer than this to a moving obstacle is counted
+DISCOMFORT = 0.2  # m, surface to surface: CrowdNav's discomfort distance
 CONTACT_SLACK = 0.01  # m added to the robot's reach before the contact monitor may be skipped
 
 
 class Physics:
     def __init__(self, model: mujoco.MjModel, info: WorldInfo, rng: np.random.Generator,
-                 *, lidar_every_step: bool = False):
+                 *, lidar_every_step: bool = False, crowd: CrowdConfig | None = None):
+        """``crowd``: how the people among the moving obstacles react (default: CrowdNav's)."""
         self.model = model
         self.info = info
         self.data = mujoco.MjData(model)
         if not lidar_every_step:
             disable_sensors_between_scans(model)
         self.scripts = MotionScripts(
-            list(info.moving), info.wall_boxes, info.bounds, rng, static_discs=info.static_discs
-        )
+            list(info.moving), info.wall_boxes, info.bounds, rng, static_discs=info.static_discs,
+            crowd_config=crowd or CrowdConfig())
+        # A visible robot is seen by the people as a disc of its planning radius.
+        self._seen = self.scripts.crowd is not None and self.scripts.crowd_config.visible
         self.monitor = ContactMonitor(model, info)
         self._mocap = info.mover_mocap
         # Views into MjData written/read every step (a slice when the movers' mocap ids are
@@ -59,6 +64,7 @@ class Physics:
         self._mover_at = -np.inf
         self.min_mover_clearance = np.inf
         self.time_near_movers = 0.0  # s closer than NEAR_MOVER to a moving obstacle
+        self.discomfort_time = 0.0  # s closer than DISCOMFORT to a moving obstacle
 
     @property
     def time(self) -> float:
@@ -116,7 +122,11 @@ class Physics:
         c0 = self._clear_last - closing * (t0 - self._clear_at)
         if c0 - closing * n * dt <= reach:
             c0 = self.monitor.clearance(d.qpos[q:q + 2], self.scripts.pos if movers else ())
-        P = self.scripts.advance(dt, n) if movers else None
+        robot = None
+        if self._seen:
+            robot = RobotState(d.qpos[q:q + 2].copy(), d.qvel[self._dadr:self._dadr + 2].copy(),
+                               self.info.planning_radius)
+        P = self.scripts.advance(dt, n, robot) if movers else None
         xy, ts = np.empty((n, 2)), np.empty(n)
         mon, mocap, view, step = self.monitor, self._mocap, self._mocap_xy, mujoco.mj_step
         robot_xy = d.qpos[q:q + 2]
@@ -173,6 +183,8 @@ class Physics:
                 self.min_mover_clearance = min(self.min_mover_clearance, dm)
                 if dm < NEAR_MOVER:
                     self.time_near_movers += dt
+                    if dm < DISCOMFORT:
+                        self.discomfort_time += dt
 
     def scan(self) -> Scan:
         return take_scan(self.model, self.data, self.info)

@@ -34,7 +34,7 @@ DEFAULT_PERIOD = {"ddm": 0.25, "ddm-paper": 1.0, "astar": 0.25, "dwa": 0.25, "mp
 # What `ddm` changes relative to the paper (keys of DDMConfig).
 DDM_PRODUCT = {"margin": 0.6, "min_margin": 0.25, "moving_margin": 1.5, "escape": True, "backtrack": True,
                "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True, "backup_after": 1.0,
-               "adapt": True, "refine": 2, "alpha": 1.0}
+               "adapt": True, "refine": 2, "alpha": 1.0, "movers_in_time": True, "sidesteps": 6}
 # The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its one uniform lattice and
 # alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm and astar).
 PAPER_FIXED = ("refine", "alpha", "adapt")

@@ -14,7 +14,13 @@ from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladde
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
 from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
 from ddm_mujoco.nav.planners.guard import BACKUP_SPEED, BACKUP_TIME, Footprint, back_up, guard, spot_ahead
-from ddm_mujoco.nav.prediction import PredictionConfig, blocked_in_time, choose_speed, static_hits
+from ddm_mujoco.nav.prediction import (
+    PredictionConfig,
+    blocked_in_time,
+    choose_speed,
+    mover_hits,
+    static_hits,
+)
 from ddm_mujoco.world.lidar import Scan
 
 
@@ -53,6 +59,14 @@ class DDMConfig:
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
     predict_turn: bool = True  # the speed control predicts tracks turning at their turn rate
+    # With ``predict``: the hits of moving tracks keep the grid off only where the tracks are
+    # predicted to be when the robot would get there (in space and time), not inflated by the
+    # margins as standing obstacles are (paper: every hit inflated alike)
+    movers_in_time: bool = False
+    # With ``speed_control``: when the path at full speed is not clear of the predictions, also
+    # try sidesteps of 15 degrees up to this many either side of it at full speed and take the
+    # clear one that gets closest to the path's end (0: slow down along the path, the paper's V)
+    sidesteps: int = 0
     # Passages narrower than the lattice can follow (doorways) get the points of a lattice 2^refine
     # times finer along their middle (localgrid.passage_points; 0: none, the paper's lattice)
     refine: int = 0
@@ -82,6 +96,9 @@ class DDMConfig:
         if float(self.refine) != int(self.refine) or not 0 <= self.refine <= 4:
             raise ValueError(f"planner.refine must be an integer 0-4, got {self.refine!r}")
         object.__setattr__(self, "refine", int(self.refine))
+        if float(self.sidesteps) != int(self.sidesteps) or not 0 <= self.sidesteps <= 12:
+            raise ValueError(f"planner.sidesteps must be an integer 0-12, got {self.sidesteps!r}")
+        object.__setattr__(self, "sidesteps", int(self.sidesteps))
         if not 0.0 <= self.alpha <= 1.0:
             raise ValueError(f"planner.alpha must be in [0, 1], got {self.alpha!r}")
         if self.perception < self.neighbour_radius:
@@ -97,6 +114,7 @@ class DDMConfig:
 _FROM_HISTORY = object()  # local_grid's default ``before``: this cycle's earlier scan from the history
 PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
 EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
+SIDESTEPPING = "sidestepping"  # the note of a plan that leaves its path to pass a mover
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
 STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
 
@@ -110,7 +128,7 @@ class DDMPlanner:
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history = ScanHistory(config.motion_window)
         self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin,
-                                           turn=config.predict_turn)
+                                           turn=config.predict_turn, sidesteps=config.sidesteps)
         self._evasion = None  # the last cycle's evasion (prediction.SpeedChoice), held while it is good
         self._refused_since = None  # s: time the guard started refusing every command (None: it is not)
         self._backing_until = -np.inf  # s: backing up until then
@@ -165,7 +183,9 @@ class DDMPlanner:
             before = self._history.push(obs.scan) if c.moving_margin > 0 else None
         built = {} if built is None else built
         movers = obs.movers if c.predict else ()
-        blocked = None
+        blocked = own = None
+        if movers and c.movers_in_time:
+            own = mover_hits(scan_points(obs.scan), movers)
         if movers:
             def blocked(pts, length):
                 return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
@@ -174,7 +194,8 @@ class DDMPlanner:
             return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
                               resolution=lv.resolution, perception=lv.perception,
                               inflation=inflation, moving_margin=lv.moving_margin, before=before,
-                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=lv.refine)
+                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=lv.refine,
+                              own=own)
 
         def grid_on(lv: GridLevel):
             if lv not in built:
@@ -263,7 +284,7 @@ class DDMPlanner:
             k = levels.index(self.level)
             lv = self.level
             if k + 1 == len(levels) or len(path_idx) < 2 or path_clear(
-                    pts[path_idx], obs.blockers, self.robot_radius + lv.min_margin,
+                    pts[path_idx], self._standing(obs), self.robot_radius + lv.min_margin,
                     PATH_CHECK_STEPS * lv.neighbour_radius):
                 break
             levels = levels[k + 1:]
@@ -279,6 +300,14 @@ class DDMPlanner:
         self._evasion = None
         return plan
 
+    def _standing(self, obs: Observation) -> np.ndarray:
+        """The hits the path must keep clear of: all of them, or with ``movers_in_time`` those
+        of no moving track (the speed control keeps the robot off the movers)."""
+        c = self.config
+        if c.predict and c.movers_in_time and obs.movers:
+            return static_hits(obs.blockers, obs.movers)
+        return obs.blockers
+
     def _yield(self, obs: Observation, plan: Plan) -> Plan:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
@@ -288,6 +317,8 @@ class DDMPlanner:
                           previous=self._evasion, sprint=self.config.evade_speed)
         self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""
+        if ch.sidestep:
+            return replace(plan, heading=ch.heading, speed=ch.speed, note=plan.note + sep + SIDESTEPPING)
         if ch.evading:
             speed = ch.speed if ch.command is None else abs(ch.command[0])
             return replace(plan, heading=ch.heading, speed=speed, command=ch.command,

@@ -143,7 +143,14 @@ class DWAPlanner:
         goal = along(obs.route.points, np.array([obs.s_robot + c.perception]), obs.route.s)[0]
         movers = obs.movers if c.predict else ()
         hits = static_hits(obs.blockers, movers) if movers else obs.blockers
-        cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal, movers, obs.route, obs.s_robot)
+        # Within the arcs' reach of the destination the goal term pulls the arcs' ends onto it, not
+        # their noses (ROS's planner does the same near the goal: a nose point ahead of the robot
+        # is content with the robot standing forward_point short of the goal).
+        dest = np.asarray(obs.destination, dtype=float)
+        final = bool(np.hypot(*(goal - dest)) < 1e-6
+                     and np.hypot(*(dest - np.asarray(obs.pose[:2]))) < c.speed * c.horizon + c.forward_point)
+        cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal, movers, obs.route, obs.s_robot,
+                                    final=final)
         note = "" if ok else "no admissible velocity"
         rec = self._recover(obs, hits, moving=ok and cmd[0] > 0.05)
         keepout = None
@@ -205,10 +212,13 @@ class DWAPlanner:
         self._moving_at = t
         self._way.clear()
 
-    def choose(self, pose, velocity, hits: np.ndarray, goal, movers=(), route=None, s_robot: float = 0.0):
+    def choose(self, pose, velocity, hits: np.ndarray, goal, movers=(), route=None, s_robot: float = 0.0,
+               final: bool = False):
         """Best (v, omega), its predicted path, and whether any sample was admissible. ``hits``:
         the static obstacle points; ``movers``: moving tracks, checked at their predicted
-        positions along the arcs; ``route`` (a ``RouteTrack``): the path the arcs keep near."""
+        positions along the arcs; ``route`` (a ``RouteTrack``): the path the arcs keep near;
+        ``final``: ``goal`` is the destination, within reach (the goal term takes the arcs' ends,
+        not their nose points)."""
         c = self.config
         x, y, _ = pose
         v0, w0 = velocity
@@ -249,7 +259,8 @@ class DWAPlanner:
         ends = np.column_stack([X[:, -1], Y[:, -1]])
         front = ends + c.forward_point * np.column_stack([np.cos(TH[:, -1]), np.sin(TH[:, -1])])
         gx, gy = goal
-        d_goal = np.hypot(ends[:, 0] - gx, ends[:, 1] - gy) + np.hypot(front[:, 0] - gx, front[:, 1] - gy)
+        nose = ends if final else front
+        d_goal = np.hypot(ends[:, 0] - gx, ends[:, 1] - gy) + np.hypot(nose[:, 0] - gx, nose[:, 1] - gy)
         cost += c.goal_bias * 0.5 * d_goal
         free = self._free_route(route, s_robot, tree)
         if len(free):
