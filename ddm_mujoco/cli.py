@@ -286,7 +286,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         try:
             w, h = (int(v) for v in args.size.lower().split("x"))
             video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
-                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf)
+                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
+                                follow_distance=args.follow_distance)
         except ValueError as e:
             print(f"ddm-mujoco: error: video: {e}", file=sys.stderr)
             return 2
@@ -425,6 +426,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
     r.add_argument("--lidar-hits", action="store_true", help="draw the lidar hits")
     r.add_argument("--crf", type=int, default=28, help="H.264 quality, 18 (best) .. 35 (smallest)")
+    r.add_argument("--follow-distance", type=float, default=30.0, metavar="M",
+                   help="height of the follow camera's view, m")
     r.add_argument("--report", action="store_true", help="also write OUT/report.html")
     r.add_argument("--force", action="store_true", help="overwrite an existing --out run")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -40,7 +40,6 @@ TOP_KEYS = TOP.names
 ROUTE_KEYS = ROUTE.names
 FAULT_KEYS = FAULTS.names
 TRACKING_KEYS = TRACKING.names
-TRACKING_INT_KEYS = {"min_points", "evidence_cycles"}
 ROBOT_KEYS = ROBOT.names
 LIDAR_KEYS = LIDAR.names
 PLANNER_KEYS = PLANNER.names
@@ -153,6 +152,37 @@ def _table(data: dict, key: str, src: str) -> dict:
     return v
 
 
+def _config_table(data: dict, name: str, cls, keys: set, src: str):
+    """The configuration ``cls`` (a frozen dataclass) from the table ``[name]``: every value typed
+    by its field's annotation (true/false, an integer, a finite number), the ranges checked by
+    ``cls`` itself; a ScenarioError naming the key otherwise."""
+    tab = _table(data, name, src)
+    _check_keys(tab, keys, f"{name}.", src)
+    types = {f.name: f.type for f in fields(cls)}
+    kw = {}
+    for k, v in tab.items():
+        key = f"{name}.{k}"
+        if types[k] in (bool, "bool"):
+            kw[k] = _bool(v, key, src)
+        elif types[k] in (int, "int"):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ScenarioError(f"{src}: {key} must be an integer, got {v!r}")
+            kw[k] = v
+        else:
+            kw[k] = _num(v, key, src)
+    try:
+        return cls(**kw)
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {e}") from None
+
+
+def _points(v, key, src) -> tuple[tuple[float, ...], ...]:
+    """A non-empty list of [x, y] points."""
+    if not isinstance(v, list) or not v:
+        raise ScenarioError(f"{src}: {key} must be a non-empty list of [x, y] points, got {v!r}")
+    return tuple(_vec(w, 2, key, src) for w in v)
+
+
 def _vec(v, n, key, src) -> tuple[float, ...]:
     if not isinstance(v, list) or len(v) != n:
         raise ScenarioError(f"{src}: {key} must be a list of {n} numbers, got {v!r}")
@@ -241,42 +271,9 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     rtab = _table(data, "route", src)
     _check_keys(rtab, ROUTE_KEYS, "route.", src)
     route_margin = _num(rtab.get("margin", ROUTE_MARGIN), "route.margin", src, nonneg=True)
-    ftab = _table(data, "faults", src)
-    _check_keys(ftab, FAULT_KEYS, "faults.", src)
-    fkw = {}
-    for k, v in ftab.items():
-        if k in ("freeze_cycles", "delay_cycles"):
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ScenarioError(f"{src}: faults.{k} must be an integer, got {v!r}")
-            fkw[k] = v
-        else:
-            fkw[k] = _num(v, f"faults.{k}", src)
-    try:
-        faults = FaultConfig(**fkw)
-    except ValueError as e:
-        raise ScenarioError(f"{src}: {e}") from None
-    ttab = _table(data, "tracking", src)
-    _check_keys(ttab, TRACKING_KEYS, "tracking.", src)
-    tkw = {k: (_int(v, f"tracking.{k}", src, lo=1) if k in TRACKING_INT_KEYS
-               else _num(v, f"tracking.{k}", src)) for k, v in ttab.items()}
-    try:
-        tracking = TrackerConfig(**tkw)
-    except ValueError as e:
-        raise ScenarioError(f"{src}: {e}") from None
-    ctab = _table(data, "crowd", src)
-    _check_keys(ctab, CROWD_KEYS, "crowd.", src)
-    ckw = {}
-    for k, v in ctab.items():
-        if k == "visible":
-            ckw[k] = _bool(v, "crowd.visible", src)
-        elif k == "max_neighbors":
-            ckw[k] = _int(v, "crowd.max_neighbors", src, lo=1)
-        else:
-            ckw[k] = _num(v, f"crowd.{k}", src)
-    try:
-        crowd = CrowdConfig(**ckw)
-    except ValueError as e:
-        raise ScenarioError(f"{src}: {e}") from None
+    faults = _config_table(data, "faults", FaultConfig, FAULT_KEYS, src)
+    tracking = _config_table(data, "tracking", TrackerConfig, TRACKING_KEYS, src)
+    crowd = _config_table(data, "crowd", CrowdConfig, CROWD_KEYS, src)
     obstacles = []
     if not isinstance(data.get("obstacles", []), list):
         raise ScenarioError(f"{src}: obstacles must be an array of tables ([[obstacles]])")
@@ -304,11 +301,9 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             kw["radius"] = PERSON_RADIUS  # unless the file says otherwise (below)
         if "goal" in o:
             kw["goal"] = _vec(o["goal"], 2, where + "goal", src)
-        if "goals" in o:
-            if not isinstance(o["goals"], list) or not o["goals"]:
-                raise ScenarioError(f"{src}: {where}goals must be a non-empty list of [x, y] points, "
-                                    f"got {o['goals']!r}")
-            kw["goals"] = tuple(_vec(w, 2, where + "goals", src) for w in o["goals"])
+        for k in ("goals", "waypoints"):
+            if k in o:
+                kw[k] = _points(o[k], where + k, src)
         if "loop" in o:
             kw["loop"] = _bool(o["loop"], where + "loop", src)
         if "v_pref" in o:
@@ -326,11 +321,6 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
             kw["speed"] = _num(o["speed"], where + "speed", src, nonneg=True)
         if "heading" in o:
             kw["heading"] = _num(o["heading"], where + "heading", src)
-        if "waypoints" in o:
-            if not isinstance(o["waypoints"], list) or not o["waypoints"]:
-                raise ScenarioError(f"{src}: {where}waypoints must be a non-empty list of [x, y] points, "
-                                    f"got {o['waypoints']!r}")
-            kw["waypoints"] = tuple(_vec(w, 2, where + "waypoints", src) for w in o["waypoints"])
         if "region" in o:
             kw["region"] = _vec(o["region"], 4, where + "region", src)
         try:

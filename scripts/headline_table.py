@@ -20,10 +20,14 @@ ORDER = ("ddm", "ddm-paper", "astar", "dwa", "mppi")
 
 
 def _rows(folders: list[str]) -> list[dict]:
+    """The rows of every folder; ``DIR:p1,p2`` takes only planners p1 and p2 from DIR (a planner
+    re-run in a later sweep is taken from that one alone)."""
     out = []
     for d in folders:
-        with open(Path(d) / "results.csv", newline="") as f:
-            out += list(csv.DictReader(f))
+        path, _, only = d.partition(":")
+        keep = set(only.split(",")) if only else None
+        with open(Path(path) / "results.csv", newline="") as f:
+            out += [r for r in csv.DictReader(f) if keep is None or r["planner"] in keep]
     return out
 
 
@@ -47,8 +51,8 @@ def cell(rows: list[dict], time_key: str) -> dict | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--barn", nargs="+", required=True, help="barn sweep folders")
-    ap.add_argument("--bench", nargs="+", required=True, help="bench sweep folders")
+    ap.add_argument("--barn", nargs="+", required=True, help="barn sweep folders (DIR or DIR:planner,...)")
+    ap.add_argument("--bench", nargs="+", required=True, help="bench sweep folders (DIR or DIR:planner,...)")
     ap.add_argument("--out", default="benchmarks/results/headline.json")
     a = ap.parse_args()
     barn, bench = _rows(a.barn), _rows(a.bench)

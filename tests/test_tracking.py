@@ -338,3 +338,50 @@ def test_robot_yields_to_a_crossing_obstacle(tmp_path):
     assert m["min_mover_clearance"] > 0.2
     assert any(tr.moving for _, tracks in ep.tracks for tr in tracks)
 
+
+
+def test_a_sidestep_passes_behind_a_crosser_the_path_would_wait_for():
+    """A person crossing from the right 1.5 m ahead: along the path the robot can only slow down;
+    with sidesteps it heads to the side the person comes from (behind it), clear of the prediction
+    over the whole horizon, and ends closer to the path's end than any slower path speed would."""
+    path = np.array([[0.0, 0.0], [6.0, 0.0]])
+    crosser = _track((1.5, -1.0), (0.0, 1.0), r=0.3)
+    no = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), PredictionConfig())
+    assert not no.evading and not no.sidestep and no.factor < 1.0
+    c = PredictionConfig(sidesteps=6)
+    ch = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), c)
+    assert ch.sidestep and not ch.evading and ch.heading < 0  # to the right: behind the crosser
+    times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
+    traj = steer((0.0, 0.0, 0.0), [ch.heading], [ch.speed], times)
+    assert dynamic_clearance(traj, times, [crosser], c).min() >= 0.25 + c.margin
+    slow = follow(path, (0.0, 0.0, 0.0), np.array([no.factor]), times)[0, -1]
+    assert np.hypot(*(traj[0, -1] - path[-1])) < np.hypot(*(slow - path[-1]))
+    # A wall on that side rules the sidestep out (the robot's circle stays off static hits).
+    wall = np.column_stack([np.linspace(0, 3, 31), np.full(31, -0.4)])
+    walled = choose_speed(path, 1.0, [crosser], 0.25, wall, c)
+    if walled.sidestep:
+        tr = steer((0.0, 0.0, 0.0), [walled.heading], [walled.speed], times)[0]
+        assert np.hypot(tr[:, None, 0] - wall[:, 0], tr[:, None, 1] - wall[:, 1]).min() > 0.25
+
+
+def test_a_movers_hits_keep_the_grid_off_only_where_it_will_be_with_movers_in_time():
+    """Grid & Goal with a tracked person's hits: as a standing obstacle they clear the margin around
+    them; as a mover's own hits only the bare ``own_inflation`` (the prediction does the rest)."""
+    from helpers import scan_of_points
+
+    from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, scan_points
+
+    ang = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    person = np.column_stack([3.0 + 0.3 * np.cos(ang), 0.3 * np.sin(ang)])
+    scan = scan_of_points(person, 360.0, 0.0)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [8.0, 0.0]]))
+    hits = scan_points(scan)
+    own = np.hypot(hits[:, 0] - 3.0, hits[:, 1]) < 0.6
+    kw = dict(resolution=0.25, perception=5.0, inflation=0.85)
+    as_static = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), **kw)
+    as_mover = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), own=own, own_inflation=0.35, **kw)
+
+    def nearest(g):
+        return np.hypot(*(g.points[1:, None] - hits[None]).transpose(2, 0, 1)).min(axis=1).min()
+    assert nearest(as_static) > 0.85 and 0.35 < nearest(as_mover) < 0.85
+    assert len(as_mover.points) > len(as_static.points)

@@ -130,7 +130,7 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
                moving_margin: float = 0.0, before: Scan | None = None,
                memory: np.ndarray | None = None, blocked=None,
                walls: np.ndarray | None = None, refine: int = 0,
-               own: np.ndarray | None = None) -> LocalGrid:
+               own: np.ndarray | None = None, own_inflation: float = 0.0) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
@@ -158,6 +158,9 @@ def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination,
     P = P[visible]
     hits = scan_points(scan)
     if own is not None and own.any():
+        if len(P) and own_inflation > 0:
+            dmin, _ = cKDTree(hits[own]).query(P, k=1)
+            P = P[dmin > own_inflation]
         hits = hits[~own]
     blockers = hits if memory is None or not len(memory) else np.vstack([hits, memory])
     if len(blockers) and len(P):

@@ -57,6 +57,8 @@ class VideoConfig:
             raise ValueError(f"crf must be in 0..51, got {self.crf}")
         if not self.fps > 0:
             raise ValueError(f"fps must be > 0, got {self.fps}")
+        if not 0 < self.follow_distance < float("inf"):
+            raise ValueError(f"follow distance must be > 0 m, got {self.follow_distance}")
 
 
 class Overlay:

@@ -195,7 +195,7 @@ class DDMPlanner:
                               resolution=lv.resolution, perception=lv.perception,
                               inflation=inflation, moving_margin=lv.moving_margin, before=before,
                               memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=lv.refine,
-                              own=own)
+                              own=own, own_inflation=self.robot_radius + lv.min_margin)
 
         def grid_on(lv: GridLevel):
             if lv not in built:
