@@ -1,6 +1,31 @@
-"""Small grids for the planner-core tests."""
+"""Small grids for the planner-core tests, and where the shared data lies."""
+
+import os
+import subprocess
+from pathlib import Path
 
 import numpy as np
+
+
+def shared_barn() -> Path:
+    """The BARN worlds: ``$DDM_SHARED/barn``, else ``shared/barn`` beside the checkout (the git
+    work tree's parent, as CI lays it out), else beside this tests folder's parent."""
+    if os.environ.get("DDM_SHARED"):
+        return Path(os.environ["DDM_SHARED"]) / "barn"
+    here = Path(__file__).resolve().parent
+    try:
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True,
+                             text=True, check=True).stdout.strip()
+        root = Path(top)
+    except (OSError, subprocess.CalledProcessError):
+        root = here.parent
+    return root.parent / "shared" / "barn"
+
+
+def barn_missing(world: str = "world_001.json") -> str:
+    """Why a test that needs the BARN world ``world`` is skipped ("" when it is there)."""
+    path = shared_barn() / world
+    return "" if path.is_file() else f"BARN world {path} is not present (set DDM_SHARED to its folder)"
 
 
 def lattice(xmin, xmax, ymin, ymax, res=1.0):

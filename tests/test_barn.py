@@ -6,11 +6,12 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import barn_missing, shared_barn
 
 from ddm_mujoco.bench.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
 from ddm_mujoco.cli import main
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn"
+SHARED = shared_barn()
 
 
 def synthetic_world(folder: Path, index: int = 0) -> Path:
@@ -78,7 +79,7 @@ def test_bad_worlds_are_clear_errors(tmp_path):
                      "--out", str(tmp_path / "o")]) == 2
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/barn is not present")
+@pytest.mark.skipif(bool(barn_missing("world_001.json")), reason=barn_missing("world_001.json"))
 def test_one_real_world_loads_and_runs():
     w = load_barn_world(SHARED / "world_001.json")
     assert len(w.obstacles) > 100 and w.optimal_time > 0

@@ -54,6 +54,17 @@ def test_robot_reaches_the_goal_through_mild_faults(faults):
     m = run_episode(sc).metrics
     assert m["outcome"] == "success", m["outcome"]
     assert m["sensor_faults"] is not None and not m["nan_in_state"]
+    # The faults did happen, as often as asked (every cycle's scan of 360 beams goes through them).
+    got = m["sensor_faults"]
+    readings = 360 * m["cycles"]
+    invalid = 1.0 - (1.0 - faults.get("dropout", 0.0)) * (1.0 - faults.get("nan_rate", 0.0)) \
+        * (1.0 - faults.get("inf_rate", 0.0))
+    assert got["corrupted_readings"] == pytest.approx(invalid * readings, rel=0.1, abs=0)
+    if "freeze_every" in faults:  # 3 frozen cycles every 4 s of scans
+        expect = faults["freeze_cycles"] * m["sim_time"] / faults["freeze_every"]
+        assert got["frozen_cycles"] == pytest.approx(expect, abs=faults["freeze_cycles"] + 1)
+    else:
+        assert got["frozen_cycles"] == 0
 
 
 def test_a_blind_robot_never_drives_into_the_unknown():

@@ -1,17 +1,17 @@
 """The ``mapping`` route mode: an occupancy grid from the robot's own scans, and the route on it."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import barn_missing, shared_barn
 
 from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 from ddm_mujoco.sim import run_episode
 from ddm_mujoco.world.lidar import Scan
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn"
+SHARED = shared_barn()
 
 
 def ring_scan(origin, discs_at, max_range=5.0, beams=720, radius=0.05):
@@ -183,7 +183,7 @@ def test_a_kept_out_spot_sends_the_route_through_another_gap_and_is_passable_whe
     assert len(route) > 2 and abs(crossing(route)) < 0.5
 
 
-@pytest.mark.skipif(not (SHARED / "world_283.json").exists(), reason="../shared/barn not present")
+@pytest.mark.skipif(bool(barn_missing("world_283.json")), reason=barn_missing("world_283.json"))
 def test_barn_283_the_pocket_the_box_backs_out_of_is_kept_out_of_the_route():
     """BARN world 283 on one fixed 0.15 m lattice within 3 m (R 0.3 m, margin 0.05 m): the mapped
     route leads into a pocket wide enough for the planning circle but not for the Jackal's box;

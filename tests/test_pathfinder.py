@@ -1,5 +1,7 @@
 """Path Finder (Table I): reaches goals around obstacles, fails clearly when it cannot."""
 
+import itertools
+
 import numpy as np
 import pytest
 from helpers import disc_with_obstacle, index_of, lattice, u_shape
@@ -13,14 +15,41 @@ def _steps_ok(pts, path, radius):
     return np.all(seg <= radius + 1e-9) and len(set(path)) == len(path)
 
 
+def _is_table_one(pts, H, path, goal, radius):
+    """Each step of ``path`` goes to the unvisited neighbour (within ``radius``) nearest the goal
+    in diffusion distance (Table I's argmin); how many steps went uphill."""
+    d = np.sum((H - H[goal]) ** 2, axis=1)
+    seen, uphill = set(), 0
+    for a, b in itertools.pairwise(path):
+        seen.add(a)
+        nb = [j for j in np.flatnonzero(np.hypot(*(pts - pts[a]).T) <= radius + 1e-9) if j not in seen]
+        assert b == nb[int(np.argmin(d[nb]))]
+        uphill += int(d[b] > d[a])
+    return uphill
+
+
+def _shortest(pts, s, g, radius):
+    """The grid's shortest path length from ``s`` to ``g`` with steps of at most ``radius``."""
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(pts)
+    A = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix").tocsr()
+    return float(dijkstra(A, indices=s)[g])
+
+
 def test_path_goes_around_a_disc_obstacle():
     pts = disc_with_obstacle(radius=10.0, obstacle=((3.0, 0.0), 2.5))
     s, g = index_of(pts, (0, 0)), index_of(pts, (7, 0))
     H = diffusion_coordinates(pts, sigma=1.0)
-    path = greedy_path(pts, H, s, g, radius=2.0)
-    assert path[0] == s and path[-1] == g
-    assert _steps_ok(pts, path, 2.0)
-    assert np.all(np.hypot(pts[path, 0] - 3.0, pts[path, 1]) > 2.5)
+    for backtrack in (False, True):
+        res = find_path(pts, H, s, g, 2.0, backtrack=backtrack)
+        path = res.path
+        assert res.success and path[0] == s and path[-1] == g and res.uphill_steps == 0
+        assert _steps_ok(pts, path, 2.0)
+        assert _is_table_one(pts, H, path, g, 2.0) == 0  # downhill all the way
+        length = float(np.hypot(*np.diff(pts[path], axis=0).T).sum())
+        assert length <= 1.5 * _shortest(pts, s, g, 2.0)  # round the disc, not a wander
 
 
 def test_path_leaves_and_enters_a_u():
@@ -30,6 +59,9 @@ def test_path_leaves_and_enters_a_u():
     H = diffusion_coordinates(pts, sigma=1.0)
     path = greedy_path(pts, H, s, g, radius=2.0)
     assert path[-1] == g and _steps_ok(pts, path, 2.0)
+    assert _is_table_one(pts, H, path, g, 2.0) == find_path(pts, H, s, g, 2.0).uphill_steps
+    length = float(np.hypot(*np.diff(pts[path], axis=0).T).sum())
+    assert length <= 2.0 * _shortest(pts, s, g, 2.0)  # 1.7x: out of the U round its open side
     xy = pts[path]
     # It must go round the U through its open (left) side, never through the wall.
     assert xy[:, 0].min() < 5.0

@@ -1,5 +1,7 @@
 """Physics-level tests of the world: drive, lidar, contacts, obstacle scripts, determinism."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -110,6 +112,46 @@ def test_driving_into_a_wall_is_a_collision_with_that_wall():
     assert 3.0 < ev[0].onset < 4.5  # 3.75 m to go at 1 m/s after spin-up
     assert ev[0].peak_force > 0
     assert ph.monitor.min_clearance <= 0.0
+
+
+@pytest.mark.parametrize("back", [0.02, 0.04, 0.3])
+def test_contact_events_are_mujocos_touches_merged_within_the_rearm_time(back):
+    """The robot drives into a static disc, backs off for ``back`` s and drives in again. Every
+    event names the disc (never a robot geom), with a small positive penetration; the events are
+    exactly the steps in which MuJoCo has a robot-disc contact, merged where the gap between two
+    touches is shorter than REARM_TIME (step by step, ground truth from MjData.contact)."""
+    from ddm_mujoco.world.contacts import REARM_TIME
+
+    post = ObstacleSpec("post", (2.0, 0.0), radius=0.3, motion="static")
+    ph = make(WorldSpec(floor_size=(20, 20), obstacles=(post,)))
+    m, d, info = ph.model, ph.data, ph.info
+    post_geom = next(g for g, label in info.geom_label.items() if label == "static:post")
+    robot = set(int(g) for g in info.robot_geoms)
+    touches = []
+    for v, seconds in ((0.6, 3.5), (-0.6, back), (0.6, 1.5)):
+        ph.set_unicycle(v, 0.0)
+        for _ in range(int(seconds / m.opt.timestep)):
+            ph.step(1)
+            pairs = d.contact.geom[:d.ncon].tolist()
+            if any({g0, g1} & robot and post_geom in (g0, g1) for g0, g1 in pairs):
+                touches.append(float(d.time))
+    expect = [[touches[0], touches[0]]]
+    for t in touches[1:]:
+        if t - expect[-1][1] < REARM_TIME - 1e-9:
+            expect[-1][1] = t
+        else:
+            expect.append([t, t])
+    ev = ph.monitor.events
+    assert [e.onset for e in ev] == pytest.approx([a for a, _ in expect])
+    assert [e.end for e in ev[:-1]] == pytest.approx([b for _, b in expect[:-1]])
+    for e in ev:
+        assert e.obstacle == "static:post" and e.geom == "static_post"
+        assert 0.0 < e.max_penetration < 0.05 and e.peak_force > 0
+    gap = max(b - a for a, b in itertools.pairwise(touches))
+    if back == 0.02:  # contact broke for a few steps (0.06 s) and was made again: one event
+        assert len(ev) == 1 and 2 * m.opt.timestep < gap < REARM_TIME
+    if back >= 0.3:
+        assert len(ev) == 2  # backed well off: a second collision
 
 
 def test_mocap_obstacle_rams_a_standing_robot_and_pushes_it():
