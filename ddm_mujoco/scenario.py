@@ -140,7 +140,7 @@ def _bool(v, key, src) -> bool:
 
 
 def _preset(v, src: str) -> str:
-    if v not in C.ROBOT_PRESETS:
+    if not isinstance(v, str) or v not in C.ROBOT_PRESETS:
         raise ScenarioError(f"{src}: robot.preset {v!r} is not one of {', '.join(C.ROBOT_PRESETS)}")
     return v
 
@@ -253,6 +253,8 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     _check_keys(lidar, LIDAR_KEYS, "lidar.", src)
     _check_keys(planner, PLANNER_KEYS, "planner.", src)
     pname = planner.pop("name", "ddm")
+    if not isinstance(pname, str) or not pname:
+        raise ScenarioError(f"{src}: planner.name must be a planner's name (a string), got {pname!r}")
     params = {}
     for k, v in planner.items():
         if k in PLANNER_BOOL_KEYS:

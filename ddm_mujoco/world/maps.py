@@ -187,14 +187,24 @@ def parse_map(text: str, source: str = "<string>") -> OccupancyMap:
         rows.append(line)
     if not in_grid or not rows:
         raise MapError(f"{source}: no grid (a line '---' followed by rows of '#' and '.')")
-    try:
-        resolution = float(header.get("resolution", "nan"))
-        origin_vals = [float(v) for v in header.get("origin", "0 0").split()]
-        wall_height = float(header.get("wall_height", "1.5"))
-    except ValueError as e:
-        raise MapError(f"{source}: bad number in header: {e}") from None
     if "resolution" not in header:
         raise MapError(f"{source}: missing key 'resolution'")
+
+    def numbers(key: str, default: str) -> list[float]:
+        try:
+            vals = [float(v) for v in header.get(key, default).split()]
+        except ValueError:
+            vals = [float("nan")]
+        if not vals or not all(np.isfinite(vals)):
+            raise MapError(f"{source}: {key} must be finite numbers, got {header.get(key)!r}")
+        return vals
+
+    res_vals, origin_vals, height_vals = numbers("resolution", ""), numbers("origin", "0 0"), \
+        numbers("wall_height", "1.5")
+    for key, vals in (("resolution", res_vals), ("wall_height", height_vals)):
+        if len(vals) != 1:
+            raise MapError(f"{source}: {key} must be one number, got {header.get(key)!r}")
+    resolution, wall_height = res_vals[0], height_vals[0]
     if len(origin_vals) != 2:
         raise MapError(f"{source}: 'origin' needs two numbers (x y), got {header.get('origin')!r}")
     occ = np.array([[c == "#" for c in r] for r in reversed(rows)], dtype=bool)
