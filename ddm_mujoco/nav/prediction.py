@@ -271,10 +271,10 @@ def _off_static(trajs: np.ndarray, o: np.ndarray, static_hits: np.ndarray, robot
 
 def _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times,
               c: PredictionConfig) -> SpeedChoice | None:
-    """The candidate clear of every prediction (and of the static hits) that ends closest to the
-    path's end: the path at one of its slower speeds, or a heading ``c.sidesteps`` steps either
-    side of the path's direction at ``speed``; None when no candidate is clear or the path's is
-    best at full stop (the caller's slow-down then decides)."""
+    """A heading ``c.sidesteps`` steps either side of the path's direction (or within two of the
+    robot's own) driven at ``speed``, clear of every prediction and of the static hits, that ends
+    closer to the path's end than any clear speed along the path (``trajs``, ``clear``: those
+    roll-outs) would; None when there is none (the caller's slow-down then decides)."""
     o = np.asarray(pose[:2], dtype=float)
     aim = along(path, np.array([SIDESTEP_AHEAD]))[0] - o
     base = float(np.arctan2(aim[1], aim[0])) if np.hypot(*aim) > 1e-6 else float(pose[2])

@@ -128,13 +128,9 @@ class Crowd:
         self._goals = [np.array([*s.goal_list, *([s.position] if s.loop else [])], dtype=float)
                        for s in self.specs]
         self._leg = np.zeros(k, dtype=int)
+        self._agent: dict[int, int] = {}  # person index -> RVO2 agent id (orca people)
+        self._robot_agent: int | None = None  # the visible robot's RVO2 agent
         self._rvo = self._build_rvo() if self._orca.any() else None
-
-    @property
-    def goals(self) -> np.ndarray:
-        """(k, 2) where each person is heading now."""
-        return np.array([g[min(i, len(g) - 1)] for g, i in zip(self._goals, self._leg, strict=True)],
-                        dtype=float).reshape(-1, 2)
 
     def _build_rvo(self):
         import pyrvo
@@ -149,13 +145,11 @@ class Crowd:
             rr = r / np.cos(np.pi / DISC_SIDES)
             sim.add_obstacle([(float(x + rr * np.cos(a)), float(y + rr * np.sin(a))) for a in ang])
         sim.process_obstacles()
-        self._agent = {}
         for i in np.flatnonzero(self._orca):
             s = self.specs[i]
             self._agent[int(i)] = sim.add_agent(
                 tuple(map(float, s.position)), c.neighbor_dist, int(c.max_neighbors), c.time_horizon,
                 c.time_horizon_obst, float(s.radius) + ORCA_RADIUS_PAD, float(s.v_pref), (0.0, 0.0))
-        self._robot_agent = None
         if c.visible:  # the robot as one more agent (its own velocity; RVO2's answer for it is unused)
             self._robot_agent = sim.add_agent((1e6, 1e6), c.neighbor_dist, int(c.max_neighbors),
                                               c.time_horizon, c.time_horizon_obst, PERSON_RADIUS, 10.0,
@@ -166,9 +160,7 @@ class Crowd:
         """(k, 2) preferred velocities toward the goals (moving on to the next goal of whoever has
         reached one): v_pref toward it, slowing within SLOW_NEAR_GOAL of a last goal."""
         out = np.zeros((len(self.specs), 2))
-        for i, g in enumerate(self._goals):
-            if not len(g):
-                continue
+        for i, g in enumerate(self._goals):  # every person has a goal (ObstacleSpec checks)
             while True:
                 d = g[min(self._leg[i], len(g) - 1)] - pos[i]
                 dist = float(np.hypot(*d))

@@ -155,7 +155,7 @@ class MotionScripts:
         # basic indexing costs a fraction of fancy indexing on these few rows).
         self._random_sel = slice(None) if self._random_idx.size == k else self._random_idx
         self._straight_sel = slice(None) if self._straight.size == k else self._straight
-        self._has_linear = bool(self._straight_move.any())
+        self._has_straight = bool(self._straight_move.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
         # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
         self._patrol_idx = np.array(patrols, dtype=int)
@@ -199,7 +199,7 @@ class MotionScripts:
         self.t += dt
         if self._random_idx.size:
             self._step_random(dt)
-        if self._has_linear:
+        if self._has_straight:
             self.pos[self._straight_move] += self.vel[self._straight_move] * dt
         if self._patrol_idx.size:
             self._step_patrols(dt)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ddm_mujoco.nav.kinematics import K_TURN, MAX_OMEGA, move_law
 from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
+from ddm_mujoco.nav.prediction import static_hits
 from ddm_mujoco.world.lidar import Scan
 
 
@@ -47,6 +48,12 @@ class Observation:
         if self.mapped is not None and len(self.mapped):
             return np.vstack([self.mapped, self.blockers])
         return self.walls
+
+    @cached_property
+    def standing(self) -> np.ndarray:
+        """(M, 2): the blockers less the moving tracks' own hits (computed once; the planners keep
+        the movers out by their predictions)."""
+        return static_hits(self.blockers, self.movers)
 
     @cached_property
     def blockers(self) -> np.ndarray:

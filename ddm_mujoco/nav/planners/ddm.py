@@ -19,7 +19,6 @@ from ddm_mujoco.nav.prediction import (
     blocked_in_time,
     choose_speed,
     mover_hits,
-    static_hits,
 )
 from ddm_mujoco.world.lidar import Scan
 
@@ -232,7 +231,7 @@ class DDMPlanner:
         else:
             v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
         # An evasion was chosen against the movers' predictions: only the static hits bind it.
-        pts = static_hits(obs.blockers, obs.movers) if p.note.endswith(EVADING) else obs.blockers
+        pts = obs.standing if p.note.endswith(EVADING) else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
         # The guard holds the robot still (or lets it creep: halving a tiny speed is no way out).
         stopped = changed and abs(v) < STILL_SPEED and abs(w) < STILL_TURN
@@ -305,7 +304,7 @@ class DDMPlanner:
         of no moving track (the speed control keeps the robot off the movers)."""
         c = self.config
         if c.predict and c.movers_in_time and obs.movers:
-            return static_hits(obs.blockers, obs.movers)
+            return obs.standing
         return obs.blockers
 
     def _yield(self, obs: Observation, plan: Plan) -> Plan:
@@ -313,7 +312,7 @@ class DDMPlanner:
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
         ch = choose_speed(path, self.cruise, obs.movers, self.robot_radius,
-                          static_hits(obs.blockers, obs.movers), self.prediction, yaw=obs.pose[2],
+                          obs.standing, self.prediction, yaw=obs.pose[2],
                           previous=self._evasion, sprint=self.config.evade_speed)
         self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""

@@ -53,7 +53,7 @@ from ddm_mujoco.nav.planners.guard import (
     rollout,
     spot_ahead,
 )
-from ddm_mujoco.nav.prediction import PredictionConfig, along, dynamic_clearance, static_hits
+from ddm_mujoco.nav.prediction import PredictionConfig, along, dynamic_clearance
 
 INSCRIBED = 253.0  # within the inscribed radius of an obstacle
 ROTATE_SPEED = 1.0  # rad/s, the rotate recovery's turn rate
@@ -142,7 +142,7 @@ class DWAPlanner:
         # The local goal: where the route leaves the local window (``perception`` m along it).
         goal = along(obs.route.points, np.array([obs.s_robot + c.perception]), obs.route.s)[0]
         movers = obs.movers if c.predict else ()
-        hits = static_hits(obs.blockers, movers) if movers else obs.blockers
+        hits = obs.standing if movers else obs.blockers
         # Within the arcs' reach of the destination the goal term pulls the arcs' ends onto it, not
         # their noses (ROS's planner does the same near the goal: a nose point ahead of the robot
         # is content with the robot standing forward_point short of the goal).

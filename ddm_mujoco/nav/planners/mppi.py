@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 from ddm_mujoco.nav.localgrid import build_grid
 from ddm_mujoco.nav.planners.base import Observation, Plan
 from ddm_mujoco.nav.planners.guard import Footprint, guard
-from ddm_mujoco.nav.prediction import along, predicted_discs, static_hits
+from ddm_mujoco.nav.prediction import along, predicted_discs
 
 COLLISION = 1e6  # cost of a trajectory that touches an obstacle
 COSTMAP_CELL = 0.05  # m, cell of the local distance field the obstacle critic reads
@@ -119,7 +119,7 @@ class MPPIPlanner:
         eps = np.stack([V - self.U[None, :, 0], W - self.U[None, :, 1]], axis=2)
         X, Y, TH = self._rollout(obs.pose, V, W)
         movers = obs.movers if c.predict else ()
-        hits = static_hits(obs.blockers, movers) if movers else obs.blockers  # the movers' own left out
+        hits = obs.standing if movers else obs.blockers  # the movers' own left out
         goal = self._goal(obs)
         cost, ok = self._costs(obs, X, Y, TH, V, movers, goal, hits)
         sig = np.array([c.noise_v, c.noise_omega]) ** 2
