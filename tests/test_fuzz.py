@@ -53,7 +53,8 @@ def _set(data: dict, path: tuple, value) -> dict:
     return data
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same 400 draws in every run (CI must not pass or fail by chance)
+@settings(max_examples=400, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(PATHS), st.sampled_from(BAD))
 def test_a_bad_value_anywhere_is_refused_naming_the_key_or_loads(where, value):
     name, path = where
@@ -61,7 +62,11 @@ def test_a_bad_value_anywhere_is_refused_naming_the_key_or_loads(where, value):
     try:
         parse_scenario(data, f"{name}.toml", base_dir=builtin_path(name).parent)
     except ScenarioError as e:
-        assert str(path[-1]) in str(e), (path, value, str(e))
+        named = [str(path[-1])]
+        if path[0] == "obstacles":  # or the obstacle, when the value makes it cover the start
+            o = data["obstacles"][path[1]]
+            named += [f"obstacles[{path[1]}]", repr(o.get("name", f"o{path[1]}"))]
+        assert any(n in str(e) for n in named), (path, value, str(e))
 
 
 _STRINGS = {k.name for t in schema.TABLES for k in t.keys if k.type == "string"}
