@@ -385,3 +385,56 @@ def test_a_movers_hits_keep_the_grid_off_only_where_it_will_be_with_movers_in_ti
         return np.hypot(*(g.points[1:, None] - hits[None]).transpose(2, 0, 1)).min(axis=1).min()
     assert nearest(as_static) > 0.85 and 0.35 < nearest(as_mover) < 0.85
     assert len(as_mover.points) > len(as_static.points)
+
+
+def _scan_270(time, yaw, discs, max_range=10.0):
+    """A 270-degree scan (blind sector behind) from the origin facing ``yaw``: exact ranges to
+    ``discs`` ((centre, radius) in the world)."""
+    angles = np.deg2rad(np.arange(-135.0, 135.0 + 1e-9, 0.5))
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    local = [((c * x - s * y, s * x + c * y), r) for (x, y), r in discs]
+    return raw_to_scan(_disc_ranges(angles, local), angles, max_range, time, (0.0, 0.0, yaw))
+
+
+def test_in_view_is_false_behind_the_robot_beyond_range_and_on_invalid_readings():
+    from ddm_mujoco.nav.tracking import in_view
+
+    near, far = ((1.5, 0.0), 0.3), ((4.0, 0.0), 0.4)
+    scan = _scan_270(0.0, 0.0, [near])
+    centres = np.array([[4.0, 0.0], [1.5, 0.0], [-3.0, 0.0], [0.0, 3.0], [14.0, 1.0], [0.0, -3.0],
+                        [-2.0, 2.1], [-2.0, 1.9]])
+    radii = np.full(len(centres), 0.4)
+    # behind the near disc (looked, not seen); the near disc; in the blind sector; free beam to the
+    # left; beyond the range; free beam to the right; just inside / outside the blind sector's edge
+    # (the last beam is at 135 degrees)
+    assert in_view(scan, centres, radii).tolist() == [True, True, False, True, False, True, True, False]
+    # turned round, the blind sector is ahead (+x) and what was behind is in view
+    back = _scan_270(0.0, np.pi, [far])
+    assert in_view(back, centres[[0, 2]], radii[:2]).tolist() == [False, True]
+    # an invalid reading (a fault) says nothing
+    bad = raw_to_scan(np.where(np.abs(scan.angles) < 0.2, np.nan, scan.ranges), scan.angles, 10.0,
+                      0.0, (0.0, 0.0, 0.0))
+    assert in_view(bad, np.array([[4.0, 0.0], [0.0, 3.0]]), np.full(2, 0.4)).tolist() == [False, True]
+
+
+def test_a_track_out_of_view_coasts_to_max_hidden_and_one_in_view_dies_at_max_unseen():
+    """A disc 3 m ahead is tracked; then the robot turns away (the disc in the 270-degree lidar's
+    blind sector) or the disc vanishes in full view. Out of view the track outlives ``max_unseen``
+    and dies at ``max_hidden``; in view it dies at ``max_unseen``."""
+    cfg = TrackerConfig()
+    disc = [((3.0, 0.0), 0.4)]
+    dt = 0.1
+    for case in ("turned away", "vanished"):
+        tr = Tracker(cfg)
+        for k in range(10):
+            tracks = tr.update(_scan_270(k * dt, 0.0, disc))
+        assert len(tracks) == 1 and np.hypot(*(tracks[0].position - [3.0, 0.0])) < 0.05
+        t_last = 9 * dt
+        alive_until = t_last
+        for k in range(10, 60):
+            t = k * dt
+            scan = _scan_270(t, np.pi, disc) if case == "turned away" else _scan_270(t, 0.0, [])
+            if tr.update(scan):
+                alive_until = t
+        limit = cfg.max_hidden if case == "turned away" else cfg.max_unseen
+        assert limit - dt - 1e-9 <= alive_until - t_last <= limit + 1e-9, (case, alive_until)

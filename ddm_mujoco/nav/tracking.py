@@ -14,7 +14,12 @@ Every scan:
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
-   radius estimate smoothed; tracks not seen for ``max_unseen`` seconds die. The turn rate of
+   radius estimate smoothed; a track dies after ``max_unseen`` seconds of scans that looked
+   toward it and did not see it. A scan whose beams do not look toward a track's predicted centre
+   (the lidar's blind sector, beyond its range, an invalid reading) says nothing of it: the track
+   coasts on its prediction (up to ``max_hidden`` seconds unseen in all), which keeps an obstacle
+   the robot turned away from. A track hidden behind a nearer hit counts its misses (in a crowd,
+   people kept longer behind others made the planner hesitate). The turn rate of
    each moving track's velocity is estimated too (smoothed), for turning predictions.
 
 A track is *moving* once it has shown motion evidence in ``evidence_cycles`` scans and its speed
@@ -43,7 +48,8 @@ class TrackerConfig:
     gate: float = 0.8  # m, association gate (plus 3 sigma and half the radius)
     process_noise: float = 0.5  # m/s^2 per sqrt(s), white-acceleration noise of the filter
     measurement_noise: float = 0.05  # m, std of a disc centre measurement
-    max_unseen: float = 1.5  # s without a match before a track dies
+    max_unseen: float = 1.5  # s of scans that look toward a track without a match before it dies
+    max_hidden: float = 3.0  # s without a match in all (out of view included) before a track dies
     motion_window: float = 0.5  # s, age of the earlier scan for motion evidence
     motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
     motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
@@ -56,7 +62,7 @@ class TrackerConfig:
     def __post_init__(self):
         for k in ("segment_gap", "split_prominence", "max_radius", "fit_residual", "gate", "process_noise",
                   "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed",
-                  "max_turn_rate"):
+                  "max_turn_rate", "max_hidden"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"tracking.{k} must be > 0, got {getattr(self, k)!r}")
         if not 0 < self.turn_smoothing <= 1:
@@ -68,6 +74,9 @@ class TrackerConfig:
                 raise ValueError(f"tracking.{k} must be >= 1, got {getattr(self, k)!r}")
         if self.min_speed < 0:
             raise ValueError(f"tracking.min_speed must be >= 0, got {self.min_speed!r}")
+        if self.max_hidden < self.max_unseen:
+            raise ValueError(f"tracking.max_hidden must be >= tracking.max_unseen "
+                             f"({self.max_unseen!r}), got {self.max_hidden!r}")
 
 
 @dataclass(frozen=True)
@@ -194,6 +203,27 @@ def fit_disc(pts: np.ndarray, origin, config: TrackerConfig) -> tuple[np.ndarray
     return near + u * rad, rad
 
 
+def in_view(scan: Scan, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(k,) bool: whether ``scan`` looked toward discs at ``centres`` (k, 2) with ``radii``: the
+    beam nearest each centre's bearing exists (not in a blind sector), its reading is valid and
+    the disc's near side is within range. A disc behind a nearer hit counts as in view: the scan
+    looked and did not see it."""
+    a = scan.angles
+    if len(centres) == 0 or len(a) == 0:
+        return np.zeros(len(centres), dtype=bool)
+    ox, oy, yaw = scan.origin
+    rel = centres - np.array([ox, oy])
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    step = float(a[1] - a[0]) if len(a) > 1 else 2 * np.pi
+    # bearing from the first beam, counted the way the beams go round, from half a beam before it
+    bearing = np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - yaw - a[0] + step / 2, 2 * np.pi)
+    i = np.floor(bearing / step).astype(int)
+    if scan.full_ring:
+        i = np.mod(i, len(a))
+    ok = i < len(a)  # beyond the last beam: the blind sector
+    return ok & scan.valid[np.clip(i, 0, len(a) - 1)] & (dist - radii < scan.max_range)
+
+
 def _cv(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     F = np.eye(4)
     F[0, 2] = F[1, 3] = dt
@@ -224,6 +254,7 @@ class Tracker:
         self._heading = np.zeros(0)  # rad, the filter velocity's direction at the last match (nan: none)
         self._omega = np.zeros(0)  # rad/s, turn-rate estimate
         self._matched = np.zeros(0)  # s, time of the last match (for the turn rate)
+        self._blind = np.zeros(0)  # s since the last match that no scan could have seen the track
         self._next_id = 0
         self._history = ScanHistory(self.config.motion_window)
         self._time: float | None = None
@@ -299,6 +330,12 @@ class Tracker:
         matched = assigned[assigned >= 0]
         if matched.size:
             self._turn(matched, t)
+        if k and dt > 0:  # a miss by a scan that did not look toward a track does not count
+            missed = np.ones(k, dtype=bool)
+            missed[matched] = False
+            hidden = missed & ~in_view(scan, self._x[:, :2], self._radius)
+            self._blind[hidden] += dt
+        self._blind[matched] = 0.0
         new = [i for i in range(m) if assigned[i] < 0]
         if new:
             self._x = np.vstack([self._x, [[*dets[i].centre, 0.0, 0.0] for i in new]])
@@ -313,9 +350,11 @@ class Tracker:
             self._heading = np.concatenate([self._heading, np.full(len(new), np.nan)])
             self._omega = np.concatenate([self._omega, np.zeros(len(new))])
             self._matched = np.concatenate([self._matched, np.full(len(new), t)])
-        alive = t - self._seen <= c.max_unseen
+            self._blind = np.concatenate([self._blind, np.zeros(len(new))])
+        unseen = t - self._seen
+        alive = (unseen - self._blind <= c.max_unseen) & (unseen <= c.max_hidden)
         for name in ("_x", "_P", "_radius", "_id", "_born", "_seen", "_hits", "_evidence", "_heading",
-                     "_omega", "_matched"):
+                     "_omega", "_matched", "_blind"):
             setattr(self, name, getattr(self, name)[alive])
         self.tracks = self._report(t)
         return self.tracks
