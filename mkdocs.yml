@@ -55,6 +55,7 @@ nav:
       - Results (generated): results/index.md
   - Plug-ins, stepping API, Gymnasium: extending.md
   - Outputs and videos: outputs.md
+  - Watching a run (viewer, MCAP): watching.md
   - Reliability: reliability.md
   - Architecture: architecture.md
   - Reference:

@@ -10,7 +10,7 @@ use, so importing the package does not import MuJoCo (the CLI chooses the OpenGL
 
 from importlib import import_module
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 _API = {  # public name -> module that defines it
     "Simulation": "simulation", "StepInfo": "simulation",
@@ -21,6 +21,8 @@ _API = {  # public name -> module that defines it
     "diffusion_coordinates": "core.diffusion", "diffusion_map": "core.diffusion",
     "find_path": "core.pathfinder", "Tracker": "nav.tracking", "Track": "nav.tracking",
     "generate": "bench.families", "FAMILIES": "bench.families",
+    "Watcher": "output.watcher", "EpisodeStopped": "output.watcher",
+    "LiveViewer": "output.viewer", "McapLog": "output.mcaplog",
 }
 __all__ = ["__version__", *_API]
 

@@ -71,6 +71,16 @@ def _durable(args, out, sweep, fn, error_row, write_outputs, cmd: str) -> int:
     return 0
 
 
+def _logged(fn, args: argparse.Namespace):
+    """The case function, writing each episode's MCAP log into ``--log-dir`` when it is given."""
+    if not args.log_dir:
+        return fn
+    import functools
+    from pathlib import Path
+
+    return functools.partial(fn, log_dir=str(Path(args.log_dir).resolve()))
+
+
 def _command_line(args: argparse.Namespace) -> str:
     """The command as typed (for summaries and the manifest)."""
     import shlex
@@ -149,7 +159,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         _sweep_figure(rows, out, group="family", time_key="time_to_goal",
                       caption="outcomes per family and planner, times to goal")
 
-    rc = _durable(args, out, sweep, run_case, error_row, write_outputs, cmd)
+    rc = _durable(args, out, sweep, _logged(run_case, args), error_row, write_outputs, cmd)
     if rc in (0, 1):
         print((out / "summary.md").read_text())
     return rc
@@ -190,7 +200,8 @@ def _cmd_barn(args: argparse.Namespace) -> int:
                    + _sweep_figure(rows, out, group="", time_key="time",
                                    caption="outcomes per planner, times to goal")]
 
-    rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs, cmd)
+    rc = _durable(args, out, sweep, _logged(run_barn_case, args), barn_error_row, write_outputs,
+                  cmd)
     if rc in (0, 1) and text:
         print(text[0])
     return rc
@@ -242,13 +253,13 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def _run_scenario(args: argparse.Namespace):
+    """The scenario that ``run`` / ``view`` were given, and its output folder (``_Usage`` on a bad
+    file, key, planner or an occupied ``--out``)."""
     from pathlib import Path
 
     from ddm_mujoco.nav.planners import PluginError, check_planner
-    from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
     from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
-    from ddm_mujoco.sim import run_episode
 
     try:
         path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
@@ -257,13 +268,61 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except (ScenarioError, PluginError) as e:
         if args.debug:
             raise
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-        return 2
+        raise _Usage(str(e)) from None
     out = Path(args.out or f"videos/{sc.name}")
     if args.out and (out / "metrics.json").exists() and not args.force:
-        print(f"ddm-mujoco: error: {out} already holds a run (metrics.json); "
-              "use --force to overwrite it or choose another --out", file=sys.stderr)
-        return 2
+        raise _Usage(f"{out} already holds a run (metrics.json); "
+                     "use --force to overwrite it or choose another --out")
+    return sc, out
+
+
+def _log_watchers(args: argparse.Namespace) -> list:
+    if not args.log:
+        return []
+    from ddm_mujoco.output.mcaplog import McapLog
+
+    return [McapLog(args.log)]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    sc, out = _run_scenario(args)
+    video = video_path = None
+    if not args.no_video:
+        from ddm_mujoco.output.render import VideoConfig
+
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+            video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
+                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
+                                follow_distance=args.follow_distance)
+        except ValueError as e:
+            raise _Usage(f"video: {e}") from None
+        video_path = Path(args.video) if args.video else out / "episode.mp4"
+    return _episode(args, sc, out, video=video, video_path=video_path, watchers=_log_watchers(args))
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from ddm_mujoco.output.viewer import LiveViewer, ViewerError, check_display
+
+    sc, out = _run_scenario(args)
+    try:
+        check_display()
+        viewer = LiveViewer(speed=args.speed, fps=args.fps, screenshot=args.screenshot, ui=args.ui)
+    except (ViewerError, ValueError) as e:
+        raise _Usage(str(e)) from None
+    return _episode(args, sc, out, watchers=[viewer, *_log_watchers(args)])
+
+
+def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, watchers=()) -> int:
+    """Run the episode, write ``metrics.json``, ``trajectory.csv`` and ``trajectory.png`` (and
+    ``report.html`` with ``--report``) into ``out`` and print its line."""
+    from ddm_mujoco.nav.route import RouteError
+    from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
+    from ddm_mujoco.output.watcher import WatcherError
+    from ddm_mujoco.sim import run_episode
+
     out.mkdir(parents=True, exist_ok=True)
     bar = None
     if not args.quiet:
@@ -278,38 +337,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if int(t * 20) % 20 == 0:
                 bar.refresh()
 
-    video = None
-    video_path = None
-    if not args.no_video:
-        from ddm_mujoco.output.render import VideoConfig
-
-        try:
-            w, h = (int(v) for v in args.size.lower().split("x"))
-            video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
-                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
-                                follow_distance=args.follow_distance)
-        except ValueError as e:
-            print(f"ddm-mujoco: error: video: {e}", file=sys.stderr)
-            return 2
-        video_path = Path(args.video) if args.video else out / "episode.mp4"
-    from ddm_mujoco.nav.route import RouteError
-
     try:
         ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
-                         video=video, video_path=video_path)
+                         video=video, video_path=video_path, watchers=watchers)
     except (RouteError, ValueError) as e:  # checked before the first physics step (route, speed, grid)
         if args.debug:
             raise
-        print(f"ddm-mujoco: error: {sc.source}: {e}", file=sys.stderr)
-        return 2
+        raise _Usage(f"{sc.source}: {e}") from None
+    except WatcherError as e:
+        if args.debug:
+            raise
+        raise _Usage(str(e)) from None
     except Exception as e:
         if video is not None and type(e).__name__ == "RenderError":
-            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-            return 2
+            raise _Usage(str(e)) from None
         raise
     finally:
         if bar is not None:
             bar.close()
+
     def write_record():  # the two files a run is read back from
         write_json_atomic(out / "metrics.json", ep.metrics)
         write_trajectory(out / "trajectory.csv", ep.trajectory)
@@ -317,7 +363,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         write_record()
         plot_trajectory(out / "trajectory.png", sc, ep)
-        if args.report:
+        if getattr(args, "report", False):
             from ddm_mujoco.output.report import write_report
 
             write_report(out)
@@ -331,10 +377,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "
               f"partial results in {out}", file=sys.stderr)
         return 1
+    if m.get("stopped"):
+        print(f"ddm-mujoco: {m['stopped']} at t = {m['sim_time']:.1f} s; "
+              f"the run so far is in {out}", file=sys.stderr)
+        return 0
     if not m["complete"]:
         print(f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
               file=sys.stderr)
         return 130
+
     def num(v, fmt):
         return "-" if v is None else fmt.format(v)
 
@@ -409,15 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the built-in planners and the installed plug-ins (entry points)")
     ls.set_defaults(func=_cmd_list)
     r = sub.add_parser("run", help="run a scenario (default: paper-dynamic)")
-    r.add_argument("scenario", nargs="?", default="paper-dynamic")
-    r.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
-    r.add_argument("--seed", type=int, default=None)
-    r.add_argument("--planner", default=None,
-                   help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
-                        "module:Class or path/to/file.py:Class")
-    r.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
-    r.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")
+    _scenario_args(r)
     r.add_argument("--video", default=None, help="mp4 path (default OUT/episode.mp4)")
     r.add_argument("--no-video", action="store_true", help="no rendering at all (no GL context)")
     r.add_argument("--camera", default="follow", help="follow (top-down on the robot), map, chase")
@@ -429,11 +472,40 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--follow-distance", type=float, default=30.0, metavar="M",
                    help="height of the follow camera's view, m")
     r.add_argument("--report", action="store_true", help="also write OUT/report.html")
-    r.add_argument("--force", action="store_true", help="overwrite an existing --out run")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--debug", action="store_true", help="tracebacks instead of short errors")
+    _episode_args(r)
     r.set_defaults(func=_cmd_run)
+    v = sub.add_parser("view", help="run a scenario live in MuJoCo's viewer (needs a display)")
+    _scenario_args(v)
+    v.add_argument("--speed", type=float, default=1.0,
+                   help="sim seconds per wall second (default 1: real time; 0: as fast as it runs)")
+    v.add_argument("--fps", type=float, default=30.0, help="viewer updates per sim second")
+    v.add_argument("--screenshot", default=None, metavar="PNG",
+                   help="save the screen when the episode ends (X11, e.g. under xvfb-run)")
+    v.add_argument("--ui", action="store_true", help="show the viewer's side panels")
+    _episode_args(v)
+    v.set_defaults(func=_cmd_view)
     return p
+
+
+def _scenario_args(p: argparse.ArgumentParser) -> None:
+    """The scenario arguments ``run`` and ``view`` share."""
+    p.add_argument("scenario", nargs="?", default="paper-dynamic")
+    p.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--planner", default=None,
+                   help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
+                        "module:Class or path/to/file.py:Class")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
+    p.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")
+
+
+def _episode_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--log", default=None, metavar="MCAP",
+                   help="write the episode to an MCAP file for Foxglove (scans, poses, plans, tracks)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out run")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--debug", action="store_true", help="tracebacks instead of short errors")
 
 
 def _sweep_args(p: argparse.ArgumentParser) -> None:
@@ -443,6 +515,8 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
                    help="finish the sweep in --out: run only the cases without a row")
     p.add_argument("--retry-errors", action="store_true", help="with --resume: rerun error rows too")
     p.add_argument("--force", action="store_true", help="overwrite the sweep in an existing --out")
+    p.add_argument("--log-dir", default=None, metavar="DIR",
+                   help="write every episode to an MCAP file in DIR (for Foxglove; off by default)")
     p.add_argument("--episode-timeout", type=float, default=DEFAULT_TIMEOUT, metavar="S",
                    help=f"wall seconds before an episode becomes an error row (0: none; "
                         f"default {DEFAULT_TIMEOUT:g})")
@@ -454,7 +528,9 @@ def _choose_gl(args: argparse.Namespace) -> None:
     that --no-video never touches OpenGL whatever MUJOCO_GL says."""
     renders = (getattr(args, "command", None) == "run" and not args.no_video) or (
         getattr(args, "command", None) == "barn" and args.video)
-    if renders:
+    if getattr(args, "command", None) == "view":
+        os.environ["MUJOCO_GL"] = "glfw"  # the viewer's window
+    elif renders:
         os.environ.setdefault("MUJOCO_GL", "egl")
     else:
         os.environ["MUJOCO_GL"] = "disable"
@@ -467,6 +543,9 @@ def main(argv: list[str] | None = None) -> int:
     _choose_gl(args)
     try:
         return args.func(args)
+    except _Usage as e:
+        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
+        return 2
     except RuntimeError as e:
         if "MUJOCO_GL" not in str(e) or getattr(args, "debug", False):
             raise

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ddm_mujoco.output.watcher import EpisodeStopped, WatcherError
 from ddm_mujoco.scenario import Scenario
 from ddm_mujoco.simulation import MEMORY_RADIUS, PROGRESS_STEP, SAMPLE, Simulation, world_of
 
@@ -27,16 +28,18 @@ class Episode:
 
 def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = None,
                 keep_plans: bool = False, on_cycle=None, progress=None, video=None,
-                video_path=None) -> Episode:
+                video_path=None, watchers=()) -> Episode:
     """Run one episode: :class:`~ddm_mujoco.simulation.Simulation` stepped with its planner's
     plans, each timed. ``video`` (a ``render.VideoConfig``) with ``video_path`` records an mp4;
     without them nothing touches OpenGL. An exception or Ctrl-C still closes the video file and
-    returns what was simulated, marked incomplete. ``on_cycle(physics, plan)`` is called after
-    every plan, before the robot moves."""
+    returns what was simulated, marked incomplete; so does a watcher's
+    :class:`~ddm_mujoco.output.watcher.EpisodeStopped` (the viewer's window closed), with its
+    reason in the metrics' ``stopped``. ``on_cycle(physics, plan)`` is called after every plan,
+    before the robot moves; ``watchers`` go to the :class:`Simulation`."""
     sim = Simulation(sc, seed=seed, planner=planner, video=video, video_path=video_path,
-                     progress=progress)
+                     progress=progress, watchers=watchers)
     plans, track_log = [], []
-    interrupted, crash = False, None
+    interrupted, crash, stopped = False, None, None
     try:
         obs = sim.reset()
         pl = sim.planner
@@ -50,6 +53,12 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
             if on_cycle is not None:
                 on_cycle(sim.physics, p)
             obs, _ = sim.step(p, plan_ms=ms)
+    except EpisodeStopped as e:  # the user ended it (closed the viewer)
+        if not hasattr(sim, "physics"):
+            raise
+        interrupted, stopped = True, str(e) or "stopped"
+    except WatcherError:  # a viewer or log that could not start: nothing ran
+        raise
     except KeyboardInterrupt:  # Ctrl-C: stop here and report what was simulated, marked incomplete
         if not hasattr(sim, "physics"):
             raise
@@ -61,5 +70,5 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         crash = f"{type(e).__name__}: {e}"
     finally:
         sim.close()
-    metrics = sim.metrics(interrupted=interrupted, error=crash)
+    metrics = sim.metrics(interrupted=interrupted, error=crash, stopped=stopped)
     return Episode(metrics, sim.trajectory, sim.route_points, sim.obstacle_tracks, plans, track_log)

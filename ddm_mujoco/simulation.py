@@ -58,17 +58,20 @@ class Simulation:
     """One episode of a scenario, stepped one planning period at a time."""
 
     def __init__(self, scenario: Scenario, *, seed: int | None = None, planner=None, video=None,
-                 video_path=None, progress=None):
+                 video_path=None, progress=None, watchers=()):
         """``planner``: a planner name (default: the scenario's) or a planner object.
         ``video`` (``render.VideoConfig``) with ``video_path`` records an mp4 (closed by
-        :meth:`close`); ``progress(t)`` is called at every trajectory sample."""
+        :meth:`close`); ``progress(t)`` is called at every trajectory sample. ``watchers``
+        (:class:`~ddm_mujoco.output.watcher.Watcher`: the live viewer, the MCAP log) see every
+        cycle and sample; :meth:`close` closes them."""
         self.scenario = scenario
         self.seed = scenario.seed if seed is None else seed
         self._planner_arg = planner
         self.planner_name = planner if isinstance(planner, str) else (
             scenario.planner if planner is None else type(planner).__name__)
         self._video, self._video_path, self._progress = video, video_path, progress
-        self._started = False
+        self.watchers = tuple(watchers)
+        self._started = self._closed = False
 
     @classmethod
     def from_name(cls, name: str, *, overrides: dict | None = None, **kw) -> Simulation:
@@ -128,6 +131,7 @@ class Simulation:
         self._steps = max(1, round(self.period / dt))
         video = self._video
         sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)
+        sample = min([sample, *(w.sample_period for w in self.watchers if w.sample_period)])
         self._sub = max(1, round(sample / dt))
         self.recorder = None
         if video is not None:
@@ -143,8 +147,10 @@ class Simulation:
         self.outcome = None
         self._best_left, self._best_at = self.route.length, 0.0  # least route left so far, and when
         self._t_wall = time.perf_counter()
-        self._started = True
+        self._started, self._closed = True, False
         self.observation = self._observe()
+        for watcher in self.watchers:
+            watcher.start(self)
         return self.observation
 
     @property
@@ -220,6 +226,8 @@ class Simulation:
             self.plan_ms.append(plan_ms)
             self.grid_points.append(0)
         goal = p.goal if p.goal is not None else (np.nan, np.nan)
+        for watcher in self.watchers:
+            watcher.cycle(self, obs, p, (float(v), float(w)), plan_ms)
         ph.set_unicycle(v, w)
         info = self.info
         wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
@@ -232,6 +240,8 @@ class Simulation:
             x, y, yaw = ph.pose()
             self._traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], self.plan_ms[-1]))
             self._tracks.append(ph.mover_positions().copy())
+            for watcher in self.watchers:
+                watcher.sample(self, ph.time, (x, y, yaw))
             if rec is not None:
                 status = f"{self.planner_name}: {ph.monitor.count} collisions"
                 rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status, tracks=obs.tracks)
@@ -258,9 +268,16 @@ class Simulation:
                                           self.outcome)
 
     def close(self) -> None:
-        """Close the video file (if any); safe to call twice."""
-        if getattr(self, "recorder", None) is not None:
-            self.recorder.close()
+        """Close the video file (if any) and the watchers; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if getattr(self, "recorder", None) is not None:
+                self.recorder.close()
+        finally:
+            for watcher in self.watchers:
+                watcher.close()
 
     # -- results ----------------------------------------------------------------------------
     @property
@@ -268,9 +285,10 @@ class Simulation:
         """(N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms per sample."""
         return np.array(self._traj, dtype=float)
 
-    def metrics(self, *, interrupted: bool = False, error: str | None = None) -> dict:
+    def metrics(self, *, interrupted: bool = False, error: str | None = None,
+                stopped: str | None = None) -> dict:
         """The episode's metrics (``metrics.json``); ``interrupted``: it stopped before its end
-        (Ctrl-C or ``error``), marked incomplete."""
+        (Ctrl-C, ``error``, or the user's request ``stopped``), marked incomplete."""
         ph, sc = self.physics, self.scenario
         wall = time.perf_counter() - self._t_wall
         self._ensure_sample()
@@ -332,6 +350,7 @@ class Simulation:
                                  or not np.all(np.isfinite(traj_a[:, :6]))),
             "complete": not interrupted,
             "error": error,
+            "stopped": stopped,  # why the user ended it early (the viewer's window closed), or None
         }
 
     def _ensure_sample(self) -> None:

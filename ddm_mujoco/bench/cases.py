@@ -33,10 +33,24 @@ def case_family(family: str) -> str:
     return Path(family[len(SCENARIO_FILE):]).stem if family.startswith(SCENARIO_FILE) else family
 
 
-def run_case(family: str, planner: str, seed: int, params: dict | None = None) -> dict:
+def log_watchers(log_dir: str | None, *name_parts) -> list:
+    """An MCAP log ``LOG_DIR/<name parts>.mcap`` for the episode (none without ``log_dir``)."""
+    if not log_dir:
+        return []
+    import re
+
+    from ddm_mujoco.output.mcaplog import McapLog
+
+    name = "_".join(re.sub(r"[^A-Za-z0-9.-]+", "-", str(p)) for p in name_parts)
+    return [McapLog(Path(log_dir) / f"{name}.mcap")]
+
+
+def run_case(family: str, planner: str, seed: int, params: dict | None = None, *,
+             log_dir: str | None = None) -> dict:
     """One episode as a flat row (never raises). ``family``: a family name, or ``file:PATH`` of a
     scenario file (run with ``seed``: what the scenario randomises varies with it). ``params``:
-    planner parameters on top of the case's (keys of a scenario's ``[planner]``)."""
+    planner parameters on top of the case's (keys of a scenario's ``[planner]``). ``log_dir``:
+    write the episode to ``LOG_DIR/FAMILY_PLANNER_seedN.mcap``."""
     from dataclasses import replace
 
     from ddm_mujoco.bench.families import generate_case
@@ -53,7 +67,8 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None) -
         if params:
             sc = replace(sc, planner_params={**sc.planner_params, **params})
         row["rejected_draws"] = rejected
-        m = run_episode(sc).metrics
+        m = run_episode(sc, watchers=log_watchers(log_dir, case_family(family), planner,
+                                                  f"seed{seed}")).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])
     except Exception as e:  # recorded, never dropped
@@ -183,8 +198,10 @@ BARN_COLUMNS = ["world", "run", "planner", "robot", "route", "success", "collide
 
 
 def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "jackal",
-                  video_dir: str | None = None, params: dict | None = None) -> dict:
-    """One BARN episode as a row of results.csv (never raises)."""
+                  video_dir: str | None = None, params: dict | None = None, *,
+                  log_dir: str | None = None) -> dict:
+    """One BARN episode as a row of results.csv (never raises); ``log_dir``: write it to
+    ``LOG_DIR/world_NNN_PLANNER_runK.mcap``."""
     from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
     from ddm_mujoco.sim import run_episode
 
@@ -200,7 +217,9 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
             video = VideoConfig(follow_distance=10.0)
             video_path = Path(video_dir) / f"world_{w.index:03d}_{planner}_run{run}.mp4"
         sc = barn_scenario(w, planner, route, seed=run, robot=robot, params=params)
-        m = run_episode(sc, video=video, video_path=video_path).metrics
+        m = run_episode(sc, video=video, video_path=video_path,
+                        watchers=log_watchers(log_dir, f"world_{w.index:03d}", planner,
+                                              f"run{run}")).metrics
         if m.get("error"):
             raise RuntimeError(m["error"])
     except Exception as e:

@@ -7,7 +7,6 @@ Nothing here is imported when a run has no video, so ``--no-video`` never create
 
 from __future__ import annotations
 
-import itertools
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,20 +14,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ddm_mujoco.output.overlays import YELLOW, Overlay, OverlayStyle, draw_planner, simplify
 from ddm_mujoco.world.constants import GL_HELP
 
 CAMERAS = ("follow", "map", "chase")
-# The paper's colours.
-CYAN = np.array([0.0, 0.85, 0.95, 1.0], dtype=np.float32)  # local grid
-GREEN = np.array([0.1, 0.85, 0.1, 1.0], dtype=np.float32)  # local goal
-RED = np.array([0.95, 0.05, 0.05, 1.0], dtype=np.float32)  # local path
-ORANGE = np.array([1.0, 0.55, 0.0, 1.0], dtype=np.float32)  # global path
-BLUE = np.array([0.1, 0.2, 1.0, 1.0], dtype=np.float32)  # robot trail
-YELLOW = np.array([1.0, 0.9, 0.1, 1.0], dtype=np.float32)  # lidar hits
-MAGENTA = np.array([0.95, 0.1, 0.75, 1.0], dtype=np.float32)  # tracks: velocity, predictions
-PREDICTION_STEPS = ((0.5, 0.35), (1.0, 0.22), (1.5, 0.12))  # (s ahead, opacity) of drawn predictions
-EYE = np.eye(3).ravel()
-
 
 
 class RenderError(RuntimeError):
@@ -59,69 +48,6 @@ class VideoConfig:
             raise ValueError(f"fps must be > 0, got {self.fps}")
         if not 0 < self.follow_distance < float("inf"):
             raise ValueError(f"follow distance must be > 0 m, got {self.follow_distance}")
-
-
-class Overlay:
-    """Adds planner geoms to a scene, never beyond its ``maxgeom``."""
-
-    def __init__(self, scene: mujoco.MjvScene):
-        self.scene = scene
-        self.dropped = 0
-
-    def _next(self):
-        if self.scene.ngeom >= self.scene.maxgeom:
-            self.dropped += 1
-            return None
-        g = self.scene.geoms[self.scene.ngeom]
-        self.scene.ngeom += 1
-        return g
-
-    def sphere(self, xy, z: float, r: float, rgba) -> None:
-        g = self._next()
-        if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([r, r, r]),
-                                np.array([xy[0], xy[1], z]), EYE, rgba)
-
-    def dot(self, xy, z: float, r: float, rgba) -> None:
-        """A flat square (12 triangles: a sphere costs ~70x more in software GL)."""
-        g = self._next()
-        if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, np.array([r, r, 0.01]),
-                                np.array([xy[0], xy[1], z]), EYE, rgba)
-
-    def disc(self, xy, z: float, r: float, rgba) -> None:
-        """A flat translucent cylinder (a predicted obstacle position)."""
-        g = self._next()
-        if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([r, r, 0.01]),
-                                np.array([xy[0], xy[1], z]), EYE, np.asarray(rgba, dtype=np.float32))
-
-    def polyline(self, pts, z: float, width_px: float, rgba) -> None:
-        """Line segments (GL lines, ``width_px`` pixels wide)."""
-        pts = simplify(np.asarray(pts, dtype=float))
-        for a, b in itertools.pairwise(pts):
-            g = self._next()
-            if g is None:
-                return
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), EYE, rgba)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px,
-                                 np.array([a[0], a[1], z]), np.array([b[0], b[1], z]))
-
-
-def simplify(pts: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Drop repeated points and interior points on a straight run (A* paths are mostly that)."""
-    if len(pts) < 3:
-        return pts
-    keep = np.ones(len(pts), dtype=bool)
-    d1 = pts[1:-1] - pts[:-2]
-    d2 = pts[2:] - pts[1:-1]
-    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    same_dir = np.sum(d1 * d2, axis=1) > 0
-    keep[1:-1] = ~((np.abs(cross) <= tol) & same_dir)
-    step = np.hypot(*np.diff(pts, axis=0).T)
-    keep[1:] &= step > tol
-    keep[-1] = True
-    return pts[keep]
 
 
 def _legend(img: np.ndarray, lines: list[str]) -> np.ndarray:
@@ -204,30 +130,13 @@ class VideoRecorder:
         r.update_scene(data, camera=self.cam, scene_option=self.opt)
         r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = c.shadows
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = c.shadows
-        ov = Overlay(r.scene)
-        z = 1.6  # above the obstacles (1.5 m) so the planner stays visible from the top
         px = max(2.0, c.height / 160)  # line width, pixels
         m_per_px = 2 * self.cam.distance * np.tan(np.deg2rad(22.5)) / c.height  # fovy 45 deg
         k = min(1.0, self.cam.distance / 30.0) if c.camera != "chase" else 1.0  # marker scale
         dot = max(0.15 * k, 2.0 * m_per_px) if c.camera != "chase" else 0.15
-        if self.route is not None:
-            ov.polyline(self.route, z, px, ORANGE)
-        trail = np.asarray([*self.trail[:: max(1, len(self.trail) // 300)], pose[:2]])
-        ov.polyline(trail, z + 0.01, px, BLUE)
-        if plan is not None:
-            for p in plan.grid[1:]:
-                ov.dot(p, z + 0.02, dot, CYAN)
-            if len(plan.path) > 1:
-                ov.polyline(plan.path, z + 0.03, 1.5 * px, RED)
-            if plan.goal is not None:
-                ov.sphere(plan.goal, z + 0.05, 0.35 * k, GREEN)
-        for tr in tracks:  # moving tracks: predicted discs (fading) and a velocity arrow
-            if not tr.moving:
-                continue
-            for tau, alpha in PREDICTION_STEPS:
-                ov.disc(tr.predict(tau, turn=True)[0], z - 0.05, tr.radius, (*MAGENTA[:3], alpha))
-            ov.polyline(np.array([tr.position, tr.position + tr.velocity]), z + 0.04, 1.5 * px, MAGENTA)
-        ov.sphere(pose[:2], z + 0.06, 0.3 * k, BLUE)  # the robot, as the paper's blue dot
+        ov = Overlay(r.scene)
+        draw_planner(ov, OverlayStyle(line_px=px, dot=dot, marker=k), pose, route=self.route,
+                     trail=self.trail, plan=plan, tracks=tracks)
         if c.lidar_hits and scan_hits is not None:
             for h in scan_hits:
                 ov.dot(h, 0.3, 0.06, YELLOW)
