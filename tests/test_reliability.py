@@ -133,9 +133,10 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
     while not out.exists() and time.monotonic() - t0 < 60:  # the scenario is loaded ...
         time.sleep(0.1)
     time.sleep(3.0)  # ... and the episode is under way
+    assert p.poll() is None, p.communicate()  # still running when the signal comes
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
+    out_text, err = p.communicate(timeout=60)
+    assert p.returncode == 130, (p.returncode, out_text, err)
     import json
 
     m = json.loads((out / "metrics.json").read_text())
