@@ -331,25 +331,12 @@ def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, 
         bar = tqdm(total=sc.time_limit, unit="sim s", desc=sc.name, file=sys.stderr,
                    bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]")
 
-    ctrl_c = []  # a Ctrl-C, remembered: an interrupt that a library swallowed is raised again
-
-    def on_ctrl_c(signum, frame):
-        ctrl_c.append(True)
-        raise KeyboardInterrupt
-
     def progress(t):
-        if ctrl_c:
-            raise KeyboardInterrupt
         if bar is not None:
             bar.n = t
             if int(t * 20) % 20 == 0:
                 bar.refresh()
 
-    import signal
-    import threading
-
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, on_ctrl_c) if main_thread else None
     try:
         ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
                          video=video, video_path=video_path, watchers=watchers)
@@ -366,8 +353,6 @@ def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, 
             raise _Usage(str(e)) from None
         raise
     finally:
-        if main_thread:
-            signal.signal(signal.SIGINT, previous)
         if bar is not None:
             bar.close()
 

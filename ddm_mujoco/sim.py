@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ddm_mujoco import interrupts
 from ddm_mujoco.output.watcher import EpisodeStopped, WatcherError
 from ddm_mujoco.scenario import Scenario
 from ddm_mujoco.simulation import MEMORY_RADIUS, PROGRESS_STEP, SAMPLE, Simulation, world_of
@@ -41,18 +42,8 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     plans, track_log = [], []
     interrupted, crash, stopped = False, None, None
     try:
-        obs = sim.reset()
-        pl = sim.planner
-        while obs is not None:
-            t0 = time.perf_counter()
-            p = pl.plan(obs)
-            ms = 1e3 * (time.perf_counter() - t0)
-            if keep_plans:
-                plans.append((obs.time, p))
-                track_log.append((obs.time, obs.tracks))
-            if on_cycle is not None:
-                on_cycle(sim.physics, p)
-            obs, _ = sim.step(p, plan_ms=ms)
+        with interrupts.remembered() as ctrl_c:
+            _drive(sim, keep_plans, on_cycle, plans, track_log, ctrl_c)
     except EpisodeStopped as e:  # the user ended it (closed the viewer)
         if not hasattr(sim, "physics"):
             raise
@@ -72,3 +63,22 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         sim.close()
     metrics = sim.metrics(interrupted=interrupted, error=crash, stopped=stopped)
     return Episode(metrics, sim.trajectory, sim.route_points, sim.obstacle_tracks, plans, track_log)
+
+
+def _drive(sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: list, ctrl_c) -> None:
+    """Reset ``sim`` and step it with its planner's timed plans to the episode's end; a Ctrl-C
+    that a library swallowed (``ctrl_c()`` true) is raised again at the next cycle."""
+    obs = sim.reset()
+    pl = sim.planner
+    while obs is not None:
+        if ctrl_c():
+            raise KeyboardInterrupt
+        t0 = time.perf_counter()
+        p = pl.plan(obs)
+        ms = 1e3 * (time.perf_counter() - t0)
+        if keep_plans:
+            plans.append((obs.time, p))
+            track_log.append((obs.time, obs.tracks))
+        if on_cycle is not None:
+            on_cycle(sim.physics, p)
+        obs, _ = sim.step(p, plan_ms=ms)

@@ -197,3 +197,26 @@ def test_every_built_in_scenario_loads():
 
     for name in builtin_names():
         assert load_scenario(builtin_path(name)).name == name
+
+
+def test_a_swallowed_ctrl_c_is_remembered_by_every_enclosing_block():
+    import os
+    import signal
+    import time
+
+    from ddm_mujoco import interrupts
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("SIGINT does not have Python's default handler here")
+    with interrupts.remembered() as outer:
+        with interrupts.remembered() as inner:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)  # the handler runs here
+                raise AssertionError("no KeyboardInterrupt")
+            except KeyboardInterrupt:
+                pass  # as a library that swallows it would
+        assert inner() and outer()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    with interrupts.remembered() as fresh:
+        assert not fresh()

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path
 
+from ddm_mujoco import interrupts
+
 JOURNAL = "results.jsonl"
 MANIFEST = "manifest.json"
 OUTPUTS = (JOURNAL, MANIFEST, "results.csv", "summary.md", "summary.png")  # what ``force`` removes
@@ -361,37 +363,15 @@ def run_sweep_to(out: Path, sweep: Sweep, fn: Callable, error_row: Callable, wri
     re-raised as KeyboardInterrupt). Returns the rows and whether every case has one."""
     journal, todo = sweep.prepare(out, resume=resume, force=force, retry_errors=retry_errors,
                                   command=command)
-    # Ctrl-C and SIGTERM stop the sweep. The handler also leaves a flag that the executors check:
-    # an exception raised inside os.fork()'s at-fork hooks is printed and dropped by Python
-    # (measured: 3 of 6 SIGINTs were lost that way while a worker was being forked).
-    stopped = []
-
-    def on_signal(signum, frame):
-        stopped.append(signum)
-        raise KeyboardInterrupt
-
-    signals = [signal.SIGTERM]
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when run with it ignored
-        signals.append(signal.SIGINT)
-    in_main = _is_main_thread()
-    previous = {sig: signal.getsignal(sig) for sig in signals}
-    if in_main:
-        for sig in signals:
-            signal.signal(sig, on_signal)
+    # Ctrl-C and SIGTERM stop the sweep; the executors check the remembered flag too, for an
+    # interrupt Python dropped (ddm_mujoco.interrupts).
     try:
-        run_cases(fn, todo, lambda i, row: journal.append(todo[i], row), error_row,
-                  stop=lambda: bool(stopped), **executor)
+        with interrupts.remembered((signal.SIGTERM, signal.SIGINT)) as stopped:
+            run_cases(fn, todo, lambda i, row: journal.append(todo[i], row), error_row, stop=stopped,
+                      **executor)
     finally:
-        if in_main:
-            for sig, h in previous.items():
-                signal.signal(sig, h)
         rows = sweep.rows(journal)
         write_outputs(rows)
         complete = sweep.finish(out, rows)
     return rows, complete
 
-
-def _is_main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()

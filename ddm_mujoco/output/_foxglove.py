@@ -24,9 +24,14 @@ def _pose(pose, x: float, y: float, z: float, quat=None, yaw: float = 0.0) -> No
     """Fill a ``foxglove.Pose``; ``quat`` is MuJoCo's (w, x, y, z), else a rotation by ``yaw``."""
     pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
     if quat is None:
-        quat = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        quat = _yaw_quat(yaw)
     o = pose.orientation
     o.w, o.x, o.y, o.z = (float(q) for q in quat)
+
+
+def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation by ``yaw`` about z."""
+    return float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))
 
 
 def _color(c, rgba) -> None:
@@ -50,7 +55,7 @@ def frame_transform(parent: str, child: str, x: float, y: float, yaw: float, t: 
     _stamp(msg, t)
     msg.translation.x, msg.translation.y = float(x), float(y)
     o = msg.rotation
-    o.w, o.z = float(np.cos(yaw / 2)), float(np.sin(yaw / 2))
+    o.w, o.x, o.y, o.z = _yaw_quat(yaw)
     return msg
 
 

@@ -93,6 +93,14 @@ class McapLog(Watcher):
                                    "seed": str(sim.seed), "source": str(sc.source or "")})
         self._put("/world", self._world(sim), 0.0)
         self._maybe_route(sim, 0.0)
+        self._tf = pb.frame_transform(WORLD, BASE, 0.0, 0.0, 0.0, 0.0)
+        self._pose = pb.pose_in_frame(0.0, 0.0, 0.0, 0.0, WORLD)
+        info = sim.info
+        if len(info.mover_geoms):  # the true movers' discs, moved at every sample
+            self._movers = pb.scene_update()
+            ent = pb.entity(self._movers, "movers", 0.0, WORLD)
+            for r in sim.model.geom_size[info.mover_geoms, 0]:
+                pb.cylinder(ent, (0.0, 0.0, 0.75), (2 * r, 2 * r, 1.5), MOVER)
 
     def close(self) -> None:
         if self._writer is not None:
@@ -141,28 +149,18 @@ class McapLog(Watcher):
             "note": plan.note}, t)
 
     def sample(self, sim, time, pose) -> None:
-        # The three messages of a sample are built once and refilled (a sample comes every 0.05 s).
-        pb = self._pb
-        if self._tf is None:
-            self._tf = pb.frame_transform(WORLD, BASE, 0.0, 0.0, 0.0, 0.0)
-            self._pose = pb.pose_in_frame(0.0, 0.0, 0.0, 0.0, WORLD)
-            self._movers = None
-            info = sim.info
-            if len(info.mover_geoms):
-                self._movers = pb.scene_update()
-                ent = pb.entity(self._movers, "movers", 0.0, WORLD)
-                for r in sim.model.geom_size[info.mover_geoms, 0]:
-                    pb.cylinder(ent, (0.0, 0.0, 0.75), (2 * r, 2 * r, 1.5), MOVER)
+        # The messages of a sample are built in start() and refilled here (one every 0.05 s).
         x, y, yaw = pose
         ns = _ns(time)
+        qw, qz = float(np.cos(yaw / 2)), float(np.sin(yaw / 2))
         tf, p = self._tf, self._pose
         tf.timestamp.FromNanoseconds(ns)
         tf.translation.x, tf.translation.y = x, y
-        tf.rotation.w, tf.rotation.z = np.cos(yaw / 2), np.sin(yaw / 2)
+        tf.rotation.w, tf.rotation.z = qw, qz
         self._put("/tf", tf, time)
         p.timestamp.FromNanoseconds(ns)
         p.pose.position.x, p.pose.position.y = x, y
-        p.pose.orientation.w, p.pose.orientation.z = np.cos(yaw / 2), np.sin(yaw / 2)
+        p.pose.orientation.w, p.pose.orientation.z = qw, qz
         self._put("/robot/pose", p, time)
         if self._movers is not None:
             ent = self._movers.entities[0]
