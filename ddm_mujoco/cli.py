@@ -1,4 +1,9 @@
-"""The ``ddm-mujoco`` command line."""
+"""The ``ddm-mujoco`` command line.
+
+Every command either returns its exit status or raises :class:`UsageError` for input it cannot
+take (a bad scenario file, key, planner, range or output folder); :func:`main` prints that one
+line and exits 2 (``--debug`` shows the traceback of the error beneath instead).
+"""
 
 from __future__ import annotations
 
@@ -7,60 +12,100 @@ import os
 import sys
 
 
+class UsageError(Exception):
+    """Bad command-line input: printed as one error line, exit status 2."""
+
+
+def _usage(e: Exception, prefix: str = "") -> UsageError:
+    """``e`` (a ScenarioError, PluginError, BarnError, ...) as a :class:`UsageError`; raise it
+    ``from e`` so that ``--debug`` can show the error beneath."""
+    return UsageError(f"{prefix}{e}")
+
+
+# -- plan-demo, report, list ------------------------------------------------------------------
 def _cmd_plan_demo(args: argparse.Namespace) -> int:
     from ddm_mujoco.demo import run_demo
 
     return 0 if run_demo(resolution=args.resolution) else 1
 
 
-def _parse_set(items) -> dict:
-    import tomllib
+def _cmd_report(args: argparse.Namespace) -> int:
+    from ddm_mujoco.output.report import write_report
 
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"ddm-mujoco: --set expects key=value, got {item!r}")
-        k, v = item.split("=", 1)
+    missing = []
+    for d in args.dirs:
         try:
-            out[k.strip()] = tomllib.loads(f"v = {v}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[k.strip()] = v
-    return out
+            print(write_report(d))
+        except FileNotFoundError as e:
+            missing.append(str(e))
+    if missing:
+        raise UsageError("; ".join(missing))
+    return 0
 
 
-class _Usage(Exception):
-    """Bad command-line input: printed as an error, exit status 2."""
+def _cmd_list(args: argparse.Namespace) -> int:
+    from ddm_mujoco.scenario import builtin_names, builtin_path, load_scenario
+
+    if args.planners:
+        from ddm_mujoco.nav.planners import planner_names
+
+        for name, where in planner_names():
+            print(f"{name:18s} {where}")
+        return 0
+    for name in builtin_names():
+        print(f"{name:18s} {load_scenario(builtin_path(name)).description}")
+    return 0
+
+
+# -- bench and barn: sweeps -------------------------------------------------------------------
+def _names(text: str) -> list[str]:
+    return [p.strip() for p in text.split(",") if p.strip()]
+
+
+def _check_planners(names) -> None:
+    """UsageError unless every planner name can be built (built-in, module:Class, file.py:Class
+    or an installed plug-in)."""
+    from ddm_mujoco.nav.planners import PluginError, check_planner
+
+    for name in names:
+        try:
+            check_planner(name)
+        except PluginError as e:
+            raise _usage(e) from e
 
 
 def _planner_set(items) -> dict:
-    """``--set planner.KEY=VALUE`` items as planner parameters (SystemExit 2 naming a bad key)."""
-    from ddm_mujoco.scenario import ScenarioError, check_planner_keys
+    """``--set planner.KEY=VALUE`` items of a sweep as planner parameters."""
+    from ddm_mujoco.scenario import ScenarioError, check_planner_keys, parse_overrides
 
-    params = {}
-    for k, v in _parse_set(items).items():
-        if not k.startswith("planner."):
-            raise _Usage(f"--set takes planner.KEY=VALUE, got {k!r}")
-        params[k[len("planner."):]] = v
+    try:
+        pairs = parse_overrides(items)
+    except ScenarioError as e:
+        raise _usage(e) from e
+    bad = [k for k in pairs if not k.startswith("planner.")]
+    if bad:
+        raise UsageError(f"--set takes planner.KEY=VALUE here, got {bad[0]!r}")
+    params = {k[len("planner."):]: v for k, v in pairs.items()}
     try:
         check_planner_keys(params)
     except ScenarioError as e:
-        raise _Usage(f"--set: {e}") from None
+        raise _usage(e, "--set: ") from e
     return params
 
 
-def _durable(args, out, sweep, fn, error_row, write_outputs, cmd: str) -> int:
+def _durable(args, out, sweep, fn, error_row, write_outputs) -> int:
     """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.bench.sweep` (journal, resume, timeouts)."""
     from ddm_mujoco.bench.sweep import SweepError, run_sweep_to
 
     try:
-        rows, complete = run_sweep_to(out, sweep, fn, error_row, write_outputs, resume=args.resume,
-                                      force=args.force, retry_errors=args.retry_errors, command=cmd,
+        rows, complete = run_sweep_to(out, sweep, _logged(fn, args), error_row, write_outputs,
+                                      resume=args.resume, force=args.force,
+                                      retry_errors=args.retry_errors, command=_command_line(args),
                                       executor=args.executor, jobs=args.jobs,
                                       timeout=args.episode_timeout or None,
                                       ray_address=args.ray_address, progress=not args.quiet)
     except SweepError as e:
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-        return 2
+        raise _usage(e) from e
     except KeyboardInterrupt:
         print(f"ddm-mujoco: interrupted; the finished episodes are in {out} "
               f"(finish with --resume)", file=sys.stderr)
@@ -88,18 +133,34 @@ def _command_line(args: argparse.Namespace) -> str:
     return "ddm-mujoco " + " ".join(map(shlex.quote, args.argv))
 
 
-def _bad_planner(names) -> bool:
-    """Print why a planner name cannot be built (built-in, module:Class, file.py:Class or an
-    installed plug-in); whether one could not."""
-    from ddm_mujoco.nav.planners import PluginError, check_planner
+def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
+    """``bench``'s families and scenario files, planners, seeds and ``--set`` parameters, each
+    checked (a bad scenario file is refused before any episode runs)."""
+    from pathlib import Path
 
-    for name in names:
+    from ddm_mujoco.bench.cases import SCENARIO_FILE, parse_seeds
+    from ddm_mujoco.bench.families import FAMILIES
+    from ddm_mujoco.scenario import ScenarioError, load_scenario
+
+    family_arg = args.family if args.family is not None else ("" if args.scenario_file else "open-random")
+    families = _names(family_arg)
+    bad = [f for f in families if f not in FAMILIES]
+    if bad:
+        raise UsageError(f"unknown family {bad}; families: {', '.join(FAMILIES)}")
+    planners = _names(args.planners)
+    _check_planners(planners)
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as e:
+        raise _usage(e) from e
+    params = _planner_set(args.set)
+    for f in args.scenario_file or []:
         try:
-            check_planner(name)
-        except PluginError as e:
-            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-            return True
-    return False
+            load_scenario(f)
+        except ScenarioError as e:
+            raise _usage(e) from e
+    files = [SCENARIO_FILE + str(Path(f).resolve()) for f in args.scenario_file or []]
+    return families + files, planners, seeds, params
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -108,50 +169,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from ddm_mujoco.bench.cases import (
         SCENARIO_FILE,
         error_row,
-        parse_seeds,
         run_case,
         summarize,
         write_results,
         write_summary,
     )
-    from ddm_mujoco.bench.families import FAMILIES
     from ddm_mujoco.bench.sweep import Sweep
 
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
-    family_arg = args.family if args.family is not None else ("" if args.scenario_file else "open-random")
-    families = [f.strip() for f in family_arg.split(",") if f.strip()]
-    bad = [f for f in families if f not in FAMILIES]
-    if bad:
-        print(f"ddm-mujoco: error: unknown family {bad}; families: {', '.join(FAMILIES)}",
-              file=sys.stderr)
-        return 2
-    if _bad_planner(planners):
-        return 2
-    try:
-        seeds = parse_seeds(args.seeds)
-        params = _planner_set(args.set)
-    except ValueError as e:
-        print(f"ddm-mujoco: error: --seeds: {e}", file=sys.stderr)
-        return 2
-    except _Usage as e:
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-        return 2
-    files = []
-    for f in args.scenario_file or []:  # each loaded now: a bad file is exit 2 before any episode
-        from ddm_mujoco.scenario import ScenarioError, load_scenario
-
-        try:
-            load_scenario(f)
-        except ScenarioError as e:
-            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-            return 2
-        files.append(SCENARIO_FILE + str(Path(f).resolve()))
-    out = Path(args.out)
-    cases = [(f, p, s, params) if params else (f, p, s)
-             for f in families + files for p in planners for s in seeds]
-    sweep = Sweep("bench", {"planners": planners, "families": families, "scenario_files": files,
-                            "seeds": seeds, "set": params}, cases)
-    cmd = _command_line(args)
+    sources, planners, seeds, params = _bench_inputs(args)
+    out, cmd = Path(args.out), _command_line(args)
+    cases = [(f, p, s, params) if params else (f, p, s) for f in sources for p in planners for s in seeds]
+    spec = {"planners": planners, "families": [f for f in sources if not f.startswith(SCENARIO_FILE)],
+            "scenario_files": [f for f in sources if f.startswith(SCENARIO_FILE)], "seeds": seeds,
+            "set": params}
 
     def write_outputs(rows):
         write_results(rows, out / "results.csv")
@@ -159,40 +189,43 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         _sweep_figure(rows, out, group="family", time_key="time_to_goal",
                       caption="outcomes per family and planner, times to goal")
 
-    rc = _durable(args, out, sweep, _logged(run_case, args), error_row, write_outputs, cmd)
+    rc = _durable(args, out, Sweep("bench", spec, cases), run_case, error_row, write_outputs)
     if rc in (0, 1):
         print((out / "summary.md").read_text())
     return rc
 
 
+def _barn_inputs(args: argparse.Namespace) -> tuple[list, list, dict]:
+    """``barn``'s planners, world files and ``--set`` parameters, each checked."""
+    from ddm_mujoco.bench.barn import ROUTE_MODES, BarnError, world_files
+
+    if args.route not in ROUTE_MODES:
+        raise UsageError(f"--route must be one of {', '.join(ROUTE_MODES)}, got {args.route!r}")
+    if args.runs < 1:
+        raise UsageError(f"--runs must be >= 1, got {args.runs}")
+    planners = _names(args.planner)
+    _check_planners(planners)
+    try:
+        files = world_files(args.data, args.worlds)
+    except BarnError as e:
+        raise _usage(e) from e
+    return planners, files, _planner_set(args.set)
+
+
 def _cmd_barn(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ddm_mujoco.bench.barn import ROUTE_MODES, BarnError, world_files
     from ddm_mujoco.bench.cases import barn_error_row, run_barn_case, write_barn
     from ddm_mujoco.bench.sweep import Sweep
 
-    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
-    if args.route not in ROUTE_MODES or args.runs < 1:
-        print(f"ddm-mujoco: error: route must be among {', '.join(ROUTE_MODES)}, runs >= 1",
-              file=sys.stderr)
-        return 2
-    if _bad_planner(planners):
-        return 2
-    try:
-        files = world_files(args.data, args.worlds)
-        params = _planner_set(args.set)
-    except (BarnError, _Usage) as e:
-        print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+    planners, files, params = _barn_inputs(args)
+    out, cmd = Path(args.out), _command_line(args)
     vdir = str(out / "videos") if args.video else None
     cases = [(str(f), p, k, args.route, args.robot, vdir, params)
              for p in planners for f in files for k in range(args.runs)]
     sweep = Sweep("barn", {"planners": planners, "worlds": [Path(f).name for f in files],
                            "runs": args.runs, "route": args.route, "robot": args.robot,
                            "video": bool(args.video), "set": params}, cases)
-    cmd = _command_line(args)
     text = []
 
     def write_outputs(rows):
@@ -200,8 +233,7 @@ def _cmd_barn(args: argparse.Namespace) -> int:
                    + _sweep_figure(rows, out, group="", time_key="time",
                                    caption="outcomes per planner, times to goal")]
 
-    rc = _durable(args, out, sweep, _logged(run_barn_case, args), barn_error_row, write_outputs,
-                  cmd)
+    rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs)
     if rc in (0, 1) and text:
         print(text[0])
     return rc
@@ -226,53 +258,25 @@ def _sweep_figure(rows: list[dict], out, *, group: str, time_key: str, caption: 
     return link
 
 
-def _cmd_report(args: argparse.Namespace) -> int:
-    from ddm_mujoco.output.report import write_report
-
-    rc = 0
-    for d in args.dirs:
-        try:
-            print(write_report(d))
-        except FileNotFoundError as e:
-            print(f"ddm-mujoco: error: {e}", file=sys.stderr)
-            rc = 2
-    return rc
-
-
-def _cmd_list(args: argparse.Namespace) -> int:
-    from ddm_mujoco.scenario import builtin_names, builtin_path, load_scenario
-
-    if args.planners:
-        from ddm_mujoco.nav.planners import planner_names
-
-        for name, where in planner_names():
-            print(f"{name:18s} {where}")
-        return 0
-    for name in builtin_names():
-        print(f"{name:18s} {load_scenario(builtin_path(name)).description}")
-    return 0
-
-
+# -- run and view: one episode ----------------------------------------------------------------
 def _run_scenario(args: argparse.Namespace):
-    """The scenario that ``run`` / ``view`` were given, and its output folder (``_Usage`` on a bad
-    file, key, planner or an occupied ``--out``)."""
+    """The scenario that ``run`` / ``view`` were given, and its output folder (a UsageError on a
+    bad file, key, planner or an occupied ``--out``)."""
     from pathlib import Path
 
     from ddm_mujoco.nav.planners import PluginError, check_planner
-    from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
+    from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario, parse_overrides
 
     try:
         path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
-        sc = load_scenario(path, _parse_set(args.set))
+        sc = load_scenario(path, parse_overrides(args.set))
         check_planner(args.planner or sc.planner)
     except (ScenarioError, PluginError) as e:
-        if args.debug:
-            raise
-        raise _Usage(str(e)) from None
+        raise _usage(e) from e
     out = Path(args.out or f"videos/{sc.name}")
     if args.out and (out / "metrics.json").exists() and not args.force:
-        raise _Usage(f"{out} already holds a run (metrics.json); "
-                     "use --force to overwrite it or choose another --out")
+        raise UsageError(f"{out} already holds a run (metrics.json); "
+                         "use --force to overwrite it or choose another --out")
     return sc, out
 
 
@@ -284,22 +288,27 @@ def _log_watchers(args: argparse.Namespace) -> list:
     return [McapLog(args.log)]
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def _video(args: argparse.Namespace, out):
+    """The video settings of ``run`` and the mp4's path (None, None with ``--no-video``)."""
     from pathlib import Path
 
-    sc, out = _run_scenario(args)
-    video = video_path = None
-    if not args.no_video:
-        from ddm_mujoco.output.render import VideoConfig
+    if args.no_video:
+        return None, None
+    from ddm_mujoco.output.render import VideoConfig
 
-        try:
-            w, h = (int(v) for v in args.size.lower().split("x"))
-            video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
-                                shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
-                                follow_distance=args.follow_distance)
-        except ValueError as e:
-            raise _Usage(f"video: {e}") from None
-        video_path = Path(args.video) if args.video else out / "episode.mp4"
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+        video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
+                            shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
+                            follow_distance=args.follow_distance)
+    except ValueError as e:
+        raise _usage(e, "video: ") from e
+    return video, Path(args.video) if args.video else out / "episode.mp4"
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    sc, out = _run_scenario(args)
+    video, video_path = _video(args, out)
     return _episode(args, sc, out, video=video, video_path=video_path, watchers=_log_watchers(args))
 
 
@@ -311,50 +320,70 @@ def _cmd_view(args: argparse.Namespace) -> int:
         check_display()
         viewer = LiveViewer(speed=args.speed, fps=args.fps, screenshot=args.screenshot, ui=args.ui)
     except (ViewerError, ValueError) as e:
-        raise _Usage(str(e)) from None
+        raise _usage(e) from e
     return _episode(args, sc, out, watchers=[viewer, *_log_watchers(args)])
+
+
+def _progress_bar(args: argparse.Namespace, sc):
+    """``progress(t)`` for the episode and the bar's ``close`` (nothing with ``--quiet``)."""
+    if args.quiet:
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=sc.time_limit, unit="sim s", desc=sc.name, file=sys.stderr,
+               bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]")
+
+    def progress(t):
+        bar.n = t
+        if int(t * 20) % 20 == 0:
+            bar.refresh()
+
+    return progress, bar.close
+
+
+def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
+    """The episode (a UsageError for what is refused before the first physics step: the route,
+    the speed, the grid; a viewer or log that cannot start; a video that cannot render)."""
+    from ddm_mujoco.nav.route import RouteError
+    from ddm_mujoco.output.watcher import WatcherError
+    from ddm_mujoco.sim import run_episode
+
+    progress, close_bar = _progress_bar(args, sc)
+    try:
+        return run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
+                           video=video, video_path=video_path, watchers=watchers)
+    except (RouteError, ValueError) as e:
+        raise _usage(e, f"{sc.source}: ") from e
+    except WatcherError as e:
+        raise _usage(e) from e
+    except Exception as e:
+        if video is not None and type(e).__name__ == "RenderError":
+            raise _usage(e) from e
+        raise
+    finally:
+        close_bar()
 
 
 def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, watchers=()) -> int:
     """Run the episode, write ``metrics.json``, ``trajectory.csv`` and ``trajectory.png`` (and
     ``report.html`` with ``--report``) into ``out`` and print its line."""
-    from ddm_mujoco.nav.route import RouteError
-    from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
-    from ddm_mujoco.output.watcher import WatcherError
-    from ddm_mujoco.sim import run_episode
-
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=sc.time_limit, unit="sim s", desc=sc.name, file=sys.stderr,
-                   bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]")
-
-    def progress(t):
-        if bar is not None:
-            bar.n = t
-            if int(t * 20) % 20 == 0:
-                bar.refresh()
-
     try:
-        ep = run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
-                         video=video, video_path=video_path, watchers=watchers)
-    except (RouteError, ValueError) as e:  # checked before the first physics step (route, speed, grid)
-        if args.debug:
-            raise
-        raise _Usage(f"{sc.source}: {e}") from None
-    except WatcherError as e:
-        if args.debug:
-            raise
-        raise _Usage(str(e)) from None
-    except Exception as e:
-        if video is not None and type(e).__name__ == "RenderError":
-            raise _Usage(str(e)) from None
+        ep = _simulate(args, sc, video=video, video_path=video_path, watchers=watchers)
+    except UsageError:  # refused before the first step: leave no empty folder behind
+        if created and not any(out.iterdir()):
+            out.rmdir()
         raise
-    finally:
-        if bar is not None:
-            bar.close()
+    if not _write_run(args, sc, ep, out):
+        return 130
+    return _episode_status(ep.metrics, out)
+
+
+def _write_run(args: argparse.Namespace, sc, ep, out) -> bool:
+    """Write the run's files; False when a Ctrl-C came while they were written (the metrics and
+    the trajectory are then written whole again)."""
+    from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
 
     def write_record():  # the two files a run is read back from
         write_json_atomic(out / "metrics.json", ep.metrics)
@@ -367,12 +396,16 @@ def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, 
             from ddm_mujoco.output.report import write_report
 
             write_report(out)
-    except KeyboardInterrupt:  # Ctrl-C after the run, while its files were written
-        write_record()  # whole again (the interruption may have cut one)
+    except KeyboardInterrupt:
+        write_record()
         print(f"ddm-mujoco: interrupted while writing the outputs; metrics and trajectory in {out}",
               file=sys.stderr)
-        return 130
-    m = ep.metrics
+        return False
+    return True
+
+
+def _episode_status(m: dict, out) -> int:
+    """Print how the episode ended; its exit status (1 crashed, 130 interrupted, else 0)."""
     if m.get("error"):
         print(f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "
               f"partial results in {out}", file=sys.stderr)
@@ -397,6 +430,7 @@ def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, 
     return 0
 
 
+# -- the parser -------------------------------------------------------------------------------
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -416,6 +450,21 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("plan-demo", help="plan on a disc grid with obstacles (planner core only)")
     d.add_argument("--resolution", type=float, default=1.0, help="grid resolution, m")
     d.set_defaults(func=_cmd_plan_demo)
+    _add_bench(sub)
+    _add_barn(sub)
+    rp = sub.add_parser("report", help="write report.html in run folders")
+    rp.add_argument("dirs", nargs="+")
+    rp.set_defaults(func=_cmd_report)
+    ls = sub.add_parser("list", help="list the built-in scenarios (--planners: the planners)")
+    ls.add_argument("--planners", action="store_true",
+                    help="the built-in planners and the installed plug-ins (entry points)")
+    ls.set_defaults(func=_cmd_list)
+    _add_run(sub)
+    _add_view(sub)
+    return p
+
+
+def _add_bench(sub) -> None:
     b = sub.add_parser("bench", help="sweep planners x scenario families x seeds")
     b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa",
                    help="comma-separated: built-in, installed plug-ins, module:Class, file.py:Class")
@@ -424,15 +473,14 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario-file", action="append", metavar="TOML",
                    help="a scenario file to sweep over the seeds too (repeatable)")
     b.add_argument("--seeds", default="0-9", help="e.g. 0-49 or 1,4,7")
-    b.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
-    b.add_argument("--executor", default="local", choices=["local", "ray"])
-    b.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
     b.add_argument("--set", action="append", metavar="planner.KEY=VALUE",
                    help="planner parameter for every episode (repeatable)")
     b.add_argument("--out", default="bench_out")
-    b.add_argument("--quiet", action="store_true")
     _sweep_args(b)
     b.set_defaults(func=_cmd_bench)
+
+
+def _add_barn(sub) -> None:
     bn = sub.add_parser("barn", help="run BARN worlds (data read from --data, never copied)")
     bn.add_argument("--data", required=True, help="folder of world_NNN.json files")
     bn.add_argument("--worlds", default="0-299", help="e.g. 0-299 or 3,7,11")
@@ -445,20 +493,12 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--runs", type=int, default=1)
     bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
     bn.add_argument("--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4")
-    bn.add_argument("--jobs", type=int, default=0)
-    bn.add_argument("--executor", default="local", choices=["local", "ray"])
-    bn.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
     bn.add_argument("--out", default="barn_out")
-    bn.add_argument("--quiet", action="store_true")
     _sweep_args(bn)
     bn.set_defaults(func=_cmd_barn)
-    rp = sub.add_parser("report", help="write report.html in run folders")
-    rp.add_argument("dirs", nargs="+")
-    rp.set_defaults(func=_cmd_report)
-    ls = sub.add_parser("list", help="list the built-in scenarios (--planners: the planners)")
-    ls.add_argument("--planners", action="store_true",
-                    help="the built-in planners and the installed plug-ins (entry points)")
-    ls.set_defaults(func=_cmd_list)
+
+
+def _add_run(sub) -> None:
     r = sub.add_parser("run", help="run a scenario (default: paper-dynamic)")
     _scenario_args(r)
     r.add_argument("--video", default=None, help="mp4 path (default OUT/episode.mp4)")
@@ -474,6 +514,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--report", action="store_true", help="also write OUT/report.html")
     _episode_args(r)
     r.set_defaults(func=_cmd_run)
+
+
+def _add_view(sub) -> None:
     v = sub.add_parser("view", help="run a scenario live in MuJoCo's viewer (needs a display)")
     _scenario_args(v)
     v.add_argument("--speed", type=float, default=1.0,
@@ -484,7 +527,6 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--ui", action="store_true", help="show the viewer's side panels")
     _episode_args(v)
     v.set_defaults(func=_cmd_view)
-    return p
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -509,8 +551,13 @@ def _episode_args(p: argparse.ArgumentParser) -> None:
 
 
 def _sweep_args(p: argparse.ArgumentParser) -> None:
+    """The arguments ``bench`` and ``barn`` share: workers, resuming, logs, timeouts."""
     from ddm_mujoco.bench.sweep import DEFAULT_TIMEOUT
 
+    p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--executor", default="local", choices=["local", "ray"])
+    p.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
+    p.add_argument("--quiet", action="store_true")
     p.add_argument("--resume", action="store_true",
                    help="finish the sweep in --out: run only the cases without a row")
     p.add_argument("--retry-errors", action="store_true", help="with --resume: rerun error rows too")
@@ -543,7 +590,9 @@ def main(argv: list[str] | None = None) -> int:
     _choose_gl(args)
     try:
         return args.func(args)
-    except _Usage as e:
+    except UsageError as e:
+        if getattr(args, "debug", False) and e.__cause__ is not None:
+            raise e.__cause__ from None
         print(f"ddm-mujoco: error: {e}", file=sys.stderr)
         return 2
     except RuntimeError as e:

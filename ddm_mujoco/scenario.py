@@ -213,6 +213,21 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
     return parse_scenario(data, str(p), base_dir=p.parent)
 
 
+def parse_overrides(items) -> dict:
+    """``--set KEY=VALUE`` items as {dotted key: value}: each value read as TOML (``0.5``,
+    ``true``, ``[1, 2]``, ``"text"``), else kept as the text typed; a ScenarioError without ``=``."""
+    out = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError(f"--set expects KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = text
+    return out
+
+
 def _apply_override(data: dict, dotted: str, value, src: str) -> None:
     parts = dotted.split(".")
     node = data

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ddm_mujoco import interrupts
+from ddm_mujoco.nav.planners.base import PlannerCrashed
 from ddm_mujoco.output.watcher import EpisodeStopped, WatcherError
 from ddm_mujoco.scenario import Scenario
 from ddm_mujoco.simulation import MEMORY_RADIUS, PROGRESS_STEP, SAMPLE, Simulation, world_of
@@ -74,7 +75,11 @@ def _drive(sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: 
         if ctrl_c():
             raise KeyboardInterrupt
         t0 = time.perf_counter()
-        p = pl.plan(obs)
+        try:
+            p = pl.plan(obs)
+        except Exception as e:
+            raise PlannerCrashed(f"planner {sim.planner_name!r} raised in plan() at t = {obs.time:.2f} s: "
+                                 f"{type(e).__name__}: {e}") from e
         ms = 1e3 * (time.perf_counter() - t0)
         if keep_plans:
             plans.append((obs.time, p))

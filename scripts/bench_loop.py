@@ -18,8 +18,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from ddm_mujoco.bench.cases import parse_seeds
-from ddm_mujoco.cli import _parse_set
-from ddm_mujoco.scenario import builtin_path, load_scenario
+from ddm_mujoco.scenario import builtin_path, load_scenario, parse_overrides
 from ddm_mujoco.sim import run_episode
 
 
@@ -63,7 +62,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default="bench_loop.json")
     a = ap.parse_args()
-    overrides = _parse_set(a.set)
+    overrides = parse_overrides(a.set)
     planners = a.planners.split(",")
     jobs = [(a.scenario, p, s, overrides) for p in planners for s in parse_seeds(a.seeds)]
     t0 = time.perf_counter()

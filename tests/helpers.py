@@ -116,3 +116,36 @@ def door_map(gap_cells: int):
             row[50] = "#"
         rows.append("".join(row))
     return parse_map("resolution: 0.1\n---\n" + "\n".join(rows[::-1]) + "\n")
+
+
+def toml_value(v) -> str:
+    """``v`` as a TOML value (inline tables and arrays; nan and inf as TOML spells them)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if v != v else ("inf" if v == np.inf else "-inf" if v == -np.inf else repr(v))
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"no TOML for {v!r}")
+
+
+def to_toml(data: dict) -> str:
+    """A scenario as a TOML file (every table inline: tomllib reads back the same dict)."""
+    return "".join(f"{k} = {toml_value(v)}\n" for k, v in data.items())
+
+
+def barn_world_dict(index: int = 0) -> dict:
+    """A BARN world file's contents: two rows of cylinders with a 1.2 m gap in front of the
+    start, BARN's layout otherwise."""
+    obs = [[x / 10, 6.0] for x in range(-45, -30)] + [[x / 10, 6.0] for x in range(-18, 0)]
+    return {"world_index": index, "obstacle_radius": 0.075, "obstacle_height": 1.0,
+            "obstacles_xy": obs, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
+            "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 100.0,
+            "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
+            "optimal_time": 5.0}

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from helpers import barn_missing, shared_barn
+from helpers import barn_missing, barn_world_dict, shared_barn
 
 from ddm_mujoco.bench.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
 from ddm_mujoco.cli import main
@@ -16,14 +16,8 @@ SHARED = shared_barn()
 
 def synthetic_world(folder: Path, index: int = 0) -> Path:
     """Two rows of cylinders with a 1.2 m gap in front of the start, BARN's layout otherwise."""
-    obs = [[x / 10, 6.0] for x in range(-45, -30)] + [[x / 10, 6.0] for x in range(-18, 0)]
-    d = {"world_index": index, "obstacle_radius": 0.075, "obstacle_height": 1.0,
-         "obstacles_xy": obs, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
-         "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 100.0,
-         "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
-         "optimal_time": 5.0}
     p = folder / f"world_{index:03d}.json"
-    p.write_text(json.dumps(d))
+    p.write_text(json.dumps(barn_world_dict(index)))
     return p
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from helpers import disc_with_obstacle, lattice, u_shape
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -79,9 +80,19 @@ def test_fast_matches_dense_to_1e_9(points, sigma):
     assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
 
 
-def test_both_fast_solvers_are_exercised():
-    assert len(disc_with_obstacle(radius=6.0, res=0.5)) <= diffusion.DENSE_LIMIT
-    assert len(disc_with_obstacle(radius=9.0, res=0.5)) > diffusion.DENSE_LIMIT
+def test_both_fast_solvers_are_exercised(monkeypatch):
+    """The two grids above reach the shifted solver as a dense and as a sparse matrix."""
+    seen = []
+    real = diffusion._ShiftedSolver
+
+    def spy(Pp, *args):
+        seen.append(sp.issparse(Pp))
+        return real(Pp, *args)
+
+    monkeypatch.setattr(diffusion, "_ShiftedSolver", spy)
+    for radius in (6.0, 9.0):
+        diffusion_coordinates(disc_with_obstacle(radius=radius, res=0.5), sigma=0.25)
+    assert seen == [False, True]
 
 
 def test_disconnected_grid_keeps_components_apart():

@@ -130,9 +130,9 @@ def test_scenario_key_mapping_turns_the_mode_on_and_is_checked():
 def test_a_scenario_with_a_prior_map_runs_in_mapping_mode_without_collisions():
     from ddm_mujoco.scenario import builtin_path, load_scenario
 
-    sc = load_scenario(builtin_path("corridor-headon"), {"mapping": True, "time_limit": 40.0})
+    sc = load_scenario(builtin_path("corridor-headon"), {"mapping": True, "time_limit": 100.0})
     m = run_episode(sc).metrics
-    assert m["collisions"] == 0 and m["complete"]
+    assert m["outcome"] == "success" and m["collisions"] == 0 and m["min_mover_clearance"] > 0.5
 
 
 def _pocket_map() -> str:

@@ -86,3 +86,45 @@ def test_bad_plugin_names_are_clear_errors(tmp_path, capsys):
     with pytest.raises(PluginError, match="not a class or callable"):
         make_planner(f"{EXAMPLES / 'potential_field.py'}:__doc__", {}, 0.3, 1.0)
     assert PlannerContext("x", 0.3, 1.0).params == {}
+
+
+FAILING = '''
+from ddm_mujoco.nav.planners import Plan
+
+
+class Failing:
+    """Drives ahead for two cycles, then raises."""
+
+    def __init__(self, context):
+        self.cycles = 0
+
+    def plan(self, obs):
+        self.cycles += 1
+        if self.cycles > 2:
+            raise ZeroDivisionError("the third cycle divides by zero")
+        return Plan(heading=0.0, speed=0.5)
+'''
+
+
+def test_a_plugin_that_raises_in_plan_ends_its_episode_as_an_error_naming_it(tmp_path, capsys):
+    path = tmp_path / "failing.py"
+    path.write_text(FAILING)
+    name = f"{path}:Failing"
+    says = f"PlannerCrashed: planner {name!r} raised in plan() at t = 0.50 s: ZeroDivisionError: " \
+           "the third cycle divides by zero"
+    # run: exit 1, the files written with the error and what was simulated up to it
+    out = tmp_path / "run"
+    assert main(["run", "empty", "--planner", name, "--no-video", "--quiet", "--out", str(out)]) == 1
+    assert says in capsys.readouterr().err
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["error"] == says and not m["complete"] and m["cycles"] == 2
+    assert m["sim_time"] == pytest.approx(0.5) and m["path_length"] > 0.05
+    # bench: the plug-in's rows are error rows saying so; the other planner's rows go on
+    sweep = tmp_path / "bench"
+    assert main(["bench", "--planners", f"{name},straight", "--family", "open-static", "--seeds", "0-1",
+                 "--jobs", "1", "--quiet", "--out", str(sweep)]) == 0
+    rows = list(csv.DictReader((sweep / "results.csv").open()))
+    assert [(r["planner"], r["outcome"]) for r in rows if r["planner"] == name] == [(name, "error")] * 2
+    assert all(r["error"] == says for r in rows if r["planner"] == name)
+    assert [r["outcome"] != "error" and r["error"] == "" for r in rows if r["planner"] == "straight"] \
+        == [True, True]

@@ -49,7 +49,9 @@ def test_a_moving_obstacle_ramming_a_standing_robot_is_a_metric_not_an_exception
                        "speed": 1.5, "heading": 0.0}],
     })
     m = run_episode(sc, planner="ddm-paper").metrics
-    assert m["outcome"] in ("collision", "success", "timeout", "stuck")
+    # ddm-paper does not dodge; the 1.5 m/s disc hits the crawling robot: one event, on record
+    assert m["outcome"] == "collision" and m["complete"] and m["error"] is None
+    assert [e["obstacle"] for e in m["collision_events"]] == ["mover:ram"]
     assert not m["nan_in_state"]
 
 
@@ -96,8 +98,9 @@ def test_a_boxed_in_robot_ends_stuck():
     sc = load_scenario(builtin_path("empty"), {"time_limit": 60.0, "stuck_time": 12.0,
                                                "obstacles": ring})
     m = run_episode(sc).metrics
-    assert m["outcome"] in ("stuck", "collision")
-    assert m["sim_time"] < 30 and not m["nan_in_state"]
+    # no gap of the ring fits the robot: it ends stuck, without touching the ring
+    assert m["outcome"] == "stuck" and m["collisions"] == 0
+    assert 12.0 < m["sim_time"] < 12.0 + 2.0 and not m["nan_in_state"]
 
 
 @settings(max_examples=80, deadline=None)

@@ -274,9 +274,9 @@ def test_speed_choice_yields_to_a_crosser_and_evades_a_rammer():
     assert np.hypot(*back[2]) < 0.05 and back[-1, 0] > 0.3
     wall = np.column_stack([np.linspace(-3, 3, 61), np.full(61, -0.45)])  # a wall beside the robot
     ch2 = choose_speed(path, 1.0, [rammer], 0.25, wall, c)
-    if ch2.evading:  # never into the wall
-        traj = _evasion(ch2)
-        assert np.min(np.hypot(traj[:, None, 0] - wall[:, 0], traj[:, None, 1] - wall[:, 1])) > 0.25
+    assert ch2.evading and ch2.command[0] < 0  # it backs away from the rammer, never into the wall
+    traj = _evasion(ch2)
+    assert np.min(np.hypot(traj[:, None, 0] - wall[:, 0], traj[:, None, 1] - wall[:, 1])) > 0.25
 
 
 def test_an_evasion_outruns_a_chaser_faster_than_v_only_with_the_sprint():
@@ -359,9 +359,8 @@ def test_a_sidestep_passes_behind_a_crosser_the_path_would_wait_for():
     # A wall on that side rules the sidestep out (the robot's circle stays off static hits).
     wall = np.column_stack([np.linspace(0, 3, 31), np.full(31, -0.4)])
     walled = choose_speed(path, 1.0, [crosser], 0.25, wall, c)
-    if walled.sidestep:
-        tr = steer((0.0, 0.0, 0.0), [walled.heading], [walled.speed], times)[0]
-        assert np.hypot(tr[:, None, 0] - wall[:, 0], tr[:, None, 1] - wall[:, 1]).min() > 0.25
+    assert not walled.sidestep and not walled.evading  # it waits for the crosser instead
+    assert walled.speed == pytest.approx(0.0, abs=1e-9)
 
 
 def test_a_movers_hits_keep_the_grid_off_only_where_it_will_be_with_movers_in_time():

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ddm_mujoco.bench.ranges import parse_indices
 from ddm_mujoco.scenario import Scenario, ScenarioError, check_planner_keys
 from ddm_mujoco.world.obstacles import ObstacleSpec
 
@@ -58,9 +59,10 @@ class BarnWorld:
         return float(o / np.clip(time, 2 * o, 8 * o))
 
 
-def _get(d: dict, key: str, src: str):
+def _get(d: dict, key: str, src: str, where: str = ""):
+    """``d[key]``; a BarnError naming ``where`` + ``key`` when it is missing."""
     if key not in d:
-        raise BarnError(f"{src}: missing key {key!r}")
+        raise BarnError(f"{src}: missing key {where + key!r}")
     return d[key]
 
 
@@ -70,6 +72,38 @@ def _float(v, key: str, src: str, positive: bool = False) -> float:
     if positive and not v > 0:
         raise BarnError(f"{src}: {key} must be > 0, got {v!r}")
     return float(v)
+
+
+def _field(d: dict, key: str, src: str, where: str = "", positive: bool = False) -> float:
+    """The number ``d[key]`` (a BarnError naming ``where`` + ``key`` when missing or bad)."""
+    return _float(_get(d, key, src, where), where + key, src, positive)
+
+
+def _object(d: dict, key: str, src: str) -> dict:
+    v = _get(d, key, src)
+    if not isinstance(v, dict):
+        raise BarnError(f"{src}: {key} must be an object with x, y (and yaw), got {str(v)[:60]}")
+    return v
+
+
+def _xy(d: dict, key: str, src: str) -> np.ndarray:
+    """(N, 2) finite points from a list of [x, y]."""
+    raw = _get(d, key, src)
+    try:
+        pts = np.asarray(raw, dtype=float).reshape(-1, 2) if raw == [] else np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        pts = None
+    if not isinstance(raw, list) or pts is None or pts.ndim != 2 or pts.shape[1] != 2:
+        raise BarnError(f"{src}: {key} must be a list of [x, y] points, got {str(raw)[:60]}")
+    if not np.all(np.isfinite(pts)):
+        raise BarnError(f"{src}: {key} holds a coordinate that is not finite")
+    return pts
+
+
+def _index(v, src: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < -1:
+        raise BarnError(f"{src}: world_index must be an integer >= 0, got {v!r}")
+    return v
 
 
 def load_barn_world(path: str | Path) -> BarnWorld:
@@ -83,49 +117,31 @@ def load_barn_world(path: str | Path) -> BarnWorld:
         raise BarnError(f"{src}: not valid JSON: {e}") from None
     if not isinstance(d, dict):
         raise BarnError(f"{src}: expected a JSON object")
-    raw_obs, raw_ref = _get(d, "obstacles_xy", src), _get(d, "reference_path", src)
-    try:
-        obs = np.asarray(raw_obs, dtype=float).reshape(-1, 2)
-        ref = np.asarray(raw_ref, dtype=float).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise BarnError(f"{src}: obstacles_xy and reference_path must be lists of [x, y]") from None
-    if not (np.all(np.isfinite(obs)) and np.all(np.isfinite(ref))):
-        raise BarnError(f"{src}: non-finite coordinates in obstacles_xy or reference_path")
-    start, goal = _get(d, "start", src), _get(d, "goal", src)
-    if not isinstance(start, dict) or not isinstance(goal, dict):
-        raise BarnError(f"{src}: start and goal must be objects with x, y (and yaw)")
+    obstacles = _xy(d, "obstacles_xy", src)
+    start, goal = _object(d, "start", src), _object(d, "goal", src)
     return BarnWorld(
-        index=int(_float(d.get("world_index", -1), "world_index", src)),
-        obstacles=obs,
-        radius=_float(_get(d, "obstacle_radius", src), "obstacle_radius", src, positive=True),
-        height=_float(_get(d, "obstacle_height", src), "obstacle_height", src, positive=True),
-        start=(_float(_get(start, "x", src), "start.x", src), _float(_get(start, "y", src), "start.y", src),
+        index=_index(d.get("world_index", -1), src),
+        obstacles=obstacles,
+        radius=_field(d, "obstacle_radius", src, positive=True),
+        height=_field(d, "obstacle_height", src, positive=True),
+        start=(_field(start, "x", src, "start."), _field(start, "y", src, "start."),
                _float(start.get("yaw", 0.0), "start.yaw", src)),
-        goal=(_float(_get(goal, "x", src), "goal.x", src), _float(_get(goal, "y", src), "goal.y", src)),
-        goal_tolerance=_float(_get(d, "goal_tolerance", src), "goal_tolerance", src, positive=True),
-        time_limit=_float(_get(d, "time_limit", src), "time_limit", src, positive=True),
-        reference_path=ref,
-        optimal_time=_float(_get(d, "optimal_time", src), "optimal_time", src, positive=True),
+        goal=(_field(goal, "x", src, "goal."), _field(goal, "y", src, "goal.")),
+        goal_tolerance=_field(d, "goal_tolerance", src, positive=True),
+        time_limit=_field(d, "time_limit", src, positive=True),
+        reference_path=_xy(d, "reference_path", src),
+        optimal_time=_field(d, "optimal_time", src, positive=True),
         source=src,
     )
 
 
 def world_indices(spec: str) -> list[int]:
-    """'0-299' or '3,7,11' (or a mix) -> sorted unique indices."""
-    out: set[int] = set()
-    for part in spec.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            if "-" in part:
-                a, b = part.split("-", 1)
-                out.update(range(int(a), int(b) + 1))
-            else:
-                out.add(int(part))
-        except ValueError:
-            raise BarnError(f"--worlds: cannot read {part!r} (use e.g. 0-299 or 3,7,11)") from None
-    return sorted(out)
+    """'0-299' or '3,7,11' (or a mix) -> sorted unique indices (a BarnError naming the part that
+    cannot be read)."""
+    try:
+        return sorted(set(parse_indices(spec, "--worlds", "0-299 or 3,7,11")))
+    except ValueError as e:
+        raise BarnError(str(e)) from None
 
 
 def world_files(data_dir: str | Path, spec: str) -> list[Path]:

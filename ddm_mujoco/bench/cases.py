@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ddm_mujoco.bench.ranges import parse_indices
 from ddm_mujoco.bench.sweep import DEFAULT_TIMEOUT, run_cases
 
 COLUMNS = ["family", "planner", "seed", "outcome", "success", "collisions", "time_to_goal",
@@ -69,10 +70,10 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None, *
         row["rejected_draws"] = rejected
         m = run_episode(sc, watchers=log_watchers(log_dir, case_family(family), planner,
                                                   f"seed{seed}")).metrics
-        if m.get("error"):
-            raise RuntimeError(m["error"])
     except Exception as e:  # recorded, never dropped
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
+    if m.get("error"):  # it crashed on the way (a planner that raised): the run's own message
+        return {**row, "outcome": "error", "success": False, "error": m["error"]}
     row.update({k: m[k] for k in ("outcome", "success", "collisions", "time_to_goal", "path_length",
                                   "route_length", "min_clearance", "min_mover_clearance",
                                   "time_near_movers", "discomfort_frequency", "time_ratio",
@@ -86,17 +87,9 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None, *
 
 
 def parse_seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if "-" in part:
-            a, b = part.split("-", 1)
-            out += list(range(int(a), int(b) + 1))
-        elif part:
-            out.append(int(part))
-    if not out:
-        raise ValueError(f"no seeds in {text!r}")
-    return out
+    """``--seeds``: '0-49' or '1,4,7' (or a mix), in the order given (a ValueError naming the part
+    that cannot be read)."""
+    return parse_indices(text, "--seeds", "0-49 or 1,4,7")
 
 
 def error_row(case: tuple, message: str) -> dict:
@@ -220,11 +213,12 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
         m = run_episode(sc, video=video, video_path=video_path,
                         watchers=log_watchers(log_dir, f"world_{w.index:03d}", planner,
                                               f"run{run}")).metrics
-        if m.get("error"):
-            raise RuntimeError(m["error"])
+        error = m.get("error")
     except Exception as e:
+        error = f"{type(e).__name__}: {e}"
+    if error:  # recorded, never dropped (a crash on the way: the run's own message)
         return {**row, "outcome": "error", "success": False, "collided": False, "timeout": False,
-                "nav_metric": 0.0, "error": f"{type(e).__name__}: {e}"}
+                "nav_metric": 0.0, "error": error}
     ok = m["outcome"] == "success"
     return {**row, "success": ok, "collided": m["collisions"] > 0,
             "timeout": m["outcome"] in ("timeout", "stuck"), "time": m["sim_time"],

@@ -13,6 +13,11 @@ from ddm_mujoco.nav.prediction import static_hits
 from ddm_mujoco.world.lidar import Scan
 
 
+class PlannerCrashed(RuntimeError):
+    """A planner's ``plan()`` raised: the message names the planner, the time and the error (the
+    episode ends there as an error; a sweep records it as the case's error row and goes on)."""
+
+
 @dataclass(frozen=True)
 class Observation:
     scan: Scan
