@@ -28,6 +28,7 @@ from ddm_mujoco.schema import (
     ROUTE_MARGIN,
     TOP,
     TRACKING,
+    Table,
 )
 from ddm_mujoco.world import constants as C
 from ddm_mujoco.world.crowd import PERSON_RADIUS, CrowdConfig
@@ -35,22 +36,15 @@ from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
 from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, PEOPLE, ObstacleSpec
 
-# The keys of each table: the schema's (ddm_mujoco/schema.py), the one description of them.
-TOP_KEYS = TOP.names
-ROUTE_KEYS = ROUTE.names
-FAULT_KEYS = FAULTS.names
-TRACKING_KEYS = TRACKING.names
-ROBOT_KEYS = ROBOT.names
-LIDAR_KEYS = LIDAR.names
-PLANNER_KEYS = PLANNER.names
 # Typed keys: the built-in planners' boolean and integer config fields (annotations are strings).
-_PLANNER_FIELDS = [f for cfg in (DDMConfig, DWAConfig, MPPIConfig) for f in fields(cfg)]
-PLANNER_BOOL_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (bool, "bool")}
-PLANNER_INT_KEYS = {f.name for f in _PLANNER_FIELDS if f.type in (int, "int")}
-PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0)
-OBSTACLE_KEYS = OBSTACLES.names
-CROWD_KEYS = CROWD.names
-
+PLANNER_CONFIGS = (DDMConfig, DWAConfig, MPPIConfig)
+PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0); other planner numbers are >= 0
+MIN_PERIOD = 0.05  # s, the shortest planning period
+# The scenario field each key of [robot], [lidar] and [route] fills (the top level's fill their own).
+SCENARIO_FIELD = {("robot", "speed"): "speed", ("robot", "preset"): "robot",
+                  ("lidar", "beams"): "lidar_beams", ("lidar", "range"): "lidar_range",
+                  ("lidar", "fov"): "lidar_fov", ("route", "margin"): "route_margin"}
+_TABLE_KEYS = {k.name for k in TOP.keys if k.type in ("table", "array of tables")}
 
 ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles
 
@@ -61,6 +55,9 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class Scenario:
+    """Everything an episode is made from. Its ranges are checked here (messages name the file's
+    keys); :func:`parse_scenario` reads a file's values into it, typed by the schema."""
+
     name: str
     map: OccupancyMap | None
     start: tuple[float, float, float]  # x m, y m, yaw rad
@@ -90,6 +87,23 @@ class Scenario:
     source: str = "<scenario>"
 
     def __post_init__(self):
+        if not self.name:
+            raise ValueError("name must be a non-empty string")
+        if not self.planner:
+            raise ValueError("planner.name must be a planner's name (a non-empty string)")
+        for key, value in (("time_limit", self.time_limit), ("timestep", self.timestep),
+                           ("goal_tolerance", self.goal_tolerance), ("stuck_time", self.stuck_time),
+                           ("robot.speed", self.speed), ("lidar.range", self.lidar_range)):
+            if not value > 0:
+                raise ValueError(f"{key} must be > 0, got {value!r}")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if self.robot not in C.ROBOT_PRESETS:
+            raise ValueError(f"robot.preset {self.robot!r} is not one of {', '.join(C.ROBOT_PRESETS)}")
+        if int(self.lidar_beams) != self.lidar_beams or self.lidar_beams < 3:
+            raise ValueError(f"lidar.beams must be an integer >= 3, got {self.lidar_beams!r}")
+        if not 0 < self.lidar_fov <= 360:
+            raise ValueError(f"lidar.fov must be in (0, 360] degrees, got {self.lidar_fov!r}")
         if not self.route_margin >= 0:
             raise ValueError(f"route.margin must be >= 0 m, got {self.route_margin!r}")
 
@@ -102,10 +116,10 @@ def _suggest(key: str, valid) -> str:
 def check_planner_keys(params: dict) -> None:
     """Planner parameters given outside a file (``--set``, ``barn_scenario``) must be keys of a
     scenario's ``[planner]`` table."""
-    bad = sorted(set(params) - PLANNER_KEYS)
+    bad = sorted(set(params) - PLANNER.names)
     if bad:
         raise ScenarioError(f"unknown planner parameter(s) {', '.join(bad)}; "
-                            f"valid: {', '.join(sorted(PLANNER_KEYS))}")
+                            f"valid: {', '.join(sorted(PLANNER.names))}")
 
 
 def _check_keys(table: dict, valid: set, where: str, src: str) -> None:
@@ -114,22 +128,19 @@ def _check_keys(table: dict, valid: set, where: str, src: str) -> None:
             raise ScenarioError(f"{src}: unknown key {where}{k!r}{_suggest(k, valid)}")
 
 
-def _num(v, key, src, *, positive=False, nonneg=False) -> float:
+# -- values typed by the schema ---------------------------------------------------------------
+def _num(v, key, src) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(f"{src}: {key} must be a number, got {v!r}")
     v = float(v)
     if v != v or v in (float("inf"), float("-inf")):
         raise ScenarioError(f"{src}: {key} must be finite, got {v!r}")
-    if positive and not v > 0:
-        raise ScenarioError(f"{src}: {key} must be > 0, got {v!r}")
-    if nonneg and not v >= 0:
-        raise ScenarioError(f"{src}: {key} must be >= 0, got {v!r}")
     return v
 
 
-def _int(v, key, src, lo: int = 0) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ScenarioError(f"{src}: {key} must be an integer >= {lo}, got {v!r}")
+def _int(v, key, src) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ScenarioError(f"{src}: {key} must be an integer, got {v!r}")
     return v
 
 
@@ -139,41 +150,16 @@ def _bool(v, key, src) -> bool:
     return v
 
 
-def _preset(v, src: str) -> str:
-    if not isinstance(v, str) or v not in C.ROBOT_PRESETS:
-        raise ScenarioError(f"{src}: robot.preset {v!r} is not one of {', '.join(C.ROBOT_PRESETS)}")
+def _str(v, key, src) -> str:
+    if not isinstance(v, str):
+        raise ScenarioError(f"{src}: {key} must be a string, got {v!r}")
     return v
 
 
-def _table(data: dict, key: str, src: str) -> dict:
-    v = data.get(key, {})
-    if not isinstance(v, dict):
-        raise ScenarioError(f"{src}: {key} must be a table ([{key}]), got {v!r}")
-    return v
-
-
-def _config_table(data: dict, name: str, cls, keys: set, src: str):
-    """The configuration ``cls`` (a frozen dataclass) from the table ``[name]``: every value typed
-    by its field's annotation (true/false, an integer, a finite number), the ranges checked by
-    ``cls`` itself; a ScenarioError naming the key otherwise."""
-    tab = _table(data, name, src)
-    _check_keys(tab, keys, f"{name}.", src)
-    types = {f.name: f.type for f in fields(cls)}
-    kw = {}
-    for k, v in tab.items():
-        key = f"{name}.{k}"
-        if types[k] in (bool, "bool"):
-            kw[k] = _bool(v, key, src)
-        elif types[k] in (int, "int"):
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ScenarioError(f"{src}: {key} must be an integer, got {v!r}")
-            kw[k] = v
-        else:
-            kw[k] = _num(v, key, src)
-    try:
-        return cls(**kw)
-    except ValueError as e:
-        raise ScenarioError(f"{src}: {e}") from None
+def _vec(v, n, key, src) -> tuple[float, ...]:
+    if not isinstance(v, list) or len(v) != n:
+        raise ScenarioError(f"{src}: {key} must be a list of {n} numbers, got {v!r}")
+    return tuple(_num(x, key, src) for x in v)
 
 
 def _points(v, key, src) -> tuple[tuple[float, ...], ...]:
@@ -183,10 +169,45 @@ def _points(v, key, src) -> tuple[tuple[float, ...], ...]:
     return tuple(_vec(w, 2, key, src) for w in v)
 
 
-def _vec(v, n, key, src) -> tuple[float, ...]:
-    if not isinstance(v, list) or len(v) != n:
-        raise ScenarioError(f"{src}: {key} must be a list of {n} numbers, got {v!r}")
+def _numbers(v, key, src) -> tuple[float, ...]:
+    """A non-empty list of numbers."""
+    if not isinstance(v, list) or not v:
+        raise ScenarioError(f"{src}: {key} must be a non-empty list of numbers, got {v!r}")
     return tuple(_num(x, key, src) for x in v)
+
+
+# Each schema type (schema.Key.type) and how a value of it is read.
+_READERS = {
+    "number": _num, "number | None": _num, "integer": _int, "boolean": _bool, "string": _str,
+    "[x, y]": lambda v, k, s: _vec(v, 2, k, s), "[x, y] | None": lambda v, k, s: _vec(v, 2, k, s),
+    "[x, y, yaw]": lambda v, k, s: _vec(v, 3, k, s),
+    "tuple[number, number, number, number] | None": lambda v, k, s: _vec(v, 4, k, s),
+    "tuple[[x, y], ...]": _points, "tuple[number, ...]": _numbers,
+}
+
+
+def _read(tab: dict, table: Table, where: str, src: str, skip=()) -> dict:
+    """The keys ``tab`` holds (of the schema's ``table``), each read as its type says; unknown keys
+    are a ScenarioError suggesting the closest valid one. Absent keys stay absent: their defaults
+    are the dataclasses'."""
+    _check_keys(tab, table.names, where, src)
+    types = {k.name: k.type for k in table.keys}
+    return {k: _READERS[types[k]](v, where + k, src) for k, v in tab.items() if k not in skip}
+
+
+def _table(data: dict, key: str, src: str) -> dict:
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise ScenarioError(f"{src}: {key} must be a table ([{key}]), got {v!r}")
+    return v
+
+
+def _build(cls, src: str, where: str = "", **kw):
+    """``cls(**kw)``, its range checks (``__post_init__``) as a ScenarioError naming the file."""
+    try:
+        return cls(**kw)
+    except ValueError as e:
+        raise ScenarioError(f"{src}: {where}{e}") from None
 
 
 def builtin_names() -> list[str]:
@@ -238,149 +259,106 @@ def _apply_override(data: dict, dotted: str, value, src: str) -> None:
     node[parts[-1]] = value
 
 
+# -- the file, table by table -----------------------------------------------------------------
 def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
-    _check_keys(data, TOP_KEYS, "", src)
+    """A scenario file's contents (``data``, as ``tomllib`` reads it) as a :class:`Scenario`:
+    every key typed by the schema, every range checked by the dataclass it fills; ``src`` names
+    the file in messages and ``base_dir`` is where a map path is looked for."""
     for k in ("name", "start", "destination"):
         if k not in data:
+            _check_keys(data, TOP.names, "", src)
             raise ScenarioError(f"{src}: missing key {k!r}")
-    for k in ("name", "description"):
-        if (k in data and not isinstance(data[k], str)) or (k == "name" and not data[k]):
-            raise ScenarioError(f"{src}: {k} must be a{' non-empty' if k == 'name' else ''} string, "
-                                f"got {data[k]!r}")
-    mp = None
-    if "map" in data:
-        mname = data["map"]
-        if not isinstance(mname, str):
-            raise ScenarioError(f"{src}: map must be a map name or a path, got {mname!r}")
-        cand = C.map_path(mname)
-        if not cand.is_file():
-            cand = (base_dir or Path(".")) / mname
-        try:
-            mp = load_map(cand)
-        except MapError as e:
-            raise ScenarioError(f"{src}: map {mname!r}: {e}") from None
-    start = _vec(data["start"], 3, "start", src)
-    dest = _vec(data["destination"], 2, "destination", src)
-    robot = _table(data, "robot", src)
-    lidar = _table(data, "lidar", src)
-    planner = dict(_table(data, "planner", src))
-    _check_keys(robot, ROBOT_KEYS, "robot.", src)
-    _check_keys(lidar, LIDAR_KEYS, "lidar.", src)
-    _check_keys(planner, PLANNER_KEYS, "planner.", src)
-    pname = planner.pop("name", "ddm")
-    if not isinstance(pname, str) or not pname:
-        raise ScenarioError(f"{src}: planner.name must be a planner's name (a string), got {pname!r}")
-    params = {}
-    for k, v in planner.items():
-        if k in PLANNER_BOOL_KEYS:
-            params[k] = _bool(v, f"planner.{k}", src)
-        elif k in PLANNER_INT_KEYS:
-            params[k] = _int(v, f"planner.{k}", src)
-        else:
-            params[k] = _num(v, f"planner.{k}", src, nonneg=k not in PLANNER_SIGNED_KEYS)
-    for k in ("period", "resolution", "perception", "neighbour_radius", "t_factor", "r_factor"):
-        if k in params and not params[k] > 0:
-            raise ScenarioError(f"{src}: planner.{k} must be > 0, got {params[k]!r}")
-    if params.get("period", 1.0) < 0.05 - 1e-12:
-        raise ScenarioError(f"{src}: planner.period must be >= 0.05 s, got {params['period']}")
-    if params.get("perception", 10.0) < params.get("neighbour_radius", 2.0):
-        raise ScenarioError(f"{src}: planner.perception must be >= planner.neighbour_radius")
-    rtab = _table(data, "route", src)
-    _check_keys(rtab, ROUTE_KEYS, "route.", src)
-    route_margin = _num(rtab.get("margin", ROUTE_MARGIN), "route.margin", src, nonneg=True)
-    faults = _config_table(data, "faults", FaultConfig, FAULT_KEYS, src)
-    tracking = _config_table(data, "tracking", TrackerConfig, TRACKING_KEYS, src)
-    crowd = _config_table(data, "crowd", CrowdConfig, CROWD_KEYS, src)
-    obstacles = []
-    if not isinstance(data.get("obstacles", []), list):
+    values = _read(data, TOP, "", src, skip=_TABLE_KEYS)
+    mp = _load_map(values.pop("map"), src, base_dir) if "map" in values else None
+    for table in (ROBOT, LIDAR, ROUTE):
+        tab = _read(_table(data, table.name, src), table, f"{table.name}.", src)
+        values.update({SCENARIO_FIELD[table.name, k]: v for k, v in tab.items()})
+    planner, params = _read_planner(data, src)
+    configs = {t.name: _build(cls, src, **_read(_table(data, t.name, src), t, f"{t.name}.", src))
+               for t, cls in ((FAULTS, FaultConfig), (TRACKING, TrackerConfig), (CROWD, CrowdConfig))}
+    sc = _build(Scenario, src, map=mp, planner=planner, planner_params=params,
+                obstacles=_read_obstacles(data, src), source=src, **configs, **values)
+    _check_placement(sc, src)
+    return sc
+
+
+def _load_map(name: str, src: str, base_dir: Path | None) -> OccupancyMap:
+    """A built-in map by name, else a map file relative to the scenario's folder."""
+    path = C.map_path(name)
+    if not path.is_file():
+        path = (base_dir or Path(".")) / name
+    try:
+        return load_map(path)
+    except MapError as e:
+        raise ScenarioError(f"{src}: map {name!r}: {e}") from None
+
+
+def _read_planner(data: dict, src: str) -> tuple[str, dict]:
+    """``[planner]``: the planner's name and its parameters, typed by the schema; numbers >= 0
+    (but for PLANNER_SIGNED_KEYS), a period of at least MIN_PERIOD, and each built-in planner's
+    config built from the keys it reads, so that its own range checks apply."""
+    params = _read(_table(data, "planner", src), PLANNER, "planner.", src)
+    name = params.pop("name", Scenario.planner)
+    for k, v in params.items():
+        if isinstance(v, float) and k not in PLANNER_SIGNED_KEYS and not v >= 0:
+            raise ScenarioError(f"{src}: planner.{k} must be >= 0, got {v!r}")
+    if params.get("period", MIN_PERIOD) < MIN_PERIOD - 1e-12:
+        raise ScenarioError(f"{src}: planner.period must be >= {MIN_PERIOD} s, got {params['period']}")
+    for cls in PLANNER_CONFIGS:
+        own = {f.name for f in fields(cls)} - {"speed"}
+        _build(cls, src, **{k: v for k, v in params.items() if k in own})
+    return name, params
+
+
+def _read_obstacles(data: dict, src: str) -> tuple[ObstacleSpec, ...]:
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list):
         raise ScenarioError(f"{src}: obstacles must be an array of tables ([[obstacles]])")
-    for i, o in enumerate(data.get("obstacles", [])):
-        where = f"obstacles[{i}]."
-        if not isinstance(o, dict):
-            raise ScenarioError(f"{src}: obstacles[{i}] must be a table")
-        _check_keys(o, OBSTACLE_KEYS, where, src)
-        if "position" not in o:
-            raise ScenarioError(f"{src}: missing key {where}position")
-        motion = o.get("motion", "static")
-        if motion not in MOTIONS:
-            raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
-        idle = sorted(set(o) & {k for ks in MOTION_KEYS.values() for k in ks} - set(MOTION_KEYS[motion]))
-        if idle:
-            own = MOTION_KEYS[motion]
-            takes = f"takes {', '.join(own)}" if own else "takes no motion keys"
-            raise ScenarioError(f"{src}: {where}{idle[0]} does nothing for a {motion} obstacle (a {motion} "
-                                f"obstacle {takes})")
-        if "name" in o and not (isinstance(o["name"], str) and o["name"]):
-            raise ScenarioError(f"{src}: {where}name must be a non-empty string, got {o['name']!r}")
-        kw = dict(name=str(o.get("name", f"o{i}")), position=_vec(o["position"], 2, where + "position", src),
-                  motion=motion)
-        if motion in PEOPLE:
-            kw["radius"] = PERSON_RADIUS  # unless the file says otherwise (below)
-        if "goal" in o:
-            kw["goal"] = _vec(o["goal"], 2, where + "goal", src)
-        for k in ("goals", "waypoints"):
-            if k in o:
-                kw[k] = _points(o[k], where + k, src)
-        if "loop" in o:
-            kw["loop"] = _bool(o["loop"], where + "loop", src)
-        if "v_pref" in o:
-            kw["v_pref"] = _num(o["v_pref"], where + "v_pref", src, nonneg=True)
-        if "speed_profile" in o:
-            sp = o["speed_profile"]
-            if not isinstance(sp, list) or not sp:
-                raise ScenarioError(f"{src}: {where}speed_profile must be a non-empty list of speeds, "
-                                    f"got {sp!r}")
-            kw["speed_profile"] = tuple(_num(v, where + "speed_profile", src, nonneg=True) for v in sp)
-        for k in ("radius", "height", "turn_interval", "speed_interval"):
-            if k in o:
-                kw[k] = _num(o[k], where + k, src, positive=True)
-        if "speed" in o:
-            kw["speed"] = _num(o["speed"], where + "speed", src, nonneg=True)
-        if "heading" in o:
-            kw["heading"] = _num(o["heading"], where + "heading", src)
-        if "region" in o:
-            kw["region"] = _vec(o["region"], 4, where + "region", src)
-        try:
-            obstacles.append(ObstacleSpec(**kw))
-        except ValueError as e:
-            raise ScenarioError(f"{src}: {where[:-1]}: {e}") from None
-    for o in obstacles:
+    return tuple(_read_obstacle(o, i, src) for i, o in enumerate(obstacles))
+
+
+def _read_obstacle(o, i: int, src: str) -> ObstacleSpec:
+    """``[[obstacles]]`` number ``i``: its keys typed by the schema, a motion it names, no key that
+    its motion would ignore; a person's radius CrowdNav's unless the file gives one."""
+    where = f"obstacles[{i}]."
+    if not isinstance(o, dict):
+        raise ScenarioError(f"{src}: obstacles[{i}] must be a table")
+    kw = _read(o, OBSTACLES, where, src)
+    if "position" not in kw:
+        raise ScenarioError(f"{src}: missing key {where}position")
+    motion = kw.setdefault("motion", "static")
+    if motion not in MOTIONS:
+        raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
+    idle = sorted(set(kw) & {k for ks in MOTION_KEYS.values() for k in ks} - set(MOTION_KEYS[motion]))
+    if idle:
+        own = MOTION_KEYS[motion]
+        takes = f"takes {', '.join(own)}" if own else "takes no motion keys"
+        raise ScenarioError(f"{src}: {where}{idle[0]} does nothing for a {motion} obstacle (a {motion} "
+                            f"obstacle {takes})")
+    if not kw.setdefault("name", f"o{i}"):
+        raise ScenarioError(f"{src}: {where}name must be a non-empty string, got ''")
+    if motion in PEOPLE:
+        kw.setdefault("radius", PERSON_RADIUS)
+    return _build(ObstacleSpec, src, f"{where[:-1]}: ", **kw)
+
+
+def _check_placement(sc: Scenario, src: str) -> None:
+    """Start and destination clear of the static obstacles and, with a map, inside it and off
+    its walls (by ROBOT_CLEARANCE)."""
+    ends = (("start", sc.start[:2]), ("destination", sc.destination))
+    for o in sc.obstacles:
         if o.moving:
             continue
-        for what, p in (("start", start[:2]), ("destination", dest)):
+        for what, p in ends:
             gap = ((p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2) ** 0.5 - o.radius
             if gap < ROBOT_CLEARANCE:
-                raise ScenarioError(
-                    f"{src}: {what} {tuple(p)} is inside (or within {ROBOT_CLEARANCE} m of) "
-                    f"static obstacle {o.name!r}"
-                )
-    if mp is not None:
-        x0, y0, x1, y1 = mp.bounds
-        for what, p in (("start", start[:2]), ("destination", dest)):
-            if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
-                raise ScenarioError(f"{src}: {what} {tuple(p)} is outside the map {mp.bounds}")
-            if float(mp.clearance(list(p))[0]) < ROBOT_CLEARANCE:
-                raise ScenarioError(f"{src}: {what} {tuple(p)} is inside a wall of map {mp.name!r}")
-    try:
-        return Scenario(
-            name=str(data["name"]), map=mp, start=start, destination=dest,
-            description=str(data.get("description", "")),
-            time_limit=_num(data.get("time_limit", 300.0), "time_limit", src, positive=True),
-            timestep=_num(data.get("timestep", 0.005), "timestep", src, positive=True),
-            seed=_int(data.get("seed", 0), "seed", src),
-            goal_tolerance=_num(data.get("goal_tolerance", 0.5), "goal_tolerance", src, positive=True),
-            stuck_time=_num(data.get("stuck_time", 30.0), "stuck_time", src, positive=True),
-            speed=_num(robot.get("speed", 1.0), "robot.speed", src, positive=True),
-            robot=_preset(robot.get("preset", "diffbot"), src),
-            lidar_beams=_int(lidar.get("beams", 360), "lidar.beams", src, lo=3),
-            lidar_range=_num(lidar.get("range", 10.0), "lidar.range", src, positive=True),
-            lidar_fov=_num(lidar.get("fov", 360.0), "lidar.fov", src, positive=True),
-            planner=str(pname), planner_params=params, obstacles=tuple(obstacles), faults=faults,
-            tracking=tracking, crowd=crowd,
-            mapping=_bool(data.get("mapping", False), "mapping", src), route_margin=route_margin,
-            source=src,
-        )
-    except ScenarioError:  # already names the file
-        raise
-    except ValueError as e:
-        raise ScenarioError(f"{src}: {e}") from None
+                raise ScenarioError(f"{src}: {what} {tuple(p)} is inside (or within {ROBOT_CLEARANCE} m "
+                                    f"of) static obstacle {o.name!r}")
+    if sc.map is None:
+        return
+    x0, y0, x1, y1 = sc.map.bounds
+    for what, p in ends:
+        if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
+            raise ScenarioError(f"{src}: {what} {tuple(p)} is outside the map {sc.map.bounds}")
+        if float(sc.map.clearance(list(p))[0]) < ROBOT_CLEARANCE:
+            raise ScenarioError(f"{src}: {what} {tuple(p)} is inside a wall of map {sc.map.name!r}")

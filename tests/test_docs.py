@@ -22,28 +22,38 @@ def _hooks():
 
 
 def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
-    from ddm_mujoco import scenario as S
+    from ddm_mujoco import schema
     from ddm_mujoco.nav.planners.ddm import DDMConfig
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
     from ddm_mujoco.nav.tracking import TrackerConfig
+    from ddm_mujoco.scenario import ScenarioError, parse_scenario
     from ddm_mujoco.world.crowd import CrowdConfig
     from ddm_mujoco.world.faults import FaultConfig
     from ddm_mujoco.world.obstacles import ObstacleSpec
 
     page = _hooks().scenario_keys_page()
     listed = set(re.findall(r"^\| `([a-z_.]+)` \|", page, re.M))
-    expected = set(S.TOP_KEYS)
-    for prefix, keys in (("robot", S.ROBOT_KEYS), ("lidar", S.LIDAR_KEYS), ("route", S.ROUTE_KEYS),
-                         ("planner", S.PLANNER_KEYS), ("tracking", S.TRACKING_KEYS),
-                         ("faults", S.FAULT_KEYS), ("crowd", S.CROWD_KEYS), ("obstacles", S.OBSTACLE_KEYS)):
-        expected |= {f"{prefix}.{k}" for k in keys}
+    expected = {f"{t.name}.{k}" if t.name else k for t in schema.TABLES for k in t.names}
     for prefix, cls in (("planner", DDMConfig), ("planner", DWAConfig), ("planner", MPPIConfig),
                         ("tracking", TrackerConfig), ("faults", FaultConfig), ("crowd", CrowdConfig),
                         ("obstacles", ObstacleSpec)):
         expected |= {f"{prefix}.{f.name}" for f in fields(cls) if f.name != "speed"}
     assert expected - listed == set()
-    assert listed - expected == set()  # and nothing the loader refuses
+    assert listed - expected == set()
+    # and the loader knows each key listed: a value of the wrong type is refused for being
+    # that, never as an unknown key
+    base = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0]}
+    tables = {t.name for t in schema.TABLES}
+    for key in sorted(listed - tables):
+        table, _, k = key.rpartition(".")
+        if table == "obstacles":
+            data = {**base, "obstacles": [{"position": [2.0, 2.0], k: {"x": 1}}]}
+        else:
+            data = {**base, table: {k: {"x": 1}}} if table else {**base, k: {"x": 1}}
+        with pytest.raises(ScenarioError) as e:
+            parse_scenario(data, "s.toml")
+        assert "unknown key" not in str(e.value), (key, str(e.value))
 
 
 def test_the_planner_and_cli_pages_list_every_field_command_and_option():

@@ -78,7 +78,7 @@ def test_unknown_key_suggests_the_closest(tmp_path):
     ('name = "x"\nmap = "hall"\nstart = [23.5, 38.5, 0]\ndestination = [500, 3]\n',
      "outside the map"),
     ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nperception = 1\n',
-     "perception must be >= planner.neighbour_radius"),
+     "perception must be at least planner.neighbour_radius"),
     ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nescape = 1\n',
      "escape must be true or false"),
 ])

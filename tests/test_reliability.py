@@ -178,7 +178,8 @@ def test_ctrl_c_while_the_outputs_are_written_keeps_metrics_and_trajectory(tmp_p
     ({"heading": 1e12}, r"obstacles\[0\]\.heading does nothing for a static obstacle"),
     ({"motion": "random", "waypoints": [[1.0, 1.0]]}, r"obstacles\[0\]\.waypoints does nothing for a random"),
     ({"motion": "linear", "region": [0, 0, 9, 9]}, r"obstacles\[0\]\.region does nothing for a linear"),
-    ({"name": 3}, r"obstacles\[0\]\.name must be a non-empty string"),
+    ({"name": 3}, r"obstacles\[0\]\.name must be a string, got 3"),
+    ({"name": ""}, r"obstacles\[0\]\.name must be a non-empty string"),
 ])
 def test_an_obstacle_key_of_the_wrong_shape_or_for_another_motion_is_refused(obstacle, message):
     data = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0],
