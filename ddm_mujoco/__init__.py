@@ -3,7 +3,7 @@
 Layers, bottom up (a module imports from its own layer and below): ``core`` (the paper's
 mathematics, numpy/scipy only), ``world`` (everything MuJoCo) and ``nav`` (from a scan to a
 command: route, Grid & Goal, tracking, prediction, planners), ``output`` and ``scenario``;
-``simulation`` (the loop as an object) and ``sim`` (``run_episode``); ``bench``; ``cli``. The
+``simulation`` (the loop as an object, and ``run_episode``); ``bench``; ``cli``. The
 public API is importable from here (``from ddm_mujoco import Simulation``); names load on first
 use, so importing the package does not import MuJoCo (the CLI chooses the OpenGL backend first).
 """
@@ -14,7 +14,7 @@ __version__ = "0.4.0"
 
 _API = {  # public name -> module that defines it
     "Simulation": "simulation", "StepInfo": "simulation",
-    "run_episode": "sim", "Episode": "sim",
+    "run_episode": "simulation", "Episode": "simulation",
     "Scenario": "scenario", "load_scenario": "scenario", "builtin_names": "scenario",
     "Observation": "nav.planners", "Plan": "nav.planners", "LocalPlanner": "nav.planners",
     "PlannerContext": "nav.planners", "make_planner": "nav.planners",

@@ -346,7 +346,7 @@ def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
     the speed, the grid; a viewer or log that cannot start; a video that cannot render)."""
     from ddm_mujoco.nav.route import RouteError
     from ddm_mujoco.output.watcher import WatcherError
-    from ddm_mujoco.sim import run_episode
+    from ddm_mujoco.simulation import run_episode
 
     progress, close_bar = _progress_bar(args, sc)
     try:

@@ -32,7 +32,7 @@ from ddm_mujoco.core import diffusion
 from ddm_mujoco.core.diffusion import _krylov_eigenpairs, _start_block, diffusion_map, one_blas_thread
 from ddm_mujoco.demo import disc_grid
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 OBSTACLES = [((4.0, 0.0), 2.5), ((-2.0, 5.0), 1.5)]  # bench_planner.py's disc grids
 

@@ -26,7 +26,7 @@ from ddm_mujoco.bench.families import generate_case
 from ddm_mujoco.output.mcaplog import McapLog
 from ddm_mujoco.output.watcher import Watcher
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 MODES = ("none", "no-op watcher", "mcap log")
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.scenario import builtin_path, load_scenario, parse_overrides
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def one(job):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ddm_mujoco.output.render import VideoConfig
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ from ddm_mujoco.nav.planners import Observation, heading_to_unicycle, make_plann
 from ddm_mujoco.nav.route import plan_route
 from ddm_mujoco.nav.tracking import Tracker
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import world_of
+from ddm_mujoco.simulation import world_of
 from ddm_mujoco.world.build import build_world
 from ddm_mujoco.world.physics import Physics
 

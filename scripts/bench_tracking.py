@@ -31,7 +31,7 @@ from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.bench.families import generate
 from ddm_mujoco.nav.localgrid import scan_points
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def evaluate(sc, seed: int, planner: str = "ddm") -> dict:

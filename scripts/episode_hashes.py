@@ -27,7 +27,7 @@ import numpy as np
 
 from ddm_mujoco.bench.families import FAMILIES, generate_case
 from ddm_mujoco.scenario import builtin_names, builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = f"{ROOT / 'examples' / 'potential_field.py'}:PotentialField"

@@ -9,7 +9,7 @@ import json
 import time
 
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def rss_mb() -> float:

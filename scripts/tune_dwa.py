@@ -14,7 +14,7 @@ import json
 
 from ddm_mujoco.bench.barn import barn_scenario, load_barn_world, world_files
 from ddm_mujoco.bench.cases import parallel_map, run_case
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 VARIANTS = (
     ("ROS defaults", {}),

@@ -77,7 +77,7 @@ def test_bad_worlds_are_clear_errors(tmp_path):
 def test_one_real_world_loads_and_runs():
     w = load_barn_world(SHARED / "world_001.json")
     assert len(w.obstacles) > 100 and w.optimal_time > 0
-    from ddm_mujoco.sim import run_episode
+    from ddm_mujoco.simulation import run_episode
 
     m = run_episode(barn_scenario(w)).metrics
     assert m["outcome"] == "success" and m["collisions"] == 0  # as in benchmarks/results/barn/results.csv

@@ -60,7 +60,7 @@ def test_a_failing_episode_is_an_error_row_and_the_sweep_goes_on(monkeypatch):
 
 
 def test_run_case_turns_exceptions_into_error_rows(monkeypatch):
-    import ddm_mujoco.sim as sim
+    import ddm_mujoco.simulation as sim
 
     def explode(*a, **k):
         raise ValueError("planner exploded")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.faults import FaultConfig, SensorFaults
 from ddm_mujoco.world.lidar import raw_to_scan
 

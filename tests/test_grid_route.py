@@ -9,7 +9,7 @@ from helpers import door_map
 from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, newly_occupied
 from ddm_mujoco.nav.route import RouteError, astar, path_length, plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.constants import map_path
 from ddm_mujoco.world.lidar import raw_to_scan
 from ddm_mujoco.world.maps import load_map, parse_map

@@ -8,7 +8,7 @@ from ddm_mujoco.bench.families import generate_case
 from ddm_mujoco.core.diffusion import diffusion_map
 from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, passage_points, scan_points
 from ddm_mujoco.scenario import Scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.build import WorldSpec, build_world
 from ddm_mujoco.world.floorplan import FloorPlanConfig, floor_plan
 from ddm_mujoco.world.lidar import raw_to_scan

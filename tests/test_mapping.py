@@ -8,7 +8,7 @@ from helpers import barn_missing, shared_barn
 
 from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.lidar import Scan
 
 SHARED = shared_barn()

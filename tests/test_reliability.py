@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from ddm_mujoco.core.diffusion import diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.scenario import ScenarioError, builtin_path, load_scenario, parse_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def _episode(seed):

@@ -14,7 +14,7 @@ from ddm_mujoco.nav.prediction import (
 )
 from ddm_mujoco.nav.tracking import Track, Tracker, TrackerConfig, fit_disc, segments, split_at_peaks
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.build import WorldSpec, build_world
 from ddm_mujoco.world.lidar import raw_to_scan
 from ddm_mujoco.world.obstacles import ObstacleSpec

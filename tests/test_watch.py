@@ -27,7 +27,7 @@ from ddm_mujoco.output.overlays import (
 )
 from ddm_mujoco.output.watcher import EpisodeStopped, Watcher
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 
 def _geoms(scene, rgba, kind):
@@ -201,7 +201,7 @@ import json, sys
 from ddm_mujoco.output.viewer import LiveViewer
 from ddm_mujoco.output.watcher import Watcher
 from ddm_mujoco.scenario import builtin_path, load_scenario
-from ddm_mujoco.sim import run_episode
+from ddm_mujoco.simulation import run_episode
 
 viewer = LiveViewer(speed=0)
 

@@ -56,7 +56,7 @@ def run_case(family: str, planner: str, seed: int, params: dict | None = None, *
 
     from ddm_mujoco.bench.families import generate_case
     from ddm_mujoco.scenario import load_scenario
-    from ddm_mujoco.sim import run_episode
+    from ddm_mujoco.simulation import run_episode
 
     row = {"family": case_family(family), "planner": planner, "seed": seed}
     try:
@@ -196,7 +196,7 @@ def run_barn_case(path: str, planner: str, run: int, route: str, robot: str = "j
     """One BARN episode as a row of results.csv (never raises); ``log_dir``: write it to
     ``LOG_DIR/world_NNN_PLANNER_runK.mcap``."""
     from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
-    from ddm_mujoco.sim import run_episode
+    from ddm_mujoco.simulation import run_episode
 
     row = {"world": Path(path).stem.split("_")[-1], "run": run, "planner": planner, "route": route,
            "robot": robot}
