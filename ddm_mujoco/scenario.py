@@ -13,9 +13,7 @@ from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
-from ddm_mujoco.nav.planners.ddm import DDMConfig
-from ddm_mujoco.nav.planners.dwa import DWAConfig
-from ddm_mujoco.nav.planners.mppi import MPPIConfig
+from ddm_mujoco.nav.planners import BUILT_IN
 from ddm_mujoco.nav.tracking import TrackerConfig
 from ddm_mujoco.schema import (
     CROWD,
@@ -36,8 +34,6 @@ from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
 from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, PEOPLE, ObstacleSpec
 
-# Typed keys: the built-in planners' boolean and integer config fields (annotations are strings).
-PLANNER_CONFIGS = (DDMConfig, DWAConfig, MPPIConfig)
 PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0); other planner numbers are >= 0
 MIN_PERIOD = 0.05  # s, the shortest planning period
 # The scenario field each key of [robot], [lidar] and [route] fills (the top level's fill their own).
@@ -295,8 +291,8 @@ def _load_map(name: str, src: str, base_dir: Path | None) -> OccupancyMap:
 
 def _read_planner(data: dict, src: str) -> tuple[str, dict]:
     """``[planner]``: the planner's name and its parameters, typed by the schema; numbers >= 0
-    (but for PLANNER_SIGNED_KEYS), a period of at least MIN_PERIOD, and each built-in planner's
-    config built from the keys it reads, so that its own range checks apply."""
+    (but for PLANNER_SIGNED_KEYS), a period of at least MIN_PERIOD, and for a built-in planner
+    its config built from the keys it reads, so that its own range checks apply."""
     params = _read(_table(data, "planner", src), PLANNER, "planner.", src)
     name = params.pop("name", Scenario.planner)
     for k, v in params.items():
@@ -304,9 +300,10 @@ def _read_planner(data: dict, src: str) -> tuple[str, dict]:
             raise ScenarioError(f"{src}: planner.{k} must be >= 0, got {v!r}")
     if params.get("period", MIN_PERIOD) < MIN_PERIOD - 1e-12:
         raise ScenarioError(f"{src}: planner.period must be >= {MIN_PERIOD} s, got {params['period']}")
-    for cls in PLANNER_CONFIGS:
-        own = {f.name for f in fields(cls)} - {"speed"}
-        _build(cls, src, **{k: v for k, v in params.items() if k in own})
+    if name in BUILT_IN:  # its config, from the keys it reads: its own range checks
+        config = BUILT_IN[name].config
+        own = {f.name for f in fields(config)} - {"speed"}
+        _build(config, src, **{k: v for k, v in params.items() if k in own})
     return name, params
 
 

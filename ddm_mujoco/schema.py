@@ -14,10 +14,7 @@ import inspect
 import re
 from dataclasses import MISSING, dataclass, fields
 
-from ddm_mujoco.nav.planners import DDM_PRODUCT
-from ddm_mujoco.nav.planners.ddm import DDMConfig
-from ddm_mujoco.nav.planners.dwa import DWAConfig
-from ddm_mujoco.nav.planners.mppi import MPPIConfig
+from ddm_mujoco.nav.planners import BUILT_IN
 from ddm_mujoco.nav.tracking import TrackerConfig
 from ddm_mujoco.world.crowd import CrowdConfig
 from ddm_mujoco.world.faults import FaultConfig
@@ -112,18 +109,25 @@ def format_value(v) -> str:
 
 
 def _planner_keys() -> tuple[Key, ...]:
-    """``[planner]``: its name and period, then every built-in planner's config fields (a key that
-    several planners read is listed once, with all of them)."""
-    keys = {"name": Key("name", "string", "", "ddm", "the planner: ddm, ddm-paper, astar, dwa, mppi, "
-                        "straight, an installed plug-in, module:Class or path/to/file.py:Class"),
-            "period": Key("period", "number", "s", None, "planning period T (at least 0.05 s; default: the "
-                          "planner's own: 1 s for ddm-paper, 0.25 s for the others)")}
-    for cls, who in ((DDMConfig, ("ddm", "ddm-paper", "astar")), (DWAConfig, ("dwa",)),
-                     (MPPIConfig, ("mppi",))):
+    """``[planner]``: its name and period, then the config fields of every built-in planner of
+    the planner table (a key that several planners read is listed once, with all of them)."""
+    periods = ", ".join(f"{e.period:g} s for {n}" for n, e in BUILT_IN.items())
+    keys = {"name": Key("name", "string", "", "ddm", f"the planner: {', '.join(BUILT_IN)}, an "
+                        "installed plug-in, module:Class or path/to/file.py:Class"),
+            "period": Key("period", "number", "s", None, "planning period T (at least 0.05 s; "
+                          f"default: the planner's own: {periods})")}
+    readers: dict[type, list] = {}
+    for entry in BUILT_IN.values():
+        readers.setdefault(entry.config, []).append(entry)
+    for cls, entries in readers.items():
+        who = tuple(e.name for e in entries)
         for k in config_keys(cls, skip=("speed", "period")):
-            if cls is DDMConfig and k.name in DDM_PRODUCT and DDM_PRODUCT[k.name] != k.default:
+            presets = {e.name: e.preset[k.name] for e in entries
+                       if k.name in e.preset and e.preset[k.name] != k.default}
+            if presets:
+                said = ", ".join(f"`{n}`" for n in presets)
                 k = Key(k.name, k.type, k.unit, k.default,
-                        f"{k.meaning} (`ddm` and `astar`: {format_value(DDM_PRODUCT[k.name])})", who)
+                        f"{k.meaning} ({said}: {format_value(next(iter(presets.values())))})", who)
             if k.name in keys:
                 keys[k.name] = Key(k.name, k.type, k.unit, keys[k.name].default, keys[k.name].meaning,
                                    keys[k.name].planners + who)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ddm_mujoco import interrupts
 from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
-from ddm_mujoco.nav.planners import Observation, Plan, heading_to_unicycle, make_planner, planning_period
+from ddm_mujoco.nav.planners import Observation, Plan, build_planner, heading_to_unicycle, planning_period
 from ddm_mujoco.nav.planners.base import PlannerCrashed, route_heading
 from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.plugins import PlannerContext
@@ -57,7 +57,11 @@ class StepInfo:
 
 
 class Simulation:
-    """One episode of a scenario, stepped one planning period at a time."""
+    """One episode of a scenario, stepped one planning period at a time.
+
+    :meth:`reset` builds the episode in named phases (the world, the route, the planner, the
+    physics, perception, the recording) and :meth:`step` runs one cycle (the command, the
+    watchers, the physics with its samples, the judgement of progress, the next observation)."""
 
     def __init__(self, scenario: Scenario, *, seed: int | None = None, planner=None, video=None,
                  video_path=None, progress=None, watchers=()):
@@ -74,64 +78,122 @@ class Simulation:
         self._video, self._video_path, self._progress = video, video_path, progress
         self.watchers = tuple(watchers)
         self._started = self._closed = False
+        # The episode's state: made by reset(), in the order of its phases.
+        self.model = self.info = None  # MjModel, WorldInfo
+        self.destination: np.ndarray | None = None  # m
+        self.straight_time = 0.0  # s, the straight line from start to destination at V
+        self.route: RouteTrack | None = None  # the global path the planner follows
+        self.route_margin_used: float | None = None  # m, None: no route planned on a map
+        self._route_pts: np.ndarray | None = None  # the route as planned (before any replanning)
+        self.footprint: Footprint | None = None
+        self.planner = None
+        self.period = 0.0  # s between plans
+        self.physics: Physics | None = None  # None until the world is built: nothing to report
+        self.mapper = None  # the mapping route (route mode ``mapping``), else None
+        self._route_first: RouteTrack | None = None  # the mapping route's first plan
+        self._walls: np.ndarray | None = None  # points along the prior map's walls
+        self.tracker: Tracker | None = None
+        self.faults: SensorFaults | None = None
+        self.recorder = None  # the video's VideoRecorder, or None
+        self._steps = self._sub = 1  # physics steps per period, and per trajectory sample
+        self._traj: list = []  # trajectory rows (see trajectory)
+        self._tracks: list = []  # the movers' true centres at each row
+        self.plan_ms: list = []  # per cycle
+        self.grid_points: list = []  # per cycle
+        self.failures = 0  # cycles the planner could not plan
+        self._s_robot = 0.0  # m of route progress at the current observation
+        self._s_next: float | None = None  # route progress at the end of the last step
+        self.outcome: str | None = None
+        self._best_left, self._best_at = 0.0, 0.0  # least route left so far (m), and when (s)
+        self._t_wall = 0.0  # perf_counter at the start
+        self.observation: Observation | None = None
 
     @classmethod
     def from_name(cls, name: str, *, overrides: dict | None = None, **kw) -> Simulation:
         """A built-in scenario (``ddm-mujoco list``), with ``--set``-style ``overrides``."""
         return cls(load_scenario(builtin_path(name), overrides), **kw)
 
-    # -- the episode ------------------------------------------------------------------------
+    # -- reset: the episode built in phases ---------------------------------------------------
     def reset(self) -> Observation:
         """Build the world, plan the route, and return the first observation."""
-        sc, seed = self.scenario, self.seed
-        self.route_margin_used = sc.route_margin if sc.map is not None and sc.route is None else None
-        model, info = build_world(world_of(sc), seed)
-        self.model, self.info = model, info
+        self._build_world()
+        self._plan_route()
+        self._build_planner()
+        # The physics after them: a bad route, speed or planner raises before there is anything to
+        # report.
+        self.physics = Physics(self.model, self.info, np.random.default_rng(self.seed),
+                               crowd=self.scenario.crowd)
+        self._build_perception()
+        self._build_recording()
+        self._start_clock()
+        self.observation = self._observe()
+        for watcher in self.watchers:
+            watcher.start(self)
+        return self.observation
+
+    def _build_world(self) -> None:
+        sc = self.scenario
+        self.model, self.info = build_world(world_of(sc), self.seed)
+        self.destination = np.array(sc.destination, dtype=float)
         start_xy = np.array(sc.start[:2])
-        self.destination = dest = np.array(sc.destination, dtype=float)
-        self.straight_time = float(np.hypot(*(dest - start_xy))) / sc.speed  # s, the straight line at V
+        self.straight_time = float(np.hypot(*(self.destination - start_xy))) / sc.speed
+
+    def _plan_route(self) -> None:
+        """The scenario's own route, else A* on the prior map (the widest way where the margin
+        closes it), else the straight line."""
+        sc, start_xy = self.scenario, np.array(self.scenario.start[:2])
+        self.route_margin_used = sc.route_margin if sc.map is not None and sc.route is None else None
         if sc.route is not None:
             route_pts = np.array(sc.route, dtype=float)
         elif sc.map is not None:
-            route_pts, self.route_margin_used = plan_fitted_route(sc.map, start_xy, dest, info.robot_radius,
-                                                                  sc.route_margin)
+            route_pts, self.route_margin_used = plan_fitted_route(
+                sc.map, start_xy, self.destination, self.info.robot_radius, sc.route_margin)
             if self.route_margin_used < sc.route_margin:
                 print(f"ddm-mujoco: {sc.name}: route.margin {sc.route_margin:g} m closes the way to the "
                       f"destination; the route keeps {self.route_margin_used:.2f} m (the widest way)",
                       file=sys.stderr)
         else:
-            route_pts = np.array([start_xy, dest])
+            route_pts = np.array([start_xy, self.destination])
         self._route_pts = route_pts
         self.route = RouteTrack.of(route_pts)
-        arg = self._planner_arg
+
+    def _build_planner(self) -> None:
+        """The planner (built for this robot unless one was handed in) and its period; a speed
+        the wheels cannot drive is refused."""
+        sc, info, arg = self.scenario, self.info, self._planner_arg
         self.footprint = Footprint(info.robot_radius, info.robot_box)
         top = info.max_wheel_speed * info.wheel_radius
         if sc.speed > top + 1e-9:
             raise ValueError(f"robot.speed {sc.speed:g} m/s is more than the {sc.robot} "
                              f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
                              f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)")
-        self.planner = make_planner(self.planner_name, sc.planner_params, info.planning_radius, sc.speed,
-                                    footprint=self.footprint, top_speed=top,
-                                    rng=np.random.default_rng([seed, 2])) \
-            if arg is None or isinstance(arg, str) else arg
-        # The physics last: a bad route, speed or planner raises before there is anything to report.
-        self.physics = Physics(model, info, np.random.default_rng(seed), crowd=sc.crowd)
+        self.planner = build_planner(self.planner_context()) if arg is None or isinstance(arg, str) else arg
+        self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
+
+    def _build_perception(self) -> None:
+        """The mapping route (its own occupancy grid), the prior map's walls, the tracker and the
+        sensor faults."""
+        sc, info = self.scenario, self.info
         self.mapper = self._route_first = None
         if sc.mapping:
             from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 
-            lethal = getattr(self.planner, "clearance", info.robot_inscribed)
-            self.mapper = MappingRoute(MappingConfig(lethal=lethal), start_xy, dest,
+            lethal = getattr(self.planner, "clearance", info.robot_inscribed)  # a planner's own, if any
+            self.mapper = MappingRoute(MappingConfig(lethal=lethal), np.array(sc.start[:2]),
+                                       self.destination,
                                        bounds=sc.map.bounds if sc.map is not None else None)
         # Without the mapping route the prior map's walls are known (the route was planned on them):
         # the local goal is never chosen across them either.
         self._walls = sc.map.outline_points(WALL_SPACING) if sc.map is not None and not sc.mapping else None
         self.tracker = Tracker(sc.tracking)
-        self.faults = SensorFaults(sc.faults, np.random.default_rng([seed, 1])) if sc.faults.active else None
-        self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
-        dt = model.opt.timestep
+        self.faults = SensorFaults(sc.faults, np.random.default_rng([self.seed, 1])) \
+            if sc.faults.active else None
+
+    def _build_recording(self) -> None:
+        """Physics steps per period and per trajectory sample (finer for a video or a watcher
+        that asks), and the video recorder."""
+        sc, dt, video = self.scenario, self.model.opt.timestep, self._video
         self._steps = max(1, round(self.period / dt))
-        video = self._video
         sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)
         sample = min([sample, *(w.sample_period for w in self.watchers if w.sample_period)])
         self._sub = max(1, round(sample / dt))
@@ -139,67 +201,84 @@ class Simulation:
         if video is not None:
             from ddm_mujoco.output.render import VideoRecorder
 
-            self.recorder = VideoRecorder(model, self._video_path, video, route=route_pts,
+            self.recorder = VideoRecorder(self.model, self._video_path, video, route=self._route_pts,
                                           bounds=sc.map.bounds if sc.map is not None else None,
-                                          title=f"{sc.name} / {self.planner_name} / seed {seed}")
+                                          title=f"{sc.name} / {self.planner_name} / seed {self.seed}")
+
+    def _start_clock(self) -> None:
         self._traj, self._tracks = [], []
         self.plan_ms, self.grid_points, self.failures = [], [], 0
         self._s_robot = 0.0
         self._s_next = None  # route progress at the end of the last step (the pose has not moved)
         self.outcome = None
-        self._best_left, self._best_at = self.route.length, 0.0  # least route left so far, and when
+        self._best_left, self._best_at = self.route.length, 0.0
         self._t_wall = time.perf_counter()
         self._started, self._closed = True, False
-        self.observation = self._observe()
-        for watcher in self.watchers:
-            watcher.start(self)
-        return self.observation
 
     @property
     def done(self) -> bool:
+        """Whether the episode has ended (``outcome`` says how)."""
         return self.outcome is not None
 
     @property
     def time(self) -> float:
+        """s of simulated time."""
         return float(self.physics.time)
 
     def planner_context(self) -> PlannerContext:
-        """What a plug-in planner for this robot is built from (after :meth:`reset`)."""
-        sc = self.scenario
-        return PlannerContext(self.planner_name, self.info.planning_radius, sc.speed, self.footprint,
-                              dict(sc.planner_params))
+        """What a planner for this robot is built from (after :meth:`reset` has built the world):
+        the scenario's planner keys, the robot's planning radius, footprint and top speed, and a
+        generator seeded by the episode."""
+        sc, info = self.scenario, self.info
+        return PlannerContext(self.planner_name, info.planning_radius, sc.speed, self.footprint,
+                              dict(sc.planner_params), top_speed=info.max_wheel_speed * info.wheel_radius,
+                              rng=np.random.default_rng([self.seed, 2]))
 
+    # -- sensing --------------------------------------------------------------------------------
     def _observe(self) -> Observation:
-        ph, sc = self.physics, self.scenario
-        pose = ph.pose()
-        scan = ph.scan()
+        """Sense: a scan (with its faults), the tracker's update, the mapping route's update or
+        the prior map's walls near the robot, and the route progress."""
+        physics = self.physics
+        pose = physics.pose()
+        scan = physics.scan()
         if self.faults is not None:
             scan = self.faults.apply(scan)
         seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
-        memory = mapped = walls = None
-        if self.mapper is not None:  # a new route from the robot, on the map with this scan in it
-            self.route = route = self.mapper.update(scan, pose)
-            self._route_first = route if self._route_first is None else self._route_first
-            self._s_next = 0.0
-            memory = self.mapper.occupied_points(pose, MEMORY_RADIUS, scan)
-            mapped = self.mapper.occupied_points(pose, 2 * sc.lidar_range)
-            if self.recorder is not None:
-                self.recorder.set_route(route.points)
-            if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: new count
-                self._best_left, self._best_at = route.length, ph.time
-        elif self._walls is not None:
-            w = self._walls
-            walls = w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range]
+        memory, mapped, walls = self._map_view(scan, pose)
         if self._s_next is None:
             _, s_p = self.route.project(np.array(pose[:2]), s_min=self._s_robot - 2.0,
                                         s_max=self._s_robot + 5.0)
             self._s_next = float(s_p[0])
         self._s_robot, self._s_next = self._s_next, None
-        fwd, _, yaw_rate = ph.body_velocity()
+        forward, _, yaw_rate = physics.body_velocity()
         dest = self.destination
-        return Observation(scan, pose, self.route, self._s_robot, (float(dest[0]), float(dest[1])),
-                           ph.time, (fwd, yaw_rate), memory, seen, mapped, walls)
+        return Observation(scan=scan, pose=pose, route=self.route, s_robot=self._s_robot,
+                           destination=(float(dest[0]), float(dest[1])), time=physics.time,
+                           velocity=(forward, yaw_rate), memory=memory, tracks=seen, mapped=mapped,
+                           walls=walls)
 
+    def _map_view(self, scan, pose):
+        """(memory, mapped, walls) of the observation: in ``mapping`` mode the route replanned
+        with this scan on the robot's own map and the mapped cells near it; else the prior map's
+        wall points within twice the lidar's range."""
+        sc = self.scenario
+        if self.mapper is None:
+            if self._walls is None:
+                return None, None, None
+            w = self._walls
+            return None, None, w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range]
+        self.route = route = self.mapper.update(scan, pose)
+        self._route_first = route if self._route_first is None else self._route_first
+        self._s_next = 0.0
+        memory = self.mapper.occupied_points(pose, MEMORY_RADIUS, scan)
+        mapped = self.mapper.occupied_points(pose, 2 * sc.lidar_range)
+        if self.recorder is not None:
+            self.recorder.set_route(route.points)
+        if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: a new count
+            self._best_left, self._best_at = route.length, self.physics.time
+        return memory, mapped, None
+
+    # -- step: one cycle ------------------------------------------------------------------------
     def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:
         """Drive one planning period with ``command``: a :class:`Plan` (heading + speed, turned
         into wheel speeds by the Move law, or its ``command``), or a ``(v, omega)`` pair (m/s,
@@ -209,65 +288,76 @@ class Simulation:
             raise RuntimeError("Simulation.step before reset()")
         if self.done:
             raise RuntimeError(f"the episode has ended ({self.outcome}); reset() starts a new one")
-        ph, sc, obs = self.physics, self.scenario, self.observation
-        if isinstance(command, Plan):
-            p = command
-            self.plan_ms.append(plan_ms)
-            self.grid_points.append(len(p.grid))
-            self.failures += int(p.failed)
-            if p.keepout is not None and self.mapper is not None:
-                self.mapper.keep_out(p.keepout[:2], p.keepout[2])
-            if p.command is not None:
-                v, w = p.command
-            else:  # with no heading the robot turns toward the route ahead
-                v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed,
-                                           fallback_heading=route_heading(obs))
-        else:
-            v, w = (float(c) for c in command)
-            p = Plan(heading=None, speed=abs(v), command=(v, w))
-            self.plan_ms.append(plan_ms)
-            self.grid_points.append(0)
-        goal = p.goal if p.goal is not None else (np.nan, np.nan)
+        plan, (v, w) = self._command(command, plan_ms)
         for watcher in self.watchers:
-            watcher.cycle(self, obs, p, (float(v), float(w)), plan_ms)
-        ph.set_unicycle(v, w)
-        info = self.info
-        wl, wr = ph.data.ctrl[info.left_motor], ph.data.ctrl[info.right_motor]
-        rec = self.recorder
-        hits = scan_points(obs.scan) if rec is not None and rec.config.lidar_hits else None
-        dest = self.destination
-        steps, sub = self._steps, self._sub
-        for k in range(0, steps, sub):
-            ph.step(min(sub, steps - k))
-            x, y, yaw = ph.pose()
-            self._traj.append((ph.time, x, y, yaw, wl, wr, goal[0], goal[1], self.plan_ms[-1]))
-            self._tracks.append(ph.mover_positions().copy())
-            for watcher in self.watchers:
-                watcher.sample(self, ph.time, (x, y, yaw))
-            if rec is not None:
-                status = f"{self.planner_name}: {ph.monitor.count} collisions"
-                rec.maybe_frame(ph.data, (x, y, yaw), p, hits, status, tracks=obs.tracks)
-            if self._progress is not None:
-                self._progress(ph.time)
-            if np.hypot(x - dest[0], y - dest[1]) <= sc.goal_tolerance:
-                self.outcome = "success"
-                break
-            if ph.time >= sc.time_limit - 1e-9:
-                self.outcome = "timeout"
-                break
+            watcher.cycle(self, self.observation, plan, (v, w), plan_ms)
+        self.physics.set_unicycle(v, w)
+        self._advance(plan)
         if self.outcome is None:
-            route = self.route
-            _, s_now = route.project(np.array(ph.pose()[:2]), s_min=self._s_robot - 2.0,
-                                     s_max=self._s_robot + 5.0)
-            self._s_next = float(s_now[0])
-            left = route.length - self._s_next
-            if left < self._best_left - PROGRESS_STEP:
-                self._best_left, self._best_at = left, ph.time
-            elif ph.time - self._best_at > sc.stuck_time:
-                self.outcome = "stuck"
+            self._judge_progress()
         self.observation = None if self.done else self._observe()
-        return self.observation, StepInfo(float(ph.time), (float(v), float(w)), ph.monitor.count,
-                                          self.outcome)
+        return self.observation, StepInfo(time=float(self.physics.time), command=(v, w),
+                                          collisions=self.physics.monitor.count, outcome=self.outcome)
+
+    def _command(self, command, plan_ms: float) -> tuple[Plan, tuple[float, float]]:
+        """Move: the plan (a ``(v, omega)`` pair becomes one) and its wheel command; the plan's
+        time, grid size and failure are recorded and its kept-out spot goes to the map."""
+        self.plan_ms.append(plan_ms)
+        if not isinstance(command, Plan):
+            v, w = (float(c) for c in command)
+            self.grid_points.append(0)
+            return Plan(heading=None, speed=abs(v), command=(v, w)), (v, w)
+        plan, obs = command, self.observation
+        self.grid_points.append(len(plan.grid))
+        self.failures += int(plan.failed)
+        if plan.keepout is not None and self.mapper is not None:
+            self.mapper.keep_out(plan.keepout[:2], plan.keepout[2])
+        if plan.command is not None:
+            v, w = plan.command
+        else:  # with no heading the robot turns toward the route ahead
+            v, w = heading_to_unicycle(plan.heading, obs.pose[2], plan.speed,
+                                       fallback_heading=route_heading(obs))
+        return plan, (float(v), float(w))
+
+    def _advance(self, plan: Plan) -> None:
+        """The physics for one period in sample-sized batches: a trajectory row, the watchers,
+        the video and the goal and time limit at each sample."""
+        physics, sc, info, rec = self.physics, self.scenario, self.info, self.recorder
+        goal = plan.goal if plan.goal is not None else (np.nan, np.nan)
+        wheels = physics.data.ctrl[info.left_motor], physics.data.ctrl[info.right_motor]
+        hits = scan_points(self.observation.scan) if rec is not None and rec.config.lidar_hits else None
+        for k in range(0, self._steps, self._sub):
+            physics.step(min(self._sub, self._steps - k))
+            x, y, yaw = physics.pose()
+            self._traj.append((physics.time, x, y, yaw, *wheels, goal[0], goal[1], self.plan_ms[-1]))
+            self._tracks.append(physics.mover_positions().copy())
+            for watcher in self.watchers:
+                watcher.sample(self, physics.time, (x, y, yaw))
+            if rec is not None:
+                status = f"{self.planner_name}: {physics.monitor.count} collisions"
+                rec.maybe_frame(physics.data, (x, y, yaw), plan, hits, status,
+                                tracks=self.observation.tracks)
+            if self._progress is not None:
+                self._progress(physics.time)
+            if np.hypot(x - self.destination[0], y - self.destination[1]) <= sc.goal_tolerance:
+                self.outcome = "success"
+                return
+            if physics.time >= sc.time_limit - 1e-9:
+                self.outcome = "timeout"
+                return
+
+    def _judge_progress(self) -> None:
+        """The stuck timer: the episode ends as ``stuck`` after ``stuck_time`` s without
+        PROGRESS_STEP m less route to go."""
+        physics, route = self.physics, self.route
+        _, s_now = route.project(np.array(physics.pose()[:2]), s_min=self._s_robot - 2.0,
+                                 s_max=self._s_robot + 5.0)
+        self._s_next = float(s_now[0])
+        left = route.length - self._s_next
+        if left < self._best_left - PROGRESS_STEP:
+            self._best_left, self._best_at = left, physics.time
+        elif physics.time - self._best_at > self.scenario.stuck_time:
+            self.outcome = "stuck"
 
     def close(self) -> None:
         """Close the video file (if any) and the watchers; safe to call twice."""
@@ -275,13 +365,13 @@ class Simulation:
             return
         self._closed = True
         try:
-            if getattr(self, "recorder", None) is not None:
+            if self.recorder is not None:
                 self.recorder.close()
         finally:
             for watcher in self.watchers:
                 watcher.close()
 
-    # -- results ----------------------------------------------------------------------------
+    # -- results --------------------------------------------------------------------------------
     @property
     def trajectory(self) -> np.ndarray:
         """(N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms per sample."""
@@ -291,68 +381,86 @@ class Simulation:
                 stopped: str | None = None) -> dict:
         """The episode's metrics (``metrics.json``); ``interrupted``: it stopped before its end
         (Ctrl-C, ``error``, or the user's request ``stopped``), marked incomplete."""
-        ph, sc = self.physics, self.scenario
+        physics = self.physics
         wall = time.perf_counter() - self._t_wall
         self._ensure_sample()
-        traj_a = self.trajectory
-        mon = ph.monitor
+        traj = self.trajectory
         outcome = "incomplete" if interrupted else self.outcome
         reached = outcome == "success"
-        if mon.count and not interrupted:
+        if physics.monitor.count and not interrupted:
             outcome = "collision"
-        # Against the route (in ``mapping`` mode the first one, planned on the first scan).
-        route_m = self.route
-        if self.mapper is not None and self._route_first is not None:
-            route_m = self._route_first
-        d_route, _ = route_m.project(traj_a[:, 1:3])
-        pm = np.array(self.plan_ms or [0.0])
-        grid_n = self.grid_points or [0]
-        faults = self.faults
         return {
-            "scenario": sc.name,
+            "scenario": self.scenario.name,
             "planner": self.planner_name,
             "seed": self.seed,
             "outcome": outcome,
             "success": outcome == "success",
             "reached_goal": reached,
-            "collisions": mon.count,
-            "collision_events": [e.to_dict() for e in mon.events],
-            "time_to_goal": float(ph.time) if reached else None,
+            "collisions": physics.monitor.count,
+            "collision_events": [e.to_dict() for e in physics.monitor.events],
+            "time_to_goal": float(physics.time) if reached else None,
+            **self._path_metrics(traj),
+            **self._mover_metrics(),
+            # time to goal over the straight line's time at V (None: not reached)
+            "time_ratio": float(physics.time) / self.straight_time if reached and self.straight_time > 0
+            else None,
+            **self._cycle_metrics(wall),
+            "video_frames": self.recorder.frames if self.recorder is not None else 0,
+            "sensor_faults": {"corrupted_readings": self.faults.corrupted,
+                              "frozen_cycles": self.faults.frozen_cycles}
+            if self.faults is not None else None,
+            "nan_in_state": bool(not np.all(np.isfinite(physics.data.qpos))
+                                 or not np.all(np.isfinite(traj[:, :6]))),
+            "complete": not interrupted,
+            "error": error,
+            "stopped": stopped,  # why the user ended it early (the viewer's window closed), or None
+        }
+
+    def _path_metrics(self, traj: np.ndarray) -> dict:
+        """The path against the route (in ``mapping`` mode the first one, planned on the first
+        scan) and the static clearance."""
+        route = self._route_first if self.mapper is not None and self._route_first is not None \
+            else self.route
+        d_route, _ = route.project(traj[:, 1:3])
+        monitor = self.physics.monitor
+        return {
             # m beyond the robot radius the route keeps (less than route.margin where that closed
             # the way; None: no route planned on a map)
             "route_margin_used": self.route_margin_used,
-            "path_length": path_length(traj_a[:, 1:3]),
-            "route_length": route_m.length,
-            "min_clearance": float(mon.min_clearance) if np.isfinite(mon.min_clearance) else None,
+            "path_length": path_length(traj[:, 1:3]),
+            "route_length": route.length,
+            "min_clearance": float(monitor.min_clearance) if np.isfinite(monitor.min_clearance) else None,
             "max_route_deviation": float(d_route.max()),
-            # Moving obstacles alone (as CrowdNav reports them): least clearance, and seconds spent
-            # closer than physics.NEAR_MOVER to one.
-            "min_mover_clearance": float(ph.min_mover_clearance) if np.isfinite(ph.min_mover_clearance)
-            else None,
-            "time_near_movers": float(ph.time_near_movers),
-            # CrowdNav's discomfort: the share of the episode spent closer than physics.DISCOMFORT
-            # (surface to surface) to a moving obstacle
-            "discomfort_frequency": float(ph.discomfort_time / ph.time) if ph.time > 0 else 0.0,
-            # time to goal over the straight line's time at V (None: not reached)
-            "time_ratio": (float(ph.time) / self.straight_time) if reached and self.straight_time > 0
-            else None,
+        }
+
+    def _mover_metrics(self) -> dict:
+        """Moving obstacles alone (as CrowdNav reports them): least clearance, seconds closer than
+        physics.NEAR_MOVER to one, and CrowdNav's discomfort: the share of the episode spent
+        closer than physics.DISCOMFORT (surface to surface)."""
+        physics = self.physics
+        return {
+            "min_mover_clearance": float(physics.min_mover_clearance)
+            if np.isfinite(physics.min_mover_clearance) else None,
+            "time_near_movers": float(physics.time_near_movers),
+            "discomfort_frequency": float(physics.discomfort_time / physics.time)
+            if physics.time > 0 else 0.0,
+        }
+
+    def _cycle_metrics(self, wall: float) -> dict:
+        """Planning times, grid sizes, failures and cycles; simulated and wall time."""
+        pm = np.array(self.plan_ms or [0.0])
+        grid_n = self.grid_points or [0]
+        sim_time = float(self.physics.time)
+        return {
             "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
                              "max": float(pm.max())},
             "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},
             "planner_failures": self.failures,
             "cycles": len(self.plan_ms) or 1,
             "planning_period": self.period,
-            "sim_time": float(ph.time),
+            "sim_time": sim_time,
             "wall_time": wall,
-            "real_time_factor": float(ph.time) / wall if wall > 0 else None,
-            "video_frames": self.recorder.frames if self.recorder is not None else 0,
-            "sensor_faults": {"corrupted_readings": faults.corrupted, "frozen_cycles": faults.frozen_cycles}
-            if faults is not None else None,
-            "nan_in_state": bool(not np.all(np.isfinite(ph.data.qpos))
-                                 or not np.all(np.isfinite(traj_a[:, :6]))),
-            "complete": not interrupted,
-            "error": error,
-            "stopped": stopped,  # why the user ended it early (the viewer's window closed), or None
+            "real_time_factor": sim_time / wall if wall > 0 else None,
         }
 
     def _ensure_sample(self) -> None:
@@ -401,17 +509,17 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
         with interrupts.remembered() as ctrl_c:
             _drive(sim, keep_plans, on_cycle, plans, track_log, ctrl_c)
     except EpisodeStopped as e:  # the user ended it (closed the viewer)
-        if not hasattr(sim, "physics"):
+        if sim.physics is None:
             raise
         interrupted, stopped = True, str(e) or "stopped"
     except WatcherError:  # a viewer or log that could not start: nothing ran
         raise
     except KeyboardInterrupt:  # Ctrl-C: stop here and report what was simulated, marked incomplete
-        if not hasattr(sim, "physics"):
+        if sim.physics is None:
             raise
         interrupted = True
     except Exception as e:  # a crash: the same, with the error on record
-        if not hasattr(sim, "physics"):  # before the world existed (a bad route): nothing to report
+        if sim.physics is None:  # before the world existed (a bad route): nothing to report
             raise
         interrupted = True
         crash = f"{type(e).__name__}: {e}"

@@ -7,7 +7,7 @@ from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import cKDTree
 
 from ddm_mujoco.nav.localgrid import RouteTrack
-from ddm_mujoco.nav.planners import Observation, make_planner
+from ddm_mujoco.nav.planners import Observation, PlanMode, make_planner
 from ddm_mujoco.nav.planners.astar import grid_astar
 from ddm_mujoco.world.build import WorldSpec, build_world
 from ddm_mujoco.world.maps import parse_map
@@ -45,21 +45,21 @@ def test_dwa_stops_in_front_of_a_wall_it_cannot_pass_then_recovers_without_touch
     dwa = make_planner("dwa", {}, info.robot_radius, 1.0)
     route = RouteTrack.of(np.array([[4.0, 0.0], [30.0, 0.0]]))  # straight through the wall
     steps = round(0.25 / model.opt.timestep)
-    xs, notes, cmds = [], [], []
+    xs, modes, cmds = [], [], []
     for _ in range(80):  # 20 s
         fwd, _, w = ph.body_velocity()
         obs = Observation(ph.scan(), ph.pose(), route, 0.0, (30.0, 0.0), ph.time, (fwd, w))
         p = dwa.plan(obs)
         cmds.append(p.command)
-        notes.append(p.note)
+        modes.append(p.mode)
         ph.set_unicycle(*p.command)
         ph.step(steps)
         xs.append(ph.pose()[0])
     assert ph.monitor.count == 0
     assert max(xs) < 9.0 - info.robot_radius - dwa.config.padding  # short of the wall at x = 9
     assert max(c[0] for c in cmds) > 0.8  # it drove toward the wall first
-    rotate = [k for k, n in enumerate(notes) if n == "recovery: rotate"]
-    back = [k for k, n in enumerate(notes) if n == "recovery: back up"]
+    rotate = [k for k, m in enumerate(modes) if m is PlanMode.RECOVERING]
+    back = [k for k, m in enumerate(modes) if m is PlanMode.BACKING_UP]
     assert rotate and back and max(rotate) < min(back)  # the full turn, then the back-up
     assert len(rotate) * 0.25 * 1.0 == pytest.approx(2 * np.pi, abs=0.25)
     assert all(cmds[k][0] < 0 for k in back)
@@ -217,9 +217,9 @@ def test_dwa_recovery_backs_out_of_a_cup_only_where_it_sees_behind():
         dwa = make_planner("dwa", {"margin": 0.05}, 0.254, 1.0, footprint=jackal_box())
         plans = plans_in_a_cup(dwa, fov, 14)
         patience = round(dwa.config.patience / 0.25)
-        assert all(p.command[0] >= 0 and "recovery" not in p.note for p in plans[:patience])
+        assert all(p.command[0] >= 0 and p.mode is PlanMode.FOLLOWING for p in plans[:patience])
         later = plans[patience:]
-        assert all(p.note != "recovery: rotate" for p in plans)
+        assert all(p.mode is not PlanMode.RECOVERING for p in plans)
         assert all(p.command[0] < 0 for p in later) is backs, [p.command for p in later]
         if backs:
             assert later[0].keepout is not None  # the spot ahead is kept out of a mapping route

@@ -128,3 +128,31 @@ def test_a_plugin_that_raises_in_plan_ends_its_episode_as_an_error_naming_it(tmp
     assert all(r["error"] == says for r in rows if r["planner"] == name)
     assert [r["outcome"] != "error" and r["error"] == "" for r in rows if r["planner"] == "straight"] \
         == [True, True]
+
+
+def test_the_planner_table_is_what_list_shows_and_each_entry_builds_its_own_config(capsys):
+    """Every built-in planner comes from BUILT_IN: ``ddm-mujoco list --planners`` shows exactly
+    its entries; each builds from a PlannerContext, as a plug-in does, a planner whose config is
+    its entry's (the preset, then the scenario's keys it reads, less the fixed ones)."""
+    from ddm_mujoco import schema
+    from ddm_mujoco.nav.planners import BUILT_IN, DEFAULT_PERIOD, PLANNERS, build_planner
+
+    assert main(["list", "--planners"]) == 0
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines() if "built-in" in line]
+    assert listed == list(BUILT_IN) == list(PLANNERS) == list(DEFAULT_PERIOD)
+    readers = {p for k in schema.PLANNER.keys for p in k.planners}
+    assert readers == set(BUILT_IN)  # the scenario's [planner] keys come from the table too
+    params = {"margin": 0.42, "refine": 1, "n_v": 7, "samples": 33}
+    for name, entry in BUILT_IN.items():
+        planner = build_planner(PlannerContext(name, 0.3, 0.8, params=params, top_speed=2.0))
+        config = planner.config
+        assert type(config) is entry.config and config.speed == 0.8
+        for k in params:
+            if hasattr(config, k) and k not in entry.fixed:
+                assert getattr(config, k) == params[k], (name, k)
+        for k in entry.fixed:
+            assert getattr(config, k) == getattr(entry.config(), k), (name, k)  # the paper's
+        if entry.evades:
+            assert config.evade_speed == 2.0
+    assert BUILT_IN["ddm"].preset["alpha"] == 1.0 and build_planner(
+        PlannerContext("ddm-paper", 0.3, 1.0, params={"alpha": 1.0})).config.alpha == 0.0

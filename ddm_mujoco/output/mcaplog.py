@@ -16,7 +16,7 @@ topic               schema                          what
 ``/planner/plan``   ``foxglove.SceneUpdate``        the local path (red) and local goal (green)
 ``/planner/grid``   ``foxglove.PointCloud``         the local grid's points
 ``/tracks``         ``foxglove.SceneUpdate``        tracked obstacles: disc, velocity, predictions
-``/planner/status`` JSON                            time, plan_ms, command, grid points, mode note
+``/planner/status`` JSON                            time, plan_ms, command, grid points, mode, note
 ``/truth/movers``   ``foxglove.SceneUpdate``        the moving obstacles' true discs (an oracle:
                                                     ground truth for inspection, never perceived)
 ==================  ==============================  ==================================================
@@ -51,6 +51,7 @@ STATUS_SCHEMA = {
         "tracks": {"type": "integer", "description": "tracked obstacles"},
         "moving_tracks": {"type": "integer"},
         "failed": {"type": "boolean"},
+        "mode": {"type": "string"},
         "note": {"type": "string"},
     },
 }
@@ -146,7 +147,7 @@ class McapLog(Watcher):
             "time": t, "plan_ms": float(plan_ms), "v": command[0], "omega": command[1],
             "grid_points": len(grid), "tracks": len(obs.tracks),
             "moving_tracks": sum(1 for tr in obs.tracks if tr.moving), "failed": bool(plan.failed),
-            "note": plan.note}, t)
+            "mode": plan.mode.value, "note": plan.note}, t)
 
     def sample(self, sim, time, pose) -> None:
         # The messages of a sample are built in start() and refilled here (one every 0.05 s).

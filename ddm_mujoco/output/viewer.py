@@ -86,7 +86,7 @@ class LiveViewer(Watcher):
     def cycle(self, sim, obs, plan, command, plan_ms) -> None:
         self._plan, self._tracks, self._route = plan, obs.tracks, sim.route.points
         self._status = (f"{command[0]:.2f} m/s  {command[1]:+.2f} rad/s\n{plan_ms:.1f} ms\n"
-                        f"{plan.note or 'following the path'}")
+                        f"{plan.mode.value}" + (f"\n{plan.note}" if plan.note else ""))
 
     def sample(self, sim, time, pose) -> None:
         h = self.handle

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from functools import cached_property
 
 import numpy as np
@@ -69,6 +70,21 @@ class Observation:
         return hits
 
 
+class PlanMode(Enum):
+    """What a plan does: the one thing the loop and the planners decide by (``Plan.note`` is
+    for display only)."""
+
+    FOLLOWING = "following the path"
+    YIELDING = "yielding"  # slowed down along its path for a mover
+    SIDESTEPPING = "sidestepping"  # off its path to pass behind a mover
+    EVADING = "evading"  # away from a mover's predicted way
+    ESCAPING = "escaping"  # no path: away from the nearest hits
+    STOPPED = "stopped"  # no path: stop and turn toward the route
+    GUARDED = "guarded"  # the footprint guard changed the command
+    BACKING_UP = "backing up"  # out of a spot it cannot pass
+    RECOVERING = "recovering"  # a recovery behaviour (dwa's rotate)
+
+
 @dataclass(frozen=True)
 class Plan:
     """What a planner decided, with what it looked at (for metrics, plots and video overlays)."""
@@ -79,11 +95,12 @@ class Plan:
     goal: tuple[float, float] | None = None  # local goal, m
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # local path, m
     failed: bool = False  # the planner could not plan this cycle (counted in the metrics)
-    note: str = ""
+    note: str = ""  # for display: why, in words
     command: tuple[float, float] | None = None  # (v m/s, omega rad/s) to use as is (DWA)
     # (x m, y m, radius m): a spot the robot found it cannot pass (it has to back out); in
     # ``mapping`` mode the route keeps out of it from then on.
     keepout: tuple[float, float, float] | None = None
+    mode: PlanMode = PlanMode.FOLLOWING
 
 
 def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = K_TURN,

@@ -12,7 +12,7 @@ from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
-from ddm_mujoco.nav.planners.base import Observation, Plan, heading_to_unicycle, route_heading
+from ddm_mujoco.nav.planners.base import Observation, Plan, PlanMode, heading_to_unicycle, route_heading
 from ddm_mujoco.nav.planners.guard import BACKUP_SPEED, BACKUP_TIME, Footprint, back_up, guard, spot_ahead
 from ddm_mujoco.nav.prediction import (
     PredictionConfig,
@@ -112,8 +112,6 @@ class DDMConfig:
 
 _FROM_HISTORY = object()  # local_grid's default ``before``: this cycle's earlier scan from the history
 PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
-EVADING = "evading"  # the note of a plan that evades a mover (see prediction.choose_speed)
-SIDESTEPPING = "sidestepping"  # the note of a plan that leaves its path to pass a mover
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
 STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
 
@@ -231,15 +229,17 @@ class DDMPlanner:
         else:
             v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
         # An evasion was chosen against the movers' predictions: only the static hits bind it.
-        pts = obs.standing if p.note.endswith(EVADING) else obs.blockers
+        pts = obs.standing if p.mode is PlanMode.EVADING else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
         # The guard holds the robot still (or lets it creep: halving a tiny speed is no way out).
         stopped = changed and abs(v) < STILL_SPEED and abs(w) < STILL_TURN
         rev, started = self._back_up(obs, stopped)
         if rev is not None:  # the spot it could not pass is kept out of the mapping route
-            return replace(p, command=rev, note=p.note + "; backing up",
+            return replace(p, command=rev, note=p.note + "; backing up", mode=PlanMode.BACKING_UP,
                            keepout=spot_ahead(self.footprint, obs.pose) if started else None)
-        return replace(p, command=(v, w), note=p.note + ("; guard" if changed else ""))
+        if not changed:
+            return replace(p, command=(v, w))
+        return replace(p, command=(v, w), note=p.note + "; guard", mode=PlanMode.GUARDED)
 
     def _back_up(self, obs: Observation, stopped: bool) -> tuple[tuple[float, float] | None, bool]:
         """A reverse command when the guard has refused every command for ``backup_after`` s (then
@@ -317,13 +317,14 @@ class DDMPlanner:
         self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""
         if ch.sidestep:
-            return replace(plan, heading=ch.heading, speed=ch.speed, note=plan.note + sep + SIDESTEPPING)
+            return replace(plan, heading=ch.heading, speed=ch.speed, mode=PlanMode.SIDESTEPPING,
+                           note=plan.note + sep + PlanMode.SIDESTEPPING.value)
         if ch.evading:
             speed = ch.speed if ch.command is None else abs(ch.command[0])
             return replace(plan, heading=ch.heading, speed=speed, command=ch.command,
-                           note=plan.note + sep + EVADING)
+                           mode=PlanMode.EVADING, note=plan.note + sep + PlanMode.EVADING.value)
         if ch.factor < 1.0:
-            return replace(plan, speed=ch.factor * self.cruise,
+            return replace(plan, speed=ch.factor * self.cruise, mode=PlanMode.YIELDING,
                            note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
         return plan
 
@@ -354,8 +355,9 @@ class DDMPlanner:
         hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
         c = self.config
         if c.speed_control and obs.movers:  # threatened by a mover: evade if that is safer
-            p = self._yield(obs, Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why))
-            if p.note.endswith(EVADING):
+            p = self._yield(obs, Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why,
+                                      mode=PlanMode.STOPPED))
+            if p.mode is PlanMode.EVADING:
                 return p
         if c.escape:
             hits = scan_points(obs.scan)
@@ -372,5 +374,5 @@ class DDMPlanner:
                     seen = abs(float(rel[k])) <= step  # never escape into a blind sector
                     if seen and obs.scan.valid[k] and obs.scan.ranges[k] > self.robot_radius + 0.5:
                         return Plan(heading=heading, speed=c.speed, grid=pts, failed=True,
-                                    note=why + "; escaping")
-        return Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why)
+                                    note=why + "; escaping", mode=PlanMode.ESCAPING)
+        return Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why, mode=PlanMode.STOPPED)

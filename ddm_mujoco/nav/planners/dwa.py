@@ -41,7 +41,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ddm_mujoco.nav.kinematics import arcs
-from ddm_mujoco.nav.planners.base import Observation, Plan
+from ddm_mujoco.nav.planners.base import Observation, Plan, PlanMode
 from ddm_mujoco.nav.planners.guard import (
     BACKUP_SPEED,
     BACKUP_TIME,
@@ -151,16 +151,17 @@ class DWAPlanner:
                      and np.hypot(*(dest - np.asarray(obs.pose[:2]))) < c.speed * c.horizon + c.forward_point)
         cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal, movers, obs.route, obs.s_robot,
                                     final=final)
-        note = "" if ok else "no admissible velocity"
+        note, mode = ("", PlanMode.FOLLOWING) if ok else ("no admissible velocity", PlanMode.STOPPED)
         rec = self._recover(obs, hits, moving=ok and cmd[0] > 0.05)
         keepout = None
         if rec is not None:
             cmd, note, started = rec
+            mode = PlanMode.BACKING_UP if cmd[0] < 0 else PlanMode.RECOVERING
             path = np.zeros((0, 2))
             # The spot it could not pass is kept out of the mapping route.
             keepout = spot_ahead(self.footprint, obs.pose) if started else None
         return Plan(heading=None, speed=cmd[0], goal=(float(goal[0]), float(goal[1])),
-                    path=path, failed=not ok, command=cmd, note=note, keepout=keepout)
+                    path=path, failed=not ok, command=cmd, note=note, keepout=keepout, mode=mode)
 
     def _recover(self, obs: Observation, hits: np.ndarray, moving: bool):
         """((v, omega), note, whether the recoveries start now) while one runs, else None."""

@@ -34,7 +34,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from ddm_mujoco.nav.localgrid import build_grid
-from ddm_mujoco.nav.planners.base import Observation, Plan
+from ddm_mujoco.nav.planners.base import Observation, Plan, PlanMode
 from ddm_mujoco.nav.planners.guard import Footprint, guard
 from ddm_mujoco.nav.prediction import along, predicted_discs
 
@@ -133,13 +133,14 @@ class MPPIPlanner:
         Vb, Wb = self._limited(self.U[None, :, 0], self.U[None, :, 1], obs.velocity)
         Xb, Yb, _ = self._rollout(obs.pose, Vb, Wb)
         v, om = float(Vb[0, 0]), float(Wb[0, 0])
-        note = "" if ok.any() else "every sample collides"
+        note, mode = ("", PlanMode.FOLLOWING) if ok.any() else ("every sample collides", PlanMode.STOPPED)
         if c.guard:
             v, om, changed = guard(self.footprint, obs.pose, v, om, hits)
-            note += "; guard" if changed else ""
+            if changed:
+                note, mode = note + "; guard", PlanMode.GUARDED
         path = np.column_stack([np.r_[obs.pose[0], Xb[0]], np.r_[obs.pose[1], Yb[0]]])
         return Plan(heading=None, speed=v, grid=self._grid.points, goal=(float(goal[0]), float(goal[1])),
-                    path=path, failed=not ok.any(), note=note.lstrip("; "), command=(v, om))
+                    path=path, failed=not ok.any(), note=note.lstrip("; "), command=(v, om), mode=mode)
 
     def _limited(self, V, W, velocity):
         """Controls (K, T) within the speed limits and reachable step by step from ``velocity``

@@ -1,7 +1,7 @@
 """Planners from outside the package.
 
 A planner is named by ``module:Class`` (an importable module), ``path/to/file.py:Class`` (a file,
-loaded as a module), or the name of an installed entry point in the group ``ddm_mujoco.nav.planners``
+loaded as a module), or the name of an installed entry point in the group ``ddm_mujoco.planners``
 (a package declares ``[project.entry-points."ddm_mujoco.planners"] my-planner =
 "my_pkg.planner:MyPlanner"`` and ``ddm-mujoco list --planners`` shows it).
 
@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Protocol, runtime_checkable
+
+import numpy as np
 
 from ddm_mujoco.nav.planners.base import Observation, Plan
 from ddm_mujoco.nav.planners.guard import Footprint
@@ -47,6 +49,8 @@ class PlannerContext:
     speed: float  # m/s, the robot's cruise speed V
     footprint: Footprint | None = None  # the robot's real outline (box or disc)
     params: dict = field(default_factory=dict)  # the scenario's [planner] keys
+    top_speed: float | None = None  # m/s the robot's wheels can drive (None: unknown)
+    rng: np.random.Generator | None = None  # seeded by the episode, for a planner that samples
 
 
 def installed() -> dict:
