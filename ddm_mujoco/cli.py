@@ -85,7 +85,7 @@ def _planner_set(items) -> dict:
     bad = [k for k in pairs if not k.startswith("planner.")]
     if bad:
         raise UsageError(f"--set takes planner.KEY=VALUE here, got {bad[0]!r}")
-    params = {k[len("planner."):]: v for k, v in pairs.items()}
+    params = {k[len("planner.") :]: v for k, v in pairs.items()}
     try:
         check_planner_keys(params)
     except ScenarioError as e:
@@ -94,21 +94,34 @@ def _planner_set(items) -> dict:
 
 
 def _durable(args, out, sweep, fn, error_row, write_outputs) -> int:
-    """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.bench.sweep` (journal, resume, timeouts)."""
+    """Run ``sweep`` into ``out`` through :mod:`ddm_mujoco.bench.sweep` (journal, resume,
+    timeouts)."""
     from ddm_mujoco.bench.sweep import SweepError, run_sweep_to
 
     try:
-        rows, complete = run_sweep_to(out, sweep, _logged(fn, args), error_row, write_outputs,
-                                      resume=args.resume, force=args.force,
-                                      retry_errors=args.retry_errors, command=_command_line(args),
-                                      executor=args.executor, jobs=args.jobs,
-                                      timeout=args.episode_timeout or None,
-                                      ray_address=args.ray_address, progress=not args.quiet)
+        rows, complete = run_sweep_to(
+            out,
+            sweep,
+            _logged(fn, args),
+            error_row,
+            write_outputs,
+            resume=args.resume,
+            force=args.force,
+            retry_errors=args.retry_errors,
+            command=_command_line(args),
+            executor=args.executor,
+            jobs=args.jobs,
+            timeout=args.episode_timeout or None,
+            ray_address=args.ray_address,
+            progress=not args.quiet,
+        )
     except SweepError as e:
         raise _usage(e) from e
     except KeyboardInterrupt:
-        print(f"ddm-mujoco: interrupted; the finished episodes are in {out} "
-              f"(finish with --resume)", file=sys.stderr)
+        print(
+            f"ddm-mujoco: interrupted; the finished episodes are in {out} (finish with --resume)",
+            file=sys.stderr,
+        )
         return 130
     if not complete:
         print(f"ddm-mujoco: {len(sweep.cases) - len(rows)} case(s) without a row", file=sys.stderr)
@@ -142,7 +155,9 @@ def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
     from ddm_mujoco.bench.families import FAMILIES
     from ddm_mujoco.scenario import ScenarioError, load_scenario
 
-    family_arg = args.family if args.family is not None else ("" if args.scenario_file else "open-random")
+    family_arg = (
+        args.family if args.family is not None else ("" if args.scenario_file else "open-random")
+    )
     families = _names(family_arg)
     bad = [f for f in families if f not in FAMILIES]
     if bad:
@@ -178,16 +193,27 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     sources, planners, seeds, params = _bench_inputs(args)
     out, cmd = Path(args.out), _command_line(args)
-    cases = [(f, p, s, params) if params else (f, p, s) for f in sources for p in planners for s in seeds]
-    spec = {"planners": planners, "families": [f for f in sources if not f.startswith(SCENARIO_FILE)],
-            "scenario_files": [f for f in sources if f.startswith(SCENARIO_FILE)], "seeds": seeds,
-            "set": params}
+    cases = [
+        (f, p, s, params) if params else (f, p, s) for f in sources for p in planners for s in seeds
+    ]
+    spec = {
+        "planners": planners,
+        "families": [f for f in sources if not f.startswith(SCENARIO_FILE)],
+        "scenario_files": [f for f in sources if f.startswith(SCENARIO_FILE)],
+        "seeds": seeds,
+        "set": params,
+    }
 
     def write_outputs(rows):
         write_results(rows, out / "results.csv")
         write_summary(summarize(rows), out / "summary.md", cmd)
-        _sweep_figure(rows, out, group="family", time_key="time_to_goal",
-                      caption="outcomes per family and planner, times to goal")
+        _sweep_figure(
+            rows,
+            out,
+            group="family",
+            time_key="time_to_goal",
+            caption="outcomes per family and planner, times to goal",
+        )
 
     rc = _durable(args, out, Sweep("bench", spec, cases), run_case, error_row, write_outputs)
     if rc in (0, 1):
@@ -221,17 +247,34 @@ def _cmd_barn(args: argparse.Namespace) -> int:
     planners, files, params = _barn_inputs(args)
     out, cmd = Path(args.out), _command_line(args)
     vdir = str(out / "videos") if args.video else None
-    cases = [(str(f), p, k, args.route, args.robot, vdir, params)
-             for p in planners for f in files for k in range(args.runs)]
-    sweep = Sweep("barn", {"planners": planners, "worlds": [Path(f).name for f in files],
-                           "runs": args.runs, "route": args.route, "robot": args.robot,
-                           "video": bool(args.video), "set": params}, cases)
+    cases = [
+        (str(f), p, k, args.route, args.robot, vdir, params)
+        for p in planners
+        for f in files
+        for k in range(args.runs)
+    ]
+    sweep = Sweep(
+        "barn",
+        {
+            "planners": planners,
+            "worlds": [Path(f).name for f in files],
+            "runs": args.runs,
+            "route": args.route,
+            "robot": args.robot,
+            "video": bool(args.video),
+            "set": params,
+        },
+        cases,
+    )
     text = []
 
     def write_outputs(rows):
-        text[:] = [write_barn(rows, out, cmd)
-                   + _sweep_figure(rows, out, group="", time_key="time",
-                                   caption="outcomes per planner, times to goal")]
+        text[:] = [
+            write_barn(rows, out, cmd)
+            + _sweep_figure(
+                rows, out, group="", time_key="time", caption="outcomes per planner, times to goal"
+            )
+        ]
 
     rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs)
     if rc in (0, 1) and text:
@@ -275,8 +318,10 @@ def _run_scenario(args: argparse.Namespace):
         raise _usage(e) from e
     out = Path(args.out or f"videos/{sc.name}")
     if args.out and (out / "metrics.json").exists() and not args.force:
-        raise UsageError(f"{out} already holds a run (metrics.json); "
-                         "use --force to overwrite it or choose another --out")
+        raise UsageError(
+            f"{out} already holds a run (metrics.json); "
+            "use --force to overwrite it or choose another --out"
+        )
     return sc, out
 
 
@@ -298,9 +343,16 @@ def _video(args: argparse.Namespace, out):
 
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
-        video = VideoConfig(fps=args.fps, width=w, height=h, camera=args.camera,
-                            shadows=args.shadows, lidar_hits=args.lidar_hits, crf=args.crf,
-                            follow_distance=args.follow_distance)
+        video = VideoConfig(
+            fps=args.fps,
+            width=w,
+            height=h,
+            camera=args.camera,
+            shadows=args.shadows,
+            lidar_hits=args.lidar_hits,
+            crf=args.crf,
+            follow_distance=args.follow_distance,
+        )
     except ValueError as e:
         raise _usage(e, "video: ") from e
     return video, Path(args.video) if args.video else out / "episode.mp4"
@@ -330,8 +382,13 @@ def _progress_bar(args: argparse.Namespace, sc):
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=sc.time_limit, unit="sim s", desc=sc.name, file=sys.stderr,
-               bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]")
+    bar = tqdm(
+        total=sc.time_limit,
+        unit="sim s",
+        desc=sc.name,
+        file=sys.stderr,
+        bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]",
+    )
 
     def progress(t):
         bar.n = t
@@ -350,8 +407,15 @@ def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
 
     progress, close_bar = _progress_bar(args, sc)
     try:
-        return run_episode(sc, seed=args.seed, planner=args.planner, progress=progress,
-                           video=video, video_path=video_path, watchers=watchers)
+        return run_episode(
+            sc,
+            seed=args.seed,
+            planner=args.planner,
+            progress=progress,
+            video=video,
+            video_path=video_path,
+            watchers=watchers,
+        )
     except (RouteError, ValueError) as e:
         raise _usage(e, f"{sc.source}: ") from e
     except WatcherError as e:
@@ -398,8 +462,10 @@ def _write_run(args: argparse.Namespace, sc, ep, out) -> bool:
             write_report(out)
     except KeyboardInterrupt:
         write_record()
-        print(f"ddm-mujoco: interrupted while writing the outputs; metrics and trajectory in {out}",
-              file=sys.stderr)
+        print(
+            f"ddm-mujoco: interrupted while writing the outputs; metrics and trajectory in {out}",
+            file=sys.stderr,
+        )
         return False
     return True
 
@@ -407,26 +473,35 @@ def _write_run(args: argparse.Namespace, sc, ep, out) -> bool:
 def _episode_status(m: dict, out) -> int:
     """Print how the episode ended; its exit status (1 crashed, 130 interrupted, else 0)."""
     if m.get("error"):
-        print(f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "
-              f"partial results in {out}", file=sys.stderr)
+        print(
+            f"ddm-mujoco: error: the run crashed at t = {m['sim_time']:.1f} s: {m['error']}; "
+            f"partial results in {out}",
+            file=sys.stderr,
+        )
         return 1
     if m.get("stopped"):
-        print(f"ddm-mujoco: {m['stopped']} at t = {m['sim_time']:.1f} s; "
-              f"the run so far is in {out}", file=sys.stderr)
+        print(
+            f"ddm-mujoco: {m['stopped']} at t = {m['sim_time']:.1f} s; the run so far is in {out}",
+            file=sys.stderr,
+        )
         return 0
     if not m["complete"]:
-        print(f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
-              file=sys.stderr)
+        print(
+            f"ddm-mujoco: interrupted at t = {m['sim_time']:.1f} s; partial results in {out}",
+            file=sys.stderr,
+        )
         return 130
 
     def num(v, fmt):
         return "-" if v is None else fmt.format(v)
 
-    print(f"{m['scenario']} / {m['planner']} / seed {m['seed']}: {m['outcome']}, "
-          f"{m['collisions']} collisions, time to goal {num(m['time_to_goal'], '{:.1f}')} s, "
-          f"path {m['path_length']:.1f} m (route {m['route_length']:.1f} m), "
-          f"min clearance {num(m['min_clearance'], '{:.2f}')} m, "
-          f"RTF {m['real_time_factor']:.0f} -> {out}")
+    print(
+        f"{m['scenario']} / {m['planner']} / seed {m['seed']}: {m['outcome']}, "
+        f"{m['collisions']} collisions, time to goal {num(m['time_to_goal'], '{:.1f}')} s, "
+        f"path {m['path_length']:.1f} m (route {m['route_length']:.1f} m), "
+        f"min clearance {num(m['min_clearance'], '{:.2f}')} m, "
+        f"RTF {m['real_time_factor']:.0f} -> {out}"
+    )
     return 0
 
 
@@ -456,8 +531,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("dirs", nargs="+")
     rp.set_defaults(func=_cmd_report)
     ls = sub.add_parser("list", help="list the built-in scenarios (--planners: the planners)")
-    ls.add_argument("--planners", action="store_true",
-                    help="the built-in planners and the installed plug-ins (entry points)")
+    ls.add_argument(
+        "--planners",
+        action="store_true",
+        help="the built-in planners and the installed plug-ins (entry points)",
+    )
     ls.set_defaults(func=_cmd_list)
     _add_run(sub)
     _add_view(sub)
@@ -466,15 +544,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_bench(sub) -> None:
     b = sub.add_parser("bench", help="sweep planners x scenario families x seeds")
-    b.add_argument("--planners", default="ddm,ddm-paper,astar,dwa",
-                   help="comma-separated: built-in, installed plug-ins, module:Class, file.py:Class")
-    b.add_argument("--family", default=None,
-                   help="family name(s), comma-separated (default open-random unless --scenario-file)")
-    b.add_argument("--scenario-file", action="append", metavar="TOML",
-                   help="a scenario file to sweep over the seeds too (repeatable)")
+    b.add_argument(
+        "--planners",
+        default="ddm,ddm-paper,astar,dwa",
+        help="comma-separated: built-in, installed plug-ins, module:Class, file.py:Class",
+    )
+    b.add_argument(
+        "--family",
+        default=None,
+        help="family name(s), comma-separated (default open-random unless --scenario-file)",
+    )
+    b.add_argument(
+        "--scenario-file",
+        action="append",
+        metavar="TOML",
+        help="a scenario file to sweep over the seeds too (repeatable)",
+    )
     b.add_argument("--seeds", default="0-9", help="e.g. 0-49 or 1,4,7")
-    b.add_argument("--set", action="append", metavar="planner.KEY=VALUE",
-                   help="planner parameter for every episode (repeatable)")
+    b.add_argument(
+        "--set",
+        action="append",
+        metavar="planner.KEY=VALUE",
+        help="planner parameter for every episode (repeatable)",
+    )
     b.add_argument("--out", default="bench_out")
     _sweep_args(b)
     b.set_defaults(func=_cmd_bench)
@@ -485,14 +577,23 @@ def _add_barn(sub) -> None:
     bn.add_argument("--data", required=True, help="folder of world_NNN.json files")
     bn.add_argument("--worlds", default="0-299", help="e.g. 0-299 or 3,7,11")
     bn.add_argument("--planner", default="ddm", help="planner name(s), comma-separated")
-    bn.add_argument("--set", action="append", metavar="planner.KEY=VALUE",
-                    help="override a planner parameter, e.g. planner.footprint=0.25 (repeatable)")
-    bn.add_argument("--route", default="mapping",
-                    help="mapping (A* on a map built from the robot's scans, replanned every cycle; "
-                         "the default), straight (start-goal line) or reference (the dataset's path)")
+    bn.add_argument(
+        "--set",
+        action="append",
+        metavar="planner.KEY=VALUE",
+        help="override a planner parameter, e.g. planner.footprint=0.25 (repeatable)",
+    )
+    bn.add_argument(
+        "--route",
+        default="mapping",
+        help="mapping (A* on a map built from the robot's scans, replanned every cycle; "
+        "the default), straight (start-goal line) or reference (the dataset's path)",
+    )
     bn.add_argument("--runs", type=int, default=1)
     bn.add_argument("--robot", default="jackal", help="robot preset: jackal (default) or diffbot")
-    bn.add_argument("--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4")
+    bn.add_argument(
+        "--video", action="store_true", help="render OUT/videos/world_NNN_PLANNER_runK.mp4"
+    )
     bn.add_argument("--out", default="barn_out")
     _sweep_args(bn)
     bn.set_defaults(func=_cmd_barn)
@@ -509,8 +610,13 @@ def _add_run(sub) -> None:
     r.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
     r.add_argument("--lidar-hits", action="store_true", help="draw the lidar hits")
     r.add_argument("--crf", type=int, default=28, help="H.264 quality, 18 (best) .. 35 (smallest)")
-    r.add_argument("--follow-distance", type=float, default=30.0, metavar="M",
-                   help="height of the follow camera's view, m")
+    r.add_argument(
+        "--follow-distance",
+        type=float,
+        default=30.0,
+        metavar="M",
+        help="height of the follow camera's view, m",
+    )
     r.add_argument("--report", action="store_true", help="also write OUT/report.html")
     _episode_args(r)
     r.set_defaults(func=_cmd_run)
@@ -519,11 +625,19 @@ def _add_run(sub) -> None:
 def _add_view(sub) -> None:
     v = sub.add_parser("view", help="run a scenario live in MuJoCo's viewer (needs a display)")
     _scenario_args(v)
-    v.add_argument("--speed", type=float, default=1.0,
-                   help="sim seconds per wall second (default 1: real time; 0: as fast as it runs)")
+    v.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="sim seconds per wall second (default 1: real time; 0: as fast as it runs)",
+    )
     v.add_argument("--fps", type=float, default=30.0, help="viewer updates per sim second")
-    v.add_argument("--screenshot", default=None, metavar="PNG",
-                   help="save the screen when the episode ends (X11, e.g. under xvfb-run)")
+    v.add_argument(
+        "--screenshot",
+        default=None,
+        metavar="PNG",
+        help="save the screen when the episode ends (X11, e.g. under xvfb-run)",
+    )
     v.add_argument("--ui", action="store_true", help="show the viewer's side panels")
     _episode_args(v)
     v.set_defaults(func=_cmd_view)
@@ -534,17 +648,28 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default="paper-dynamic")
     p.add_argument("--scenario-file", help="a scenario TOML file instead of a built-in name")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--planner", default=None,
-                   help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
-                        "module:Class or path/to/file.py:Class")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. planner.period=0.5 (repeatable)")
+    p.add_argument(
+        "--planner",
+        default=None,
+        help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
+        "module:Class or path/to/file.py:Class",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. planner.period=0.5 (repeatable)",
+    )
     p.add_argument("--out", default=None, help="output folder (default videos/SCENARIO)")
 
 
 def _episode_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--log", default=None, metavar="MCAP",
-                   help="write the episode to an MCAP file for Foxglove (scans, poses, plans, tracks)")
+    p.add_argument(
+        "--log",
+        default=None,
+        metavar="MCAP",
+        help="write the episode to an MCAP file for Foxglove (scans, poses, plans, tracks)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing --out run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--debug", action="store_true", help="tracebacks instead of short errors")
@@ -558,15 +683,29 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--executor", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", default=None, help="an existing Ray cluster (ray executor)")
     p.add_argument("--quiet", action="store_true")
-    p.add_argument("--resume", action="store_true",
-                   help="finish the sweep in --out: run only the cases without a row")
-    p.add_argument("--retry-errors", action="store_true", help="with --resume: rerun error rows too")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the sweep in --out: run only the cases without a row",
+    )
+    p.add_argument(
+        "--retry-errors", action="store_true", help="with --resume: rerun error rows too"
+    )
     p.add_argument("--force", action="store_true", help="overwrite the sweep in an existing --out")
-    p.add_argument("--log-dir", default=None, metavar="DIR",
-                   help="write every episode to an MCAP file in DIR (for Foxglove; off by default)")
-    p.add_argument("--episode-timeout", type=float, default=DEFAULT_TIMEOUT, metavar="S",
-                   help=f"wall seconds before an episode becomes an error row (0: none; "
-                        f"default {DEFAULT_TIMEOUT:g})")
+    p.add_argument(
+        "--log-dir",
+        default=None,
+        metavar="DIR",
+        help="write every episode to an MCAP file in DIR (for Foxglove; off by default)",
+    )
+    p.add_argument(
+        "--episode-timeout",
+        type=float,
+        default=DEFAULT_TIMEOUT,
+        metavar="S",
+        help=f"wall seconds before an episode becomes an error row (0: none; "
+        f"default {DEFAULT_TIMEOUT:g})",
+    )
 
 
 def _choose_gl(args: argparse.Namespace) -> None:
@@ -574,7 +713,8 @@ def _choose_gl(args: argparse.Namespace) -> None:
     backend) for runs that render, and rendering switched off entirely for everything else, so
     that --no-video never touches OpenGL whatever MUJOCO_GL says."""
     renders = (getattr(args, "command", None) == "run" and not args.no_video) or (
-        getattr(args, "command", None) == "barn" and args.video)
+        getattr(args, "command", None) == "barn" and args.video
+    )
     if getattr(args, "command", None) == "view":
         os.environ["MUJOCO_GL"] = "glfw"  # the viewer's window
     elif renders:
@@ -600,8 +740,10 @@ def main(argv: list[str] | None = None) -> int:
             raise
         from ddm_mujoco.world.constants import GL_HELP
 
-        print("ddm-mujoco: error: " + GL_HELP.format(gl=os.environ.get("MUJOCO_GL"), err=e),
-              file=sys.stderr)
+        print(
+            "ddm-mujoco: error: " + GL_HELP.format(gl=os.environ.get("MUJOCO_GL"), err=e),
+            file=sys.stderr,
+        )
         return 2
 
 

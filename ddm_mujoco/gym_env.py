@@ -12,11 +12,11 @@ is invalid), then the destination in the robot frame (dx, dy m), then the measur
 
 Reward per step: the route progress made (m: how much shorter the route still to go has become, so
 a ``mapping`` route replanned from the robot counts too), minus ``COLLISION_PENALTY`` per new
-collision, minus ``TIME_PENALTY``, plus ``SUCCESS_BONUS`` on arrival. ``terminated`` on arrival or the first
-collision; ``truncated`` on the time limit or when stuck (no 0.5 m of progress for the scenario's
-``stuck_time``). ``reset(seed=s)`` is deterministic: the same seed gives the same episode (for a
-family, ``s`` also draws the case). ``render_mode="rgb_array"`` renders a top-down view that follows
-the robot (MuJoCo's offscreen renderer; set ``MUJOCO_GL``, e.g. ``egl``, before importing).
+collision, minus ``TIME_PENALTY``, plus ``SUCCESS_BONUS`` on arrival. ``terminated`` on arrival or
+the first collision; ``truncated`` on the time limit or when stuck (no 0.5 m of progress for the
+scenario's ``stuck_time``). ``reset(seed=s)`` is deterministic: the same seed gives the same episode
+(for a family, ``s`` also draws the case). ``render_mode="rgb_array"`` renders a top-down view that
+follows the robot (MuJoCo's offscreen renderer; set ``MUJOCO_GL``, e.g. ``egl``, before importing).
 """
 
 from __future__ import annotations
@@ -47,14 +47,20 @@ class NavigationEnv(gym.Env):
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, scenario: str | Scenario = "paper-dynamic", family: str | None = None,
-                 render_mode: str | None = None):
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper-dynamic",
+        family: str | None = None,
+        render_mode: str | None = None,
+    ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.family = family
         if family is None:
-            self._scenario = load_scenario(builtin_path(scenario)) if isinstance(scenario, str) else scenario
+            self._scenario = (
+                load_scenario(builtin_path(scenario)) if isinstance(scenario, str) else scenario
+            )
         else:
             from ddm_mujoco.bench.families import generate
 
@@ -63,10 +69,15 @@ class NavigationEnv(gym.Env):
         beams = sc.lidar_beams
         big = np.float32(1e3)
         low = np.concatenate([np.zeros(beams), [-big, -big, -10.0, -10.0]]).astype(np.float32)
-        high = np.concatenate([np.full(beams, sc.lidar_range), [big, big, 10.0, 10.0]]).astype(np.float32)
+        high = np.concatenate([np.full(beams, sc.lidar_range), [big, big, 10.0, 10.0]]).astype(
+            np.float32
+        )
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.action_space = spaces.Box(np.array([-sc.speed, -MAX_OMEGA], dtype=np.float32),
-                                       np.array([sc.speed, MAX_OMEGA], dtype=np.float32), dtype=np.float32)
+        self.action_space = spaces.Box(
+            np.array([-sc.speed, -MAX_OMEGA], dtype=np.float32),
+            np.array([sc.speed, MAX_OMEGA], dtype=np.float32),
+            dtype=np.float32,
+        )
         self.sim: Simulation | None = None
         self._renderer = None
         self._last = None
@@ -101,7 +112,9 @@ class NavigationEnv(gym.Env):
     def step(self, action):
         if self.sim is None:
             raise RuntimeError("step() before reset()")
-        v, w = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
+        v, w = np.clip(
+            np.asarray(action, dtype=float), self.action_space.low, self.action_space.high
+        )
         obs, info = self.sim.step((float(v), float(w)))
         reward = -TIME_PENALTY
         if obs is not None:  # progress: how much less route is left (a replanned route counts too)
@@ -116,8 +129,13 @@ class NavigationEnv(gym.Env):
         truncated = not terminated and info.outcome in ("timeout", "stuck")
         if info.outcome == "success":
             reward += SUCCESS_BONUS
-        return self._last, float(reward), terminated, truncated, {
-            "time": info.time, "collisions": info.collisions, "outcome": info.outcome}
+        return (
+            self._last,
+            float(reward),
+            terminated,
+            truncated,
+            {"time": info.time, "collisions": info.collisions, "outcome": info.outcome},
+        )
 
     def render(self):
         if self.render_mode != "rgb_array" or self.sim is None:

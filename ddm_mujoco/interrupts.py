@@ -26,8 +26,13 @@ def remembered(signals=(signal.SIGINT,)) -> Iterator[Callable[[], bool]]:
     chosen = []
     if threading.current_thread() is threading.main_thread():
         ours = (signal.default_int_handler,)
-        chosen = [s for s in signals if s != signal.SIGINT or signal.getsignal(s) in ours
-                  or hasattr(signal.getsignal(s), "remembered")]
+        chosen = [
+            s
+            for s in signals
+            if s != signal.SIGINT
+            or signal.getsignal(s) in ours
+            or hasattr(signal.getsignal(s), "remembered")
+        ]
     previous = {s: signal.getsignal(s) for s in chosen}
     outer = [h.remembered for h in previous.values() if hasattr(h, "remembered")]  # nested blocks
 

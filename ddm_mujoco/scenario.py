@@ -34,12 +34,19 @@ from ddm_mujoco.world.faults import FaultConfig
 from ddm_mujoco.world.maps import MapError, OccupancyMap, load_map
 from ddm_mujoco.world.obstacles import MOTION_KEYS, MOTIONS, PEOPLE, ObstacleSpec
 
-PLANNER_SIGNED_KEYS = {"min_speed"}  # mppi's fastest reverse, m/s (<= 0); other planner numbers are >= 0
+# mppi's fastest reverse, m/s (<= 0); other planner numbers are >= 0
+PLANNER_SIGNED_KEYS = {"min_speed"}
 MIN_PERIOD = 0.05  # s, the shortest planning period
-# The scenario field each key of [robot], [lidar] and [route] fills (the top level's fill their own).
-SCENARIO_FIELD = {("robot", "speed"): "speed", ("robot", "preset"): "robot",
-                  ("lidar", "beams"): "lidar_beams", ("lidar", "range"): "lidar_range",
-                  ("lidar", "fov"): "lidar_fov", ("route", "margin"): "route_margin"}
+# The scenario field each key of [robot], [lidar] and [route] fills (the top level's fill their
+# own).
+SCENARIO_FIELD = {
+    ("robot", "speed"): "speed",
+    ("robot", "preset"): "robot",
+    ("lidar", "beams"): "lidar_beams",
+    ("lidar", "range"): "lidar_range",
+    ("lidar", "fov"): "lidar_fov",
+    ("route", "margin"): "route_margin",
+}
 _TABLE_KEYS = {k.name for k in TOP.keys if k.type in ("table", "array of tables")}
 
 ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls and obstacles
@@ -87,15 +94,22 @@ class Scenario:
             raise ValueError("name must be a non-empty string")
         if not self.planner:
             raise ValueError("planner.name must be a planner's name (a non-empty string)")
-        for key, value in (("time_limit", self.time_limit), ("timestep", self.timestep),
-                           ("goal_tolerance", self.goal_tolerance), ("stuck_time", self.stuck_time),
-                           ("robot.speed", self.speed), ("lidar.range", self.lidar_range)):
+        for key, value in (
+            ("time_limit", self.time_limit),
+            ("timestep", self.timestep),
+            ("goal_tolerance", self.goal_tolerance),
+            ("stuck_time", self.stuck_time),
+            ("robot.speed", self.speed),
+            ("lidar.range", self.lidar_range),
+        ):
             if not value > 0:
                 raise ValueError(f"{key} must be > 0, got {value!r}")
         if int(self.seed) != self.seed or self.seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.robot not in C.ROBOT_PRESETS:
-            raise ValueError(f"robot.preset {self.robot!r} is not one of {', '.join(C.ROBOT_PRESETS)}")
+            raise ValueError(
+                f"robot.preset {self.robot!r} is not one of {', '.join(C.ROBOT_PRESETS)}"
+            )
         if int(self.lidar_beams) != self.lidar_beams or self.lidar_beams < 3:
             raise ValueError(f"lidar.beams must be an integer >= 3, got {self.lidar_beams!r}")
         if not 0 < self.lidar_fov <= 360:
@@ -114,8 +128,10 @@ def check_planner_keys(params: dict) -> None:
     scenario's ``[planner]`` table."""
     bad = sorted(set(params) - PLANNER.names)
     if bad:
-        raise ScenarioError(f"unknown planner parameter(s) {', '.join(bad)}; "
-                            f"valid: {', '.join(sorted(PLANNER.names))}")
+        raise ScenarioError(
+            f"unknown planner parameter(s) {', '.join(bad)}; "
+            f"valid: {', '.join(sorted(PLANNER.names))}"
+        )
 
 
 def _check_keys(table: dict, valid: set, where: str, src: str) -> None:
@@ -174,11 +190,17 @@ def _numbers(v, key, src) -> tuple[float, ...]:
 
 # Each schema type (schema.Key.type) and how a value of it is read.
 _READERS = {
-    "number": _num, "number | None": _num, "integer": _int, "boolean": _bool, "string": _str,
-    "[x, y]": lambda v, k, s: _vec(v, 2, k, s), "[x, y] | None": lambda v, k, s: _vec(v, 2, k, s),
+    "number": _num,
+    "number | None": _num,
+    "integer": _int,
+    "boolean": _bool,
+    "string": _str,
+    "[x, y]": lambda v, k, s: _vec(v, 2, k, s),
+    "[x, y] | None": lambda v, k, s: _vec(v, 2, k, s),
     "[x, y, yaw]": lambda v, k, s: _vec(v, 3, k, s),
     "tuple[number, number, number, number] | None": lambda v, k, s: _vec(v, 4, k, s),
-    "tuple[[x, y], ...]": _points, "tuple[number, ...]": _numbers,
+    "tuple[[x, y], ...]": _points,
+    "tuple[number, ...]": _numbers,
 }
 
 
@@ -232,7 +254,8 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
 
 def parse_overrides(items) -> dict:
     """``--set KEY=VALUE`` items as {dotted key: value}: each value read as TOML (``0.5``,
-    ``true``, ``[1, 2]``, ``"text"``), else kept as the text typed; a ScenarioError without ``=``."""
+    ``true``, ``[1, 2]``, ``"text"``), else kept as the text typed; a ScenarioError without
+    ``=``."""
     out = {}
     for item in items or []:
         key, sep, text = item.partition("=")
@@ -270,10 +293,21 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
         tab = _read(_table(data, table.name, src), table, f"{table.name}.", src)
         values.update({SCENARIO_FIELD[table.name, k]: v for k, v in tab.items()})
     planner, params = _read_planner(data, src)
-    configs = {t.name: _build(cls, src, **_read(_table(data, t.name, src), t, f"{t.name}.", src))
-               for t, cls in ((FAULTS, FaultConfig), (TRACKING, TrackerConfig), (CROWD, CrowdConfig))}
-    sc = _build(Scenario, src, map=mp, planner=planner, planner_params=params,
-                obstacles=_read_obstacles(data, src), source=src, **configs, **values)
+    configs = {
+        t.name: _build(cls, src, **_read(_table(data, t.name, src), t, f"{t.name}.", src))
+        for t, cls in ((FAULTS, FaultConfig), (TRACKING, TrackerConfig), (CROWD, CrowdConfig))
+    }
+    sc = _build(
+        Scenario,
+        src,
+        map=mp,
+        planner=planner,
+        planner_params=params,
+        obstacles=_read_obstacles(data, src),
+        source=src,
+        **configs,
+        **values,
+    )
     _check_placement(sc, src)
     return sc
 
@@ -299,7 +333,9 @@ def _read_planner(data: dict, src: str) -> tuple[str, dict]:
         if isinstance(v, float) and k not in PLANNER_SIGNED_KEYS and not v >= 0:
             raise ScenarioError(f"{src}: planner.{k} must be >= 0, got {v!r}")
     if params.get("period", MIN_PERIOD) < MIN_PERIOD - 1e-12:
-        raise ScenarioError(f"{src}: planner.period must be >= {MIN_PERIOD} s, got {params['period']}")
+        raise ScenarioError(
+            f"{src}: planner.period must be >= {MIN_PERIOD} s, got {params['period']}"
+        )
     if name in BUILT_IN:  # its config, from the keys it reads: its own range checks
         config = BUILT_IN[name].config
         own = {f.name for f in fields(config)} - {"speed"}
@@ -326,12 +362,16 @@ def _read_obstacle(o, i: int, src: str) -> ObstacleSpec:
     motion = kw.setdefault("motion", "static")
     if motion not in MOTIONS:
         raise ScenarioError(f"{src}: {where}motion {motion!r} is not one of {', '.join(MOTIONS)}")
-    idle = sorted(set(kw) & {k for ks in MOTION_KEYS.values() for k in ks} - set(MOTION_KEYS[motion]))
+    idle = sorted(
+        set(kw) & {k for ks in MOTION_KEYS.values() for k in ks} - set(MOTION_KEYS[motion])
+    )
     if idle:
         own = MOTION_KEYS[motion]
         takes = f"takes {', '.join(own)}" if own else "takes no motion keys"
-        raise ScenarioError(f"{src}: {where}{idle[0]} does nothing for a {motion} obstacle (a {motion} "
-                            f"obstacle {takes})")
+        raise ScenarioError(
+            f"{src}: {where}{idle[0]} does nothing for a {motion} obstacle (a {motion} "
+            f"obstacle {takes})"
+        )
     if not kw.setdefault("name", f"o{i}"):
         raise ScenarioError(f"{src}: {where}name must be a non-empty string, got ''")
     if motion in PEOPLE:
@@ -349,8 +389,10 @@ def _check_placement(sc: Scenario, src: str) -> None:
         for what, p in ends:
             gap = ((p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2) ** 0.5 - o.radius
             if gap < ROBOT_CLEARANCE:
-                raise ScenarioError(f"{src}: {what} {tuple(p)} is inside (or within {ROBOT_CLEARANCE} m "
-                                    f"of) static obstacle {o.name!r}")
+                raise ScenarioError(
+                    f"{src}: {what} {tuple(p)} is inside (or within {ROBOT_CLEARANCE} m "
+                    f"of) static obstacle {o.name!r}"
+                )
     if sc.map is None:
         return
     x0, y0, x1, y1 = sc.map.bounds

@@ -71,7 +71,7 @@ def split_unit(comment: str) -> tuple[str, str]:
     """(unit, meaning) of a field comment that starts with its unit ("m/s, robot speed")."""
     for u in _UNITS:
         m = re.match(rf"{re.escape(u)}(?:[,:]\s*|\s+|$)(.*)", comment)
-        if m and not comment[len(u):len(u) + 1].isalnum():
+        if m and not comment[len(u) : len(u) + 1].isalnum():
             return u, m.group(1).strip()
     return "", comment
 
@@ -79,7 +79,8 @@ def split_unit(comment: str) -> tuple[str, str]:
 def _type_name(annotation) -> str:
     t = str(annotation)
     return {"float": "number", "int": "integer", "bool": "boolean", "str": "string"}.get(
-        t, t.replace("tuple[float, float]", "[x, y]").replace("float", "number"))
+        t, t.replace("tuple[float, float]", "[x, y]").replace("float", "number")
+    )
 
 
 def config_keys(cls, skip=(), planners: tuple[str, ...] = ()) -> list[Key]:
@@ -112,85 +113,189 @@ def _planner_keys() -> tuple[Key, ...]:
     """``[planner]``: its name and period, then the config fields of every built-in planner of
     the planner table (a key that several planners read is listed once, with all of them)."""
     periods = ", ".join(f"{e.period:g} s for {n}" for n, e in BUILT_IN.items())
-    keys = {"name": Key("name", "string", "", "ddm", f"the planner: {', '.join(BUILT_IN)}, an "
-                        "installed plug-in, module:Class or path/to/file.py:Class"),
-            "period": Key("period", "number", "s", None, "planning period T (at least 0.05 s; "
-                          f"default: the planner's own: {periods})")}
+    keys = {
+        "name": Key(
+            "name",
+            "string",
+            "",
+            "ddm",
+            f"the planner: {', '.join(BUILT_IN)}, an "
+            "installed plug-in, module:Class or path/to/file.py:Class",
+        ),
+        "period": Key(
+            "period",
+            "number",
+            "s",
+            None,
+            f"planning period T (at least 0.05 s; default: the planner's own: {periods})",
+        ),
+    }
     readers: dict[type, list] = {}
     for entry in BUILT_IN.values():
         readers.setdefault(entry.config, []).append(entry)
     for cls, entries in readers.items():
         who = tuple(e.name for e in entries)
         for k in config_keys(cls, skip=("speed", "period")):
-            presets = {e.name: e.preset[k.name] for e in entries
-                       if k.name in e.preset and e.preset[k.name] != k.default}
+            presets = {
+                e.name: e.preset[k.name]
+                for e in entries
+                if k.name in e.preset and e.preset[k.name] != k.default
+            }
             if presets:
                 said = ", ".join(f"`{n}`" for n in presets)
-                k = Key(k.name, k.type, k.unit, k.default,
-                        f"{k.meaning} ({said}: {format_value(next(iter(presets.values())))})", who)
+                k = Key(
+                    k.name,
+                    k.type,
+                    k.unit,
+                    k.default,
+                    f"{k.meaning} ({said}: {format_value(next(iter(presets.values())))})",
+                    who,
+                )
             if k.name in keys:
-                keys[k.name] = Key(k.name, k.type, k.unit, keys[k.name].default, keys[k.name].meaning,
-                                   keys[k.name].planners + who)
+                keys[k.name] = Key(
+                    k.name,
+                    k.type,
+                    k.unit,
+                    keys[k.name].default,
+                    keys[k.name].meaning,
+                    keys[k.name].planners + who,
+                )
             else:
                 keys[k.name] = Key(k.name, k.type, k.unit, k.default, k.meaning, who)
     return tuple(keys.values())
 
 
-TOP = Table("", "top level", (
-    Key("name", "string", "", None, "the scenario's name (required): the output folder and the title"),
-    Key("description", "string", "", "", "one line shown by `ddm-mujoco list`"),
-    Key("map", "string", "", None, "a built-in map name or a map file's path (relative to the scenario "
-        "file); none: an open floor"),
-    Key("start", "[x, y, yaw]", "m, m, rad", None, "the robot's start pose (required)"),
-    Key("destination", "[x, y]", "m", None, "where the robot goes (required)"),
-    Key("time_limit", "number", "s", 300.0, "simulated time before the run ends as a timeout"),
-    Key("timestep", "number", "s", 0.005, "physics step"),
-    Key("seed", "integer", "", 0, "seeds the obstacles' scripts, sensor faults and sampling planners"),
-    Key("goal_tolerance", "number", "m", 0.5, "distance to the destination that counts as arrived"),
-    Key("stuck_time", "number", "s", 30.0, "time without 0.5 m of route progress that ends the run as "
-        "stuck"),
-    Key("mapping", "boolean", "", False, "route mode `mapping`: the route is replanned every cycle on an "
-        "occupancy grid the robot builds from its own scans (no prior map for the route)"),
-    Key("robot", "table", "", None, "[robot]"),
-    Key("lidar", "table", "", None, "[lidar]"),
-    Key("route", "table", "", None, "[route]"),
-    Key("planner", "table", "", None, "[planner]"),
-    Key("tracking", "table", "", None, "[tracking]"),
-    Key("faults", "table", "", None, "[faults]"),
-    Key("crowd", "table", "", None, "[crowd]"),
-    Key("obstacles", "array of tables", "", None, "[[obstacles]]"),
-))
-ROBOT = Table("robot", "[robot]", (
-    Key("speed", "number", "m/s", 1.0, "robot speed V (at most what the preset's wheels drive)"),
-    Key("preset", "string", "", "diffbot", "the robot: diffbot (0.25 m radius disc) or jackal (a "
-        "0.51 x 0.43 m box)"),
-))
-LIDAR = Table("lidar", "[lidar]", (
-    Key("beams", "integer", "", 360, "beams of the ring (at least 3)"),
-    Key("range", "number", "m", 10.0, "the rangefinders' cutoff: no reading beyond it"),
-    Key("fov", "number", "degrees", 360.0, "field of view, centred ahead"),
-))
-ROUTE = Table("route", "[route]", (
-    Key("margin", "number", "m", ROUTE_MARGIN, "kept free beyond the robot radius by the global path; "
-        "where it closes the way the route keeps the widest margin that passes (down to 0.05 m, "
-        "`route_margin_used` in metrics.json)"),
-))
+TOP = Table(
+    "",
+    "top level",
+    (
+        Key(
+            "name",
+            "string",
+            "",
+            None,
+            "the scenario's name (required): the output folder and the title",
+        ),
+        Key("description", "string", "", "", "one line shown by `ddm-mujoco list`"),
+        Key(
+            "map",
+            "string",
+            "",
+            None,
+            "a built-in map name or a map file's path (relative to the scenario "
+            "file); none: an open floor",
+        ),
+        Key("start", "[x, y, yaw]", "m, m, rad", None, "the robot's start pose (required)"),
+        Key("destination", "[x, y]", "m", None, "where the robot goes (required)"),
+        Key("time_limit", "number", "s", 300.0, "simulated time before the run ends as a timeout"),
+        Key("timestep", "number", "s", 0.005, "physics step"),
+        Key(
+            "seed",
+            "integer",
+            "",
+            0,
+            "seeds the obstacles' scripts, sensor faults and sampling planners",
+        ),
+        Key(
+            "goal_tolerance",
+            "number",
+            "m",
+            0.5,
+            "distance to the destination that counts as arrived",
+        ),
+        Key(
+            "stuck_time",
+            "number",
+            "s",
+            30.0,
+            "time without 0.5 m of route progress that ends the run as stuck",
+        ),
+        Key(
+            "mapping",
+            "boolean",
+            "",
+            False,
+            "route mode `mapping`: the route is replanned every cycle on an "
+            "occupancy grid the robot builds from its own scans (no prior map for the route)",
+        ),
+        Key("robot", "table", "", None, "[robot]"),
+        Key("lidar", "table", "", None, "[lidar]"),
+        Key("route", "table", "", None, "[route]"),
+        Key("planner", "table", "", None, "[planner]"),
+        Key("tracking", "table", "", None, "[tracking]"),
+        Key("faults", "table", "", None, "[faults]"),
+        Key("crowd", "table", "", None, "[crowd]"),
+        Key("obstacles", "array of tables", "", None, "[[obstacles]]"),
+    ),
+)
+ROBOT = Table(
+    "robot",
+    "[robot]",
+    (
+        Key(
+            "speed", "number", "m/s", 1.0, "robot speed V (at most what the preset's wheels drive)"
+        ),
+        Key(
+            "preset",
+            "string",
+            "",
+            "diffbot",
+            "the robot: diffbot (0.25 m radius disc) or jackal (a 0.51 x 0.43 m box)",
+        ),
+    ),
+)
+LIDAR = Table(
+    "lidar",
+    "[lidar]",
+    (
+        Key("beams", "integer", "", 360, "beams of the ring (at least 3)"),
+        Key("range", "number", "m", 10.0, "the rangefinders' cutoff: no reading beyond it"),
+        Key("fov", "number", "degrees", 360.0, "field of view, centred ahead"),
+    ),
+)
+ROUTE = Table(
+    "route",
+    "[route]",
+    (
+        Key(
+            "margin",
+            "number",
+            "m",
+            ROUTE_MARGIN,
+            "kept free beyond the robot radius by the global path; "
+            "where it closes the way the route keeps the widest margin that passes (down to "
+            "0.05 m, "
+            "`route_margin_used` in metrics.json)",
+        ),
+    ),
+)
 PLANNER = Table("planner", "[planner]", _planner_keys())
 TRACKING = Table("tracking", "[tracking]", tuple(config_keys(TrackerConfig)))
 FAULTS = Table("faults", "[faults]", tuple(config_keys(FaultConfig)))
 CROWD = Table("crowd", "[crowd]", tuple(config_keys(CrowdConfig)))
-OBSTACLES = Table("obstacles", "[[obstacles]]", tuple(
-    Key("name", "string", "", "o<index>", "the obstacle's name (in collision events)") if k.name == "name"
-    else k for k in config_keys(ObstacleSpec)))
+OBSTACLES = Table(
+    "obstacles",
+    "[[obstacles]]",
+    tuple(
+        Key("name", "string", "", "o<index>", "the obstacle's name (in collision events)")
+        if k.name == "name"
+        else k
+        for k in config_keys(ObstacleSpec)
+    ),
+)
 TABLES = (TOP, ROBOT, LIDAR, ROUTE, PLANNER, TRACKING, FAULTS, CROWD, OBSTACLES)
 
 
 def reference_markdown() -> str:
     """The reference page of every scenario key (Markdown)."""
-    lines = ["# Scenario keys", "",
-             "Generated from `ddm_mujoco/schema.py` at every documentation build: every key a scenario "
-             "file may hold, with its type, unit, default and meaning. `--set KEY=VALUE` takes the same "
-             "dotted names (`planner.margin=0.3`).", ""]
+    lines = [
+        "# Scenario keys",
+        "",
+        "Generated from `ddm_mujoco/schema.py` at every documentation build: every key a scenario "
+        "file may hold, with its type, unit, default and meaning. `--set KEY=VALUE` takes the same "
+        "dotted names (`planner.margin=0.3`).",
+        "",
+    ]
     for t in TABLES:
         lines += [f"## {t.title}", ""]
         planner = t is PLANNER
@@ -198,8 +303,10 @@ def reference_markdown() -> str:
         lines += [head, "| --- | --- | --- | --- | --- |" + (" --- |" if planner else "")]
         for k in t.keys:
             meaning = k.meaning.replace("|", "\\|") or "-"
-            row = (f"| `{t.name + '.' if t.name else ''}{k.name}` | {k.type} | {k.unit or '-'} | "
-                   f"{format_value(k.default)} | {meaning} |")
+            row = (
+                f"| `{t.name + '.' if t.name else ''}{k.name}` | {k.type} | {k.unit or '-'} | "
+                f"{format_value(k.default)} | {meaning} |"
+            )
             if planner:
                 row += f" {', '.join(k.planners) or 'all'} |"
             lines.append(row)

@@ -22,7 +22,13 @@ import numpy as np
 
 from ddm_mujoco import interrupts
 from ddm_mujoco.nav.localgrid import RouteTrack, scan_points
-from ddm_mujoco.nav.planners import Observation, Plan, build_planner, heading_to_unicycle, planning_period
+from ddm_mujoco.nav.planners import (
+    Observation,
+    Plan,
+    build_planner,
+    heading_to_unicycle,
+    planning_period,
+)
 from ddm_mujoco.nav.planners.base import PlannerCrashed, route_heading
 from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.plugins import PlannerContext
@@ -36,14 +42,20 @@ from ddm_mujoco.world.physics import Physics
 
 SAMPLE = 0.05  # s between trajectory samples and goal checks
 PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
-WALL_SPACING = 0.1  # m between the points that stand for the prior map's walls (local goal sight test)
+# m between the points that stand for the prior map's walls (local goal sight test)
+WALL_SPACING = 0.1
 MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
 
 
 def world_of(sc: Scenario) -> WorldSpec:
-    return WorldSpec(map=sc.map, start=sc.start, obstacles=sc.obstacles, timestep=sc.timestep,
-                     lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range),
-                     robot=sc.robot)
+    return WorldSpec(
+        map=sc.map,
+        start=sc.start,
+        obstacles=sc.obstacles,
+        timestep=sc.timestep,
+        lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range),
+        robot=sc.robot,
+    )
 
 
 @dataclass(frozen=True)
@@ -63,8 +75,17 @@ class Simulation:
     physics, perception, the recording) and :meth:`step` runs one cycle (the command, the
     watchers, the physics with its samples, the judgement of progress, the next observation)."""
 
-    def __init__(self, scenario: Scenario, *, seed: int | None = None, planner=None, video=None,
-                 video_path=None, progress=None, watchers=()):
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        seed: int | None = None,
+        planner=None,
+        video=None,
+        video_path=None,
+        progress=None,
+        watchers=(),
+    ):
         """``planner``: a planner name (default: the scenario's) or a planner object.
         ``video`` (``render.VideoConfig``) with ``video_path`` records an mp4 (closed by
         :meth:`close`); ``progress(t)`` is called at every trajectory sample. ``watchers``
@@ -73,8 +94,11 @@ class Simulation:
         self.scenario = scenario
         self.seed = scenario.seed if seed is None else seed
         self._planner_arg = planner
-        self.planner_name = planner if isinstance(planner, str) else (
-            scenario.planner if planner is None else type(planner).__name__)
+        self.planner_name = (
+            planner
+            if isinstance(planner, str)
+            else (scenario.planner if planner is None else type(planner).__name__)
+        )
         self._video, self._video_path, self._progress = video, video_path, progress
         self.watchers = tuple(watchers)
         self._started = self._closed = False
@@ -121,8 +145,9 @@ class Simulation:
         self._build_planner()
         # The physics after them: a bad route, speed or planner raises before there is anything to
         # report.
-        self.physics = Physics(self.model, self.info, np.random.default_rng(self.seed),
-                               crowd=self.scenario.crowd)
+        self.physics = Physics(
+            self.model, self.info, np.random.default_rng(self.seed), crowd=self.scenario.crowd
+        )
         self._build_perception()
         self._build_recording()
         self._start_clock()
@@ -142,16 +167,22 @@ class Simulation:
         """The scenario's own route, else A* on the prior map (the widest way where the margin
         closes it), else the straight line."""
         sc, start_xy = self.scenario, np.array(self.scenario.start[:2])
-        self.route_margin_used = sc.route_margin if sc.map is not None and sc.route is None else None
+        self.route_margin_used = (
+            sc.route_margin if sc.map is not None and sc.route is None else None
+        )
         if sc.route is not None:
             route_pts = np.array(sc.route, dtype=float)
         elif sc.map is not None:
             route_pts, self.route_margin_used = plan_fitted_route(
-                sc.map, start_xy, self.destination, self.info.robot_radius, sc.route_margin)
+                sc.map, start_xy, self.destination, self.info.robot_radius, sc.route_margin
+            )
             if self.route_margin_used < sc.route_margin:
-                print(f"ddm-mujoco: {sc.name}: route.margin {sc.route_margin:g} m closes the way to the "
-                      f"destination; the route keeps {self.route_margin_used:.2f} m (the widest way)",
-                      file=sys.stderr)
+                print(
+                    f"ddm-mujoco: {sc.name}: route.margin {sc.route_margin:g} m closes the way "
+                    "to the "
+                    f"destination; the route keeps {self.route_margin_used:.2f} m (the widest way)",
+                    file=sys.stderr,
+                )
         else:
             route_pts = np.array([start_xy, self.destination])
         self._route_pts = route_pts
@@ -164,10 +195,14 @@ class Simulation:
         self.footprint = Footprint(info.robot_radius, info.robot_box)
         top = info.max_wheel_speed * info.wheel_radius
         if sc.speed > top + 1e-9:
-            raise ValueError(f"robot.speed {sc.speed:g} m/s is more than the {sc.robot} "
-                             f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
-                             f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)")
-        self.planner = build_planner(self.planner_context()) if arg is None or isinstance(arg, str) else arg
+            raise ValueError(
+                f"robot.speed {sc.speed:g} m/s is more than the {sc.robot} "
+                f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
+                f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)"
+            )
+        self.planner = (
+            build_planner(self.planner_context()) if arg is None or isinstance(arg, str) else arg
+        )
         self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
 
     def _build_perception(self) -> None:
@@ -178,16 +213,25 @@ class Simulation:
         if sc.mapping:
             from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 
-            lethal = getattr(self.planner, "clearance", info.robot_inscribed)  # a planner's own, if any
-            self.mapper = MappingRoute(MappingConfig(lethal=lethal), np.array(sc.start[:2]),
-                                       self.destination,
-                                       bounds=sc.map.bounds if sc.map is not None else None)
+            # a planner's own, if any
+            lethal = getattr(self.planner, "clearance", info.robot_inscribed)
+            self.mapper = MappingRoute(
+                MappingConfig(lethal=lethal),
+                np.array(sc.start[:2]),
+                self.destination,
+                bounds=sc.map.bounds if sc.map is not None else None,
+            )
         # Without the mapping route the prior map's walls are known (the route was planned on them):
         # the local goal is never chosen across them either.
-        self._walls = sc.map.outline_points(WALL_SPACING) if sc.map is not None and not sc.mapping else None
+        self._walls = (
+            sc.map.outline_points(WALL_SPACING) if sc.map is not None and not sc.mapping else None
+        )
         self.tracker = Tracker(sc.tracking)
-        self.faults = SensorFaults(sc.faults, np.random.default_rng([self.seed, 1])) \
-            if sc.faults.active else None
+        self.faults = (
+            SensorFaults(sc.faults, np.random.default_rng([self.seed, 1]))
+            if sc.faults.active
+            else None
+        )
 
     def _build_recording(self) -> None:
         """Physics steps per period and per trajectory sample (finer for a video or a watcher
@@ -201,9 +245,14 @@ class Simulation:
         if video is not None:
             from ddm_mujoco.output.render import VideoRecorder
 
-            self.recorder = VideoRecorder(self.model, self._video_path, video, route=self._route_pts,
-                                          bounds=sc.map.bounds if sc.map is not None else None,
-                                          title=f"{sc.name} / {self.planner_name} / seed {self.seed}")
+            self.recorder = VideoRecorder(
+                self.model,
+                self._video_path,
+                video,
+                route=self._route_pts,
+                bounds=sc.map.bounds if sc.map is not None else None,
+                title=f"{sc.name} / {self.planner_name} / seed {self.seed}",
+            )
 
     def _start_clock(self) -> None:
         self._traj, self._tracks = [], []
@@ -230,9 +279,15 @@ class Simulation:
         the scenario's planner keys, the robot's planning radius, footprint and top speed, and a
         generator seeded by the episode."""
         sc, info = self.scenario, self.info
-        return PlannerContext(self.planner_name, info.planning_radius, sc.speed, self.footprint,
-                              dict(sc.planner_params), top_speed=info.max_wheel_speed * info.wheel_radius,
-                              rng=np.random.default_rng([self.seed, 2]))
+        return PlannerContext(
+            self.planner_name,
+            info.planning_radius,
+            sc.speed,
+            self.footprint,
+            dict(sc.planner_params),
+            top_speed=info.max_wheel_speed * info.wheel_radius,
+            rng=np.random.default_rng([self.seed, 2]),
+        )
 
     # -- sensing --------------------------------------------------------------------------------
     def _observe(self) -> Observation:
@@ -246,16 +301,26 @@ class Simulation:
         seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
         memory, mapped, walls = self._map_view(scan, pose)
         if self._s_next is None:
-            _, s_p = self.route.project(np.array(pose[:2]), s_min=self._s_robot - 2.0,
-                                        s_max=self._s_robot + 5.0)
+            _, s_p = self.route.project(
+                np.array(pose[:2]), s_min=self._s_robot - 2.0, s_max=self._s_robot + 5.0
+            )
             self._s_next = float(s_p[0])
         self._s_robot, self._s_next = self._s_next, None
         forward, _, yaw_rate = physics.body_velocity()
         dest = self.destination
-        return Observation(scan=scan, pose=pose, route=self.route, s_robot=self._s_robot,
-                           destination=(float(dest[0]), float(dest[1])), time=physics.time,
-                           velocity=(forward, yaw_rate), memory=memory, tracks=seen, mapped=mapped,
-                           walls=walls)
+        return Observation(
+            scan=scan,
+            pose=pose,
+            route=self.route,
+            s_robot=self._s_robot,
+            destination=(float(dest[0]), float(dest[1])),
+            time=physics.time,
+            velocity=(forward, yaw_rate),
+            memory=memory,
+            tracks=seen,
+            mapped=mapped,
+            walls=walls,
+        )
 
     def _map_view(self, scan, pose):
         """(memory, mapped, walls) of the observation: in ``mapping`` mode the route replanned
@@ -266,7 +331,11 @@ class Simulation:
             if self._walls is None:
                 return None, None, None
             w = self._walls
-            return None, None, w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range]
+            return (
+                None,
+                None,
+                w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range],
+            )
         self.route = route = self.mapper.update(scan, pose)
         self._route_first = route if self._route_first is None else self._route_first
         self._s_next = 0.0
@@ -296,8 +365,12 @@ class Simulation:
         if self.outcome is None:
             self._judge_progress()
         self.observation = None if self.done else self._observe()
-        return self.observation, StepInfo(time=float(self.physics.time), command=(v, w),
-                                          collisions=self.physics.monitor.count, outcome=self.outcome)
+        return self.observation, StepInfo(
+            time=float(self.physics.time),
+            command=(v, w),
+            collisions=self.physics.monitor.count,
+            outcome=self.outcome,
+        )
 
     def _command(self, command, plan_ms: float) -> tuple[Plan, tuple[float, float]]:
         """Move: the plan (a ``(v, omega)`` pair becomes one) and its wheel command; the plan's
@@ -315,8 +388,9 @@ class Simulation:
         if plan.command is not None:
             v, w = plan.command
         else:  # with no heading the robot turns toward the route ahead
-            v, w = heading_to_unicycle(plan.heading, obs.pose[2], plan.speed,
-                                       fallback_heading=route_heading(obs))
+            v, w = heading_to_unicycle(
+                plan.heading, obs.pose[2], plan.speed, fallback_heading=route_heading(obs)
+            )
         return plan, (float(v), float(w))
 
     def _advance(self, plan: Plan) -> None:
@@ -325,18 +399,25 @@ class Simulation:
         physics, sc, info, rec = self.physics, self.scenario, self.info, self.recorder
         goal = plan.goal if plan.goal is not None else (np.nan, np.nan)
         wheels = physics.data.ctrl[info.left_motor], physics.data.ctrl[info.right_motor]
-        hits = scan_points(self.observation.scan) if rec is not None and rec.config.lidar_hits else None
+        hits = (
+            scan_points(self.observation.scan)
+            if rec is not None and rec.config.lidar_hits
+            else None
+        )
         for k in range(0, self._steps, self._sub):
             physics.step(min(self._sub, self._steps - k))
             x, y, yaw = physics.pose()
-            self._traj.append((physics.time, x, y, yaw, *wheels, goal[0], goal[1], self.plan_ms[-1]))
+            self._traj.append(
+                (physics.time, x, y, yaw, *wheels, goal[0], goal[1], self.plan_ms[-1])
+            )
             self._tracks.append(physics.mover_positions().copy())
             for watcher in self.watchers:
                 watcher.sample(self, physics.time, (x, y, yaw))
             if rec is not None:
                 status = f"{self.planner_name}: {physics.monitor.count} collisions"
-                rec.maybe_frame(physics.data, (x, y, yaw), plan, hits, status,
-                                tracks=self.observation.tracks)
+                rec.maybe_frame(
+                    physics.data, (x, y, yaw), plan, hits, status, tracks=self.observation.tracks
+                )
             if self._progress is not None:
                 self._progress(physics.time)
             if np.hypot(x - self.destination[0], y - self.destination[1]) <= sc.goal_tolerance:
@@ -350,8 +431,9 @@ class Simulation:
         """The stuck timer: the episode ends as ``stuck`` after ``stuck_time`` s without
         PROGRESS_STEP m less route to go."""
         physics, route = self.physics, self.route
-        _, s_now = route.project(np.array(physics.pose()[:2]), s_min=self._s_robot - 2.0,
-                                 s_max=self._s_robot + 5.0)
+        _, s_now = route.project(
+            np.array(physics.pose()[:2]), s_min=self._s_robot - 2.0, s_max=self._s_robot + 5.0
+        )
         self._s_next = float(s_now[0])
         left = route.length - self._s_next
         if left < self._best_left - PROGRESS_STEP:
@@ -377,8 +459,9 @@ class Simulation:
         """(N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms per sample."""
         return np.array(self._traj, dtype=float)
 
-    def metrics(self, *, interrupted: bool = False, error: str | None = None,
-                stopped: str | None = None) -> dict:
+    def metrics(
+        self, *, interrupted: bool = False, error: str | None = None, stopped: str | None = None
+    ) -> dict:
         """The episode's metrics (``metrics.json``); ``interrupted``: it stopped before its end
         (Ctrl-C, ``error``, or the user's request ``stopped``), marked incomplete."""
         physics = self.physics
@@ -402,15 +485,20 @@ class Simulation:
             **self._path_metrics(traj),
             **self._mover_metrics(),
             # time to goal over the straight line's time at V (None: not reached)
-            "time_ratio": float(physics.time) / self.straight_time if reached and self.straight_time > 0
+            "time_ratio": float(physics.time) / self.straight_time
+            if reached and self.straight_time > 0
             else None,
             **self._cycle_metrics(wall),
             "video_frames": self.recorder.frames if self.recorder is not None else 0,
-            "sensor_faults": {"corrupted_readings": self.faults.corrupted,
-                              "frozen_cycles": self.faults.frozen_cycles}
-            if self.faults is not None else None,
-            "nan_in_state": bool(not np.all(np.isfinite(physics.data.qpos))
-                                 or not np.all(np.isfinite(traj[:, :6]))),
+            "sensor_faults": {
+                "corrupted_readings": self.faults.corrupted,
+                "frozen_cycles": self.faults.frozen_cycles,
+            }
+            if self.faults is not None
+            else None,
+            "nan_in_state": bool(
+                not np.all(np.isfinite(physics.data.qpos)) or not np.all(np.isfinite(traj[:, :6]))
+            ),
             "complete": not interrupted,
             "error": error,
             "stopped": stopped,  # why the user ended it early (the viewer's window closed), or None
@@ -419,8 +507,11 @@ class Simulation:
     def _path_metrics(self, traj: np.ndarray) -> dict:
         """The path against the route (in ``mapping`` mode the first one, planned on the first
         scan) and the static clearance."""
-        route = self._route_first if self.mapper is not None and self._route_first is not None \
+        route = (
+            self._route_first
+            if self.mapper is not None and self._route_first is not None
             else self.route
+        )
         d_route, _ = route.project(traj[:, 1:3])
         monitor = self.physics.monitor
         return {
@@ -429,7 +520,9 @@ class Simulation:
             "route_margin_used": self.route_margin_used,
             "path_length": path_length(traj[:, 1:3]),
             "route_length": route.length,
-            "min_clearance": float(monitor.min_clearance) if np.isfinite(monitor.min_clearance) else None,
+            "min_clearance": float(monitor.min_clearance)
+            if np.isfinite(monitor.min_clearance)
+            else None,
             "max_route_deviation": float(d_route.max()),
         }
 
@@ -440,10 +533,12 @@ class Simulation:
         physics = self.physics
         return {
             "min_mover_clearance": float(physics.min_mover_clearance)
-            if np.isfinite(physics.min_mover_clearance) else None,
+            if np.isfinite(physics.min_mover_clearance)
+            else None,
             "time_near_movers": float(physics.time_near_movers),
             "discomfort_frequency": float(physics.discomfort_time / physics.time)
-            if physics.time > 0 else 0.0,
+            if physics.time > 0
+            else 0.0,
         }
 
     def _cycle_metrics(self, wall: float) -> dict:
@@ -452,8 +547,11 @@ class Simulation:
         grid_n = self.grid_points or [0]
         sim_time = float(self.physics.time)
         return {
-            "plan_time_ms": {"p50": float(np.percentile(pm, 50)), "p95": float(np.percentile(pm, 95)),
-                             "max": float(pm.max())},
+            "plan_time_ms": {
+                "p50": float(np.percentile(pm, 50)),
+                "p95": float(np.percentile(pm, 95)),
+                "max": float(pm.max()),
+            },
             "grid_points": {"mean": float(np.mean(grid_n)), "max": int(np.max(grid_n))},
             "planner_failures": self.failures,
             "cycles": len(self.plan_ms) or 1,
@@ -491,9 +589,18 @@ class Episode:
     tracks: list = field(default_factory=list)  # (time, tracks) per cycle when keep_plans
 
 
-def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = None,
-                keep_plans: bool = False, on_cycle=None, progress=None, video=None,
-                video_path=None, watchers=()) -> Episode:
+def run_episode(
+    sc: Scenario,
+    *,
+    seed: int | None = None,
+    planner: str | None = None,
+    keep_plans: bool = False,
+    on_cycle=None,
+    progress=None,
+    video=None,
+    video_path=None,
+    watchers=(),
+) -> Episode:
     """Run one episode: :class:`~ddm_mujoco.simulation.Simulation` stepped with its planner's
     plans, each timed. ``video`` (a ``render.VideoConfig``) with ``video_path`` records an mp4;
     without them nothing touches OpenGL. An exception or Ctrl-C still closes the video file and
@@ -501,8 +608,15 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     :class:`~ddm_mujoco.output.watcher.EpisodeStopped` (the viewer's window closed), with its
     reason in the metrics' ``stopped``. ``on_cycle(physics, plan)`` is called after every plan,
     before the robot moves; ``watchers`` go to the :class:`Simulation`."""
-    sim = Simulation(sc, seed=seed, planner=planner, video=video, video_path=video_path,
-                     progress=progress, watchers=watchers)
+    sim = Simulation(
+        sc,
+        seed=seed,
+        planner=planner,
+        video=video,
+        video_path=video_path,
+        progress=progress,
+        watchers=watchers,
+    )
     plans, track_log = [], []
     interrupted, crash, stopped = False, None, None
     try:
@@ -529,7 +643,9 @@ def run_episode(sc: Scenario, *, seed: int | None = None, planner: str | None = 
     return Episode(metrics, sim.trajectory, sim.route_points, sim.obstacle_tracks, plans, track_log)
 
 
-def _drive(sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: list, ctrl_c) -> None:
+def _drive(
+    sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: list, ctrl_c
+) -> None:
     """Reset ``sim`` and step it with its planner's timed plans to the episode's end; a Ctrl-C
     that a library swallowed (``ctrl_c()`` true) is raised again at the next cycle."""
     obs = sim.reset()
@@ -541,8 +657,10 @@ def _drive(sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: 
         try:
             p = pl.plan(obs)
         except Exception as e:
-            raise PlannerCrashed(f"planner {sim.planner_name!r} raised in plan() at t = {obs.time:.2f} s: "
-                                 f"{type(e).__name__}: {e}") from e
+            raise PlannerCrashed(
+                f"planner {sim.planner_name!r} raised in plan() at t = {obs.time:.2f} s: "
+                f"{type(e).__name__}: {e}"
+            ) from e
         ms = 1e3 * (time.perf_counter() - t0)
         if keep_plans:
             plans.append((obs.time, p))

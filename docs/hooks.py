@@ -30,17 +30,28 @@ def planner_parameters_page() -> str:
     from ddm_mujoco.nav.planners.straight import StraightConfig
     from ddm_mujoco.schema import config_keys, format_value
 
-    lines = ["# Planner parameters", "",
-             "Generated from the planners' configuration dataclasses (their fields and the comments "
-             "beside them) at every documentation build. Each is a key of a scenario's `[planner]` "
-             "table and of `--set planner.KEY=VALUE`; `speed` is `robot.speed`.", "",
-             "Default planning periods: " + ", ".join(f"`{k}` {v:g} s" for k, v in DEFAULT_PERIOD.items())
-             + ".", ""]
+    lines = [
+        "# Planner parameters",
+        "",
+        "Generated from the planners' configuration dataclasses (their fields and the comments "
+        "beside them) at every documentation build. Each is a key of a scenario's `[planner]` "
+        "table and of `--set planner.KEY=VALUE`; `speed` is `robot.speed`.",
+        "",
+        "Default planning periods: "
+        + ", ".join(f"`{k}` {v:g} s" for k, v in DEFAULT_PERIOD.items())
+        + ".",
+        "",
+    ]
     sections = [
-        ("`ddm`, `ddm-paper`, `astar`: `DDMConfig`", DDMConfig,
-         "The column *default* is the paper's (`ddm-paper`); *ddm* is what `ddm` and `astar` use "
-         f"unless a scenario sets the key. `ddm-paper` keeps {', '.join(f'`{k}`' for k in PAPER_FIXED)} "
-         "at the paper's values whatever a scenario sets."),
+        (
+            "`ddm`, `ddm-paper`, `astar`: `DDMConfig`",
+            DDMConfig,
+            "The column *default* is the paper's (`ddm-paper`); *ddm* is what `ddm` and `astar` "
+            "use "
+            "unless a scenario sets the key. `ddm-paper` keeps "
+            f"{', '.join(f'`{k}`' for k in PAPER_FIXED)} "
+            "at the paper's values whatever a scenario sets.",
+        ),
         ("`dwa`: `DWAConfig`", DWAConfig, ""),
         ("`mppi`: `MPPIConfig`", MPPIConfig, ""),
         ("`straight`: `StraightConfig`", StraightConfig, ""),
@@ -48,8 +59,10 @@ def planner_parameters_page() -> str:
     for title, cls, note in sections:
         lines += [f"## {title}", ""] + ([note, ""] if note else [])
         ddm = cls is DDMConfig
-        lines += ["| key | type | unit | default |" + (" ddm |" if ddm else "") + " meaning |",
-                  "| --- | --- | --- | --- |" + (" --- |" if ddm else "") + " --- |"]
+        lines += [
+            "| key | type | unit | default |" + (" ddm |" if ddm else "") + " meaning |",
+            "| --- | --- | --- | --- |" + (" --- |" if ddm else "") + " --- |",
+        ]
         for k in config_keys(cls, skip=("speed",)):
             row = f"| `{k.name}` | {k.type} | {k.unit or '-'} | {format_value(k.default)} |"
             if ddm:
@@ -77,15 +90,33 @@ def cli_page() -> str:
     from ddm_mujoco.cli import build_parser
 
     p = build_parser()
-    lines = ["# Command line", "", "Generated from `ddm_mujoco/cli.py`'s argument parser at every "
-             "documentation build. Bad input exits with status 2 and a message naming the file, the "
-             "key and the problem; Ctrl-C exits 130 with everything written so far kept.", "",
-             "```", p.format_usage().strip(), "```", ""]
+    lines = [
+        "# Command line",
+        "",
+        "Generated from `ddm_mujoco/cli.py`'s argument parser at every "
+        "documentation build. Bad input exits with status 2 and a message naming the file, the "
+        "key and the problem; Ctrl-C exits 130 with everything written so far kept.",
+        "",
+        "```",
+        p.format_usage().strip(),
+        "```",
+        "",
+    ]
     sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
     helps = {c.dest: c.help for c in sub._choices_actions}
     for name, sp in sub.choices.items():
-        lines += [f"## `ddm-mujoco {name}`", "", helps.get(name, "") or "", "",
-                  "```", sp.format_usage().strip(), "```", "", *_actions(sp), ""]
+        lines += [
+            f"## `ddm-mujoco {name}`",
+            "",
+            helps.get(name, "") or "",
+            "",
+            "```",
+            sp.format_usage().strip(),
+            "```",
+            "",
+            *_actions(sp),
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -108,24 +139,34 @@ def _versions(manifest: Path) -> str:
     if not manifest.is_file():
         return "versions not recorded"
     v = json.loads(manifest.read_text()).get("versions", {})
-    return ", ".join(f"{k} {v[k]}" for k in ("ddm-mujoco", "mujoco", "numpy", "scipy", "python") if k in v)
+    return ", ".join(
+        f"{k} {v[k]}" for k in ("ddm-mujoco", "mujoco", "numpy", "scipy", "python") if k in v
+    )
 
 
 def results_page(root: Path, figure_uri=lambda p: p) -> str:
     """One page of every committed sweep: its command, the versions it ran with, its summary table
     and figure, each naming the file it comes from; then the benchmark scripts' JSON files.
     ``figure_uri(path)``: where the page finds a figure file (relative to the page)."""
-    lines = ["# Results", "",
-             f"Generated at every documentation build from the committed result files in "
-             f"`{RESULTS}/`. Each section is one sweep: the command that made it (re-run it to "
-             "reproduce the numbers), the versions it ran with (from its `manifest.json`), its "
-             "`summary.md` and figure. Compare rows within a table; timings depend on the machine "
-             "(these: 2 cores).", ""]
+    lines = [
+        "# Results",
+        "",
+        f"Generated at every documentation build from the committed result files in "
+        f"`{RESULTS}/`. Each section is one sweep: the command that made it (re-run it to "
+        "reproduce the numbers), the versions it ran with (from its `manifest.json`), its "
+        "`summary.md` and figure. Compare rows within a table; timings depend on the machine "
+        "(these: 2 cores).",
+        "",
+    ]
     for d in result_sets(root):
         rel = d.relative_to(root).as_posix()
         body = (d / "summary.md").read_text().strip().splitlines()
-        lines += [f"## {d.relative_to(root / RESULTS).as_posix()}", "",
-                  f"From `{rel}/summary.md` and `{rel}/results.csv`; {_versions(d / 'manifest.json')}.", ""]
+        lines += [
+            f"## {d.relative_to(root / RESULTS).as_posix()}",
+            "",
+            f"From `{rel}/summary.md` and `{rel}/results.csv`; {_versions(d / 'manifest.json')}.",
+            "",
+        ]
         for line in body:
             if line.startswith("![") and "summary.png" in line:
                 continue
@@ -135,13 +176,22 @@ def results_page(root: Path, figure_uri=lambda p: p) -> str:
         lines.append("")
     files = result_files(root)
     if files:
-        lines += ["## Benchmark scripts' files", "",
-                  "Written by the scripts in `scripts/` (each names its command in its docstring "
-                  "and, where it records one, in the file):", "",
-                  "| file | command |", "| --- | --- |"]
+        lines += [
+            "## Benchmark scripts' files",
+            "",
+            "Written by the scripts in `scripts/` (each names its command in its docstring "
+            "and, where it records one, in the file):",
+            "",
+            "| file | command |",
+            "| --- | --- |",
+        ]
         for f in files:
             try:
-                cmd = json.loads(f.read_text()).get("command", "") if f.stat().st_size < 5_000_000 else ""
+                cmd = (
+                    json.loads(f.read_text()).get("command", "")
+                    if f.stat().st_size < 5_000_000
+                    else ""
+                )
             except (json.JSONDecodeError, AttributeError):
                 cmd = ""
             lines.append(f"| `{f.relative_to(root).as_posix()}` | {f'`{cmd}`' if cmd else '-'} |")
@@ -149,9 +199,11 @@ def results_page(root: Path, figure_uri=lambda p: p) -> str:
     return "\n".join(lines)
 
 
-PAGES = {"reference/scenario-keys.md": scenario_keys_page,
-         "reference/planner-parameters.md": planner_parameters_page,
-         "reference/cli.md": cli_page}
+PAGES = {
+    "reference/scenario-keys.md": scenario_keys_page,
+    "reference/planner-parameters.md": planner_parameters_page,
+    "reference/cli.md": cli_page,
+}
 
 
 def on_files(files, config):

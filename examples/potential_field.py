@@ -36,7 +36,11 @@ class PotentialField:
             d = np.hypot(*(xy - hits).T)
             near = (d < self.reach) & (d > 1e-6)
             w = (1.0 / d[near] - 1.0 / self.reach) / d[near] ** 2
-            force = force + self.gain * ((xy - hits[near]) * w[:, None]).sum(axis=0) / max(near.sum(), 1)
+            force = force + self.gain * ((xy - hits[near]) * w[:, None]).sum(axis=0) / max(
+                near.sum(), 1
+            )
         closest = float(d.min()) if len(hits) else np.inf
         speed = self.speed * float(np.clip((closest - self.radius) / 1.0, 0.2, 1.0))
-        return Plan(heading=float(np.arctan2(force[1], force[0])), speed=speed, note="potential field")
+        return Plan(
+            heading=float(np.arctan2(force[1], force[0])), speed=speed, note="potential field"
+        )

@@ -15,7 +15,9 @@ from __future__ import annotations
 import os
 
 if any(k in os.environ for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")):
-    raise SystemExit("run this without OPENBLAS_NUM_THREADS / OMP_NUM_THREADS / MKL_NUM_THREADS set")
+    raise SystemExit(
+        "run this without OPENBLAS_NUM_THREADS / OMP_NUM_THREADS / MKL_NUM_THREADS set"
+    )
 
 import argparse
 import contextlib
@@ -37,8 +39,11 @@ def timed(fn, calls: int) -> dict:
         t0 = time.perf_counter()
         fn()
         ts.append(1e3 * (time.perf_counter() - t0))
-    return {"median_ms": float(np.median(ts)), "p95_ms": float(np.percentile(ts, 95)),
-            "max_ms": float(np.max(ts))}
+    return {
+        "median_ms": float(np.median(ts)),
+        "p95_ms": float(np.percentile(ts, 95)),
+        "max_ms": float(np.max(ts)),
+    }
 
 
 def main() -> None:
@@ -54,27 +59,37 @@ def main() -> None:
         kw = {"sigma": res**2, "t": n // 2, "r": max(2, n // 10)}
         row = {"resolution": res, "n": n, "blas_threads": ctl.info()[0]["num_threads"]}
         row["fast, reused controller (ddm planner)"] = timed(
-            lambda pts=pts, kw=kw: diffusion_coordinates(pts, blas=ctl, **kw), a.calls)
-        row["fast, controller per call"] = timed(lambda pts=pts, kw=kw: diffusion_coordinates(pts, **kw),
-                                                 a.calls)
+            lambda pts=pts, kw=kw: diffusion_coordinates(pts, blas=ctl, **kw), a.calls
+        )
+        row["fast, controller per call"] = timed(
+            lambda pts=pts, kw=kw: diffusion_coordinates(pts, **kw), a.calls
+        )
         real = diffusion.one_blas_thread
         diffusion.one_blas_thread = lambda controller=None: contextlib.nullcontext()
         try:
             row["fast, no thread limit (before)"] = timed(
-                lambda pts=pts, kw=kw: diffusion_coordinates(pts, **kw), a.calls)
+                lambda pts=pts, kw=kw: diffusion_coordinates(pts, **kw), a.calls
+            )
         finally:
             diffusion.one_blas_thread = real
         Pp, _ = _normalized_dense(pts, res**2)
-        row["dense eigh, no thread limit"] = timed(lambda Pp=Pp: np.linalg.eigh(Pp), max(20, a.calls // 4))
+        row["dense eigh, no thread limit"] = timed(
+            lambda Pp=Pp: np.linalg.eigh(Pp), max(20, a.calls // 4)
+        )
         rows.append(row)
-    out = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-           "calls": a.calls, "rows": rows}
+    out = {
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "calls": a.calls,
+        "rows": rows,
+    }
     print(f"{'res m':>6} {'n':>5} {'variant':40s} {'median ms':>10} {'p95 ms':>8}")
     for row in rows:
         for k, v in row.items():
             if isinstance(v, dict):
-                print(f"{row['resolution']:6.2f} {row['n']:5d} {k:40s} {v['median_ms']:10.2f} "
-                      f"{v['p95_ms']:8.2f}")
+                print(
+                    f"{row['resolution']:6.2f} {row['n']:5d} {k:40s} {v['median_ms']:10.2f} "
+                    f"{v['p95_ms']:8.2f}"
+                )
     with open(a.out, "w") as f:
         json.dump(out, f, indent=2)
     print(f"wrote {a.out}")

@@ -29,7 +29,12 @@ import numpy as np
 
 import ddm_mujoco.nav.planners.ddm as ddm_module
 from ddm_mujoco.core import diffusion
-from ddm_mujoco.core.diffusion import _krylov_eigenpairs, _start_block, diffusion_map, one_blas_thread
+from ddm_mujoco.core.diffusion import (
+    _krylov_eigenpairs,
+    _start_block,
+    diffusion_map,
+    one_blas_thread,
+)
 from ddm_mujoco.demo import disc_grid
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
@@ -73,7 +78,9 @@ def basis_size(pts: np.ndarray, kw: dict, start: np.ndarray | None) -> tuple[int
 
     diffusion._ShiftedSolver.__call__ = counting
     try:
-        out = _krylov_eigenpairs(pts, kw["sigma"], kw["t"], kw["r"], kw.get("alpha", 0.0), start=start)
+        out = _krylov_eigenpairs(
+            pts, kw["sigma"], kw["t"], kw["r"], kw.get("alpha", 0.0), start=start
+        )
     finally:
         diffusion._ShiftedSolver.__call__ = real
     return diffusion.BLOCK * (calls["n"] + 1), out
@@ -82,9 +89,12 @@ def basis_size(pts: np.ndarray, kw: dict, start: np.ndarray | None) -> tuple[int
 def warm(cycles: int) -> dict:
     grids = record_grids(cycles)
     rng = np.random.default_rng(0)
-    sizes: dict[str, list[int]] = {"polynomials (the library's)": [], "previous eigenvectors, top 4": [],
-                                   "previous eigenvectors, 4 mixtures": [],
-                                   "previous eigenvectors, 4 mixtures by lambda^t": []}
+    sizes: dict[str, list[int]] = {
+        "polynomials (the library's)": [],
+        "previous eigenvectors, top 4": [],
+        "previous eigenvectors, 4 mixtures": [],
+        "previous eigenvectors, 4 mixtures by lambda^t": [],
+    }
     shared = []
     prev = None
     for pts, kw in grids:
@@ -102,12 +112,26 @@ def warm(cycles: int) -> dict:
             mix, mix_t = X @ G, X @ (np.power(lam_old, t_old)[:, None] * G)
             sizes["previous eigenvectors, top 4"].append(basis_size(pts, kw, top)[0])
             sizes["previous eigenvectors, 4 mixtures"].append(basis_size(pts, kw, mix)[0])
-            sizes["previous eigenvectors, 4 mixtures by lambda^t"].append(basis_size(pts, kw, mix_t)[0])
+            sizes["previous eigenvectors, 4 mixtures by lambda^t"].append(
+                basis_size(pts, kw, mix_t)[0]
+            )
         prev = (cell_keys(pts), S, lam, kw["t"])
-    rows = [{"start": k, "calls": len(v), "basis_mean": float(np.mean(v)),
-             "basis_median": float(np.median(v)), "basis_max": int(np.max(v))} for k, v in sizes.items()]
-    return {"cycles": len(grids), "n_median": float(np.median([len(p) for p, _ in grids])),
-            "shared_points_median": float(np.median(shared)), "rows": rows}
+    rows = [
+        {
+            "start": k,
+            "calls": len(v),
+            "basis_mean": float(np.mean(v)),
+            "basis_median": float(np.median(v)),
+            "basis_max": int(np.max(v)),
+        }
+        for k, v in sizes.items()
+    ]
+    return {
+        "cycles": len(grids),
+        "n_median": float(np.median([len(p) for p, _ in grids])),
+        "shared_points_median": float(np.median(shared)),
+        "rows": rows,
+    }
 
 
 def lobpcg(resolutions: list[float]) -> list[dict]:
@@ -127,11 +151,22 @@ def lobpcg(resolutions: list[float]) -> list[dict]:
             t0 = time.perf_counter()
             lib = diffusion_map(pts, sigma=sigma)
             t_lib = min(t_lib, time.perf_counter() - t0)
-        rows.append({"resolution": res, "n": n, "method": "library (Cholesky/SuperLU + block Krylov)",
-                     "setup_ms": None, "iterations": None, "ms": 1e3 * t_lib, "rel_err": 0.0})
+        rows.append(
+            {
+                "resolution": res,
+                "n": n,
+                "method": "library (Cholesky/SuperLU + block Krylov)",
+                "setup_ms": None,
+                "iterations": None,
+                "ms": 1e3 * t_lib,
+                "rel_err": 0.0,
+            }
+        )
         t_lib_ref = pdist(lib.H)
-        for name, make in (("LOBPCG + AMG (Ruge-Stueben)", pyamg.ruge_stuben_solver),
-                           ("LOBPCG + AMG (smoothed aggregation)", pyamg.smoothed_aggregation_solver)):
+        for name, make in (
+            ("LOBPCG + AMG (Ruge-Stueben)", pyamg.ruge_stuben_solver),
+            ("LOBPCG + AMG (smoothed aggregation)", pyamg.smoothed_aggregation_solver),
+        ):
             t0 = time.perf_counter()
             K = sparse_kernel(pts, sigma)
             d = np.asarray(K.sum(axis=1)).ravel()
@@ -142,15 +177,31 @@ def lobpcg(resolutions: list[float]) -> list[dict]:
             A = (shift * sp.identity(n, format="csr") - Pp).tocsr()
             M = make(A, max_coarse=100).aspreconditioner(cycle="V")
             t1 = time.perf_counter()
-            mu, S, hist = scipy_lobpcg(A, _start_block(pts, d, 24), M=M, largest=False, tol=1e-10,
-                                       maxiter=200, retResidualNormsHistory=True)
+            mu, S, hist = scipy_lobpcg(
+                A,
+                _start_block(pts, d, 24),
+                M=M,
+                largest=False,
+                tol=1e-10,
+                maxiter=200,
+                retResidualNormsHistory=True,
+            )
             t2 = time.perf_counter()
             lam = shift - mu
             order = np.argsort(lam)[::-1][: lib.H.shape[1]]
             H = S[:, order] / np.sqrt(d)[:, None] * np.power(lam[order], t)[None, :]
             err = float(np.max(np.abs(pdist(H) - t_lib_ref)) / t_lib_ref.max())
-            rows.append({"resolution": res, "n": n, "method": name, "setup_ms": 1e3 * (t1 - t0),
-                         "iterations": len(hist), "ms": 1e3 * (t2 - t0), "rel_err": err})
+            rows.append(
+                {
+                    "resolution": res,
+                    "n": n,
+                    "method": name,
+                    "setup_ms": 1e3 * (t1 - t0),
+                    "iterations": len(hist),
+                    "ms": 1e3 * (t2 - t0),
+                    "rel_err": err,
+                }
+            )
     return rows
 
 
@@ -165,6 +216,7 @@ def truncated(resolution: float = 0.5, cutoffs=(None, 20.0, 16.0, 12.0)) -> list
     calls = {"n": 0}
     rows = []
     for c in cutoffs:
+
         def init(self, Pp, shift, p, width, c=c):
             if c is not None:  # drop the entries beyond c sigma from the factored matrix only
                 C = Pp.tocoo()
@@ -184,14 +236,27 @@ def truncated(resolution: float = 0.5, cutoffs=(None, 20.0, 16.0, 12.0)) -> list
             H = diffusion_map(pts, sigma=sigma).H
             ms = 1e3 * (time.perf_counter() - t0)
         finally:
-            diffusion._ShiftedSolver.__init__, diffusion._ShiftedSolver.__call__ = real_init, real_call
-        rows.append({"resolution": resolution, "n": len(pts), "cutoff": c, "solves": calls["n"], "ms": ms,
-                     "rel_err": float(np.max(np.abs(pdist(H) - ref)) / ref.max())})
+            diffusion._ShiftedSolver.__init__, diffusion._ShiftedSolver.__call__ = (
+                real_init,
+                real_call,
+            )
+        rows.append(
+            {
+                "resolution": resolution,
+                "n": len(pts),
+                "cutoff": c,
+                "solves": calls["n"],
+                "ms": ms,
+                "rel_err": float(np.max(np.abs(pdist(H) - ref)) / ref.max()),
+            }
+        )
     return rows
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--cycles", type=int, default=300, help="planning cycles recorded for --warm")
     ap.add_argument("--no-warm", action="store_true")
     ap.add_argument("--truncated", action="store_true")
@@ -203,26 +268,39 @@ def main() -> None:
     with one_blas_thread():
         if not a.no_warm:
             out["warm"] = w = warm(a.cycles)
-            print(f"warm starts: {w['cycles']} calls of ddm in paper-dynamic (n median {w['n_median']:.0f}, "
-                  f"{100 * w['shared_points_median']:.1f} % of the points shared with the cycle before)")
+            print(
+                f"warm starts: {w['cycles']} calls of ddm in paper-dynamic (n median "
+                f"{w['n_median']:.0f}, "
+                f"{100 * w['shared_points_median']:.1f} % of the points shared with the cycle "
+                "before)"
+            )
             print(f"{'start block':>46} {'basis mean':>10} {'median':>7} {'max':>5}")
             for r in w["rows"]:
-                print(f"{r['start']:>46} {r['basis_mean']:10.1f} {r['basis_median']:7.0f} "
-                      f"{r['basis_max']:5d}")
+                print(
+                    f"{r['start']:>46} {r['basis_mean']:10.1f} {r['basis_median']:7.0f} "
+                    f"{r['basis_max']:5d}"
+                )
         if a.truncated:
             out["truncated"] = rows = truncated()
-            print(f"{'res m':>6} {'n':>6} {'factored kernel':>16} {'solves':>7} {'ms':>8} {'rel err':>8}")
+            print(
+                f"{'res m':>6} {'n':>6} {'factored kernel':>16} {'solves':>7} {'ms':>8} "
+                f"{'rel err':>8}"
+            )
             for r in rows:
                 c = "exact (30 sigma)" if r["cutoff"] is None else f"{r['cutoff']:g} sigma"
-                print(f"{r['resolution']:6.2f} {r['n']:6d} {c:>16} {r['solves']:7d} {r['ms']:8.1f} "
-                      f"{r['rel_err']:8.1e}")
+                print(
+                    f"{r['resolution']:6.2f} {r['n']:6d} {c:>16} {r['solves']:7d} {r['ms']:8.1f} "
+                    f"{r['rel_err']:8.1e}"
+                )
         if a.lobpcg:
             out["lobpcg"] = rows = lobpcg([float(x) for x in a.resolutions.split(",")])
             print(f"{'res m':>6} {'n':>6} {'method':>42} {'iters':>6} {'ms':>9} {'rel err':>8}")
             for r in rows:
                 it = "-" if r["iterations"] is None else str(r["iterations"])
-                print(f"{r['resolution']:6.2f} {r['n']:6d} {r['method']:>42} {it:>6} {r['ms']:9.1f} "
-                      f"{r['rel_err']:8.1e}")
+                print(
+                    f"{r['resolution']:6.2f} {r['n']:6d} {r['method']:>42} {it:>6} {r['ms']:9.1f} "
+                    f"{r['rel_err']:8.1e}"
+                )
     with open(a.out, "w") as f:
         json.dump(out, f, indent=2)
     print(f"wrote {a.out}")

@@ -40,8 +40,11 @@ def _scenarios(seconds: float):
 
 
 def _run(sc, mode: str, folder: Path) -> tuple[float, int, np.ndarray]:
-    watchers = {"none": [], "no-op watcher": [Watcher()],
-                "mcap log": [McapLog(folder / "run.mcap")]}[mode]
+    watchers = {
+        "none": [],
+        "no-op watcher": [Watcher()],
+        "mcap log": [McapLog(folder / "run.mcap")],
+    }[mode]
     t0 = time.perf_counter()
     ep = run_episode(sc, watchers=watchers)
     wall = time.perf_counter() - t0
@@ -51,7 +54,9 @@ def _run(sc, mode: str, folder: Path) -> tuple[float, int, np.ndarray]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per episode (at most)")
+    ap.add_argument(
+        "--seconds", type=float, default=60.0, help="simulated seconds per episode (at most)"
+    )
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--out", default="bench_logging.json")
     a = ap.parse_args()
@@ -70,21 +75,36 @@ def main() -> None:
             base = float(np.median(walls["none"]))
             for mode in MODES:
                 med = float(np.median(walls[mode]))
-                rows.append({"episode": name, "mode": mode, "wall_s_median": med,
-                             "wall_s_all": walls[mode], "overhead": med / base - 1.0,
-                             "mcap_mb": size / 1e6 if mode == "mcap log" else None,
-                             "trajectories_identical": same})
+                rows.append(
+                    {
+                        "episode": name,
+                        "mode": mode,
+                        "wall_s_median": med,
+                        "wall_s_all": walls[mode],
+                        "overhead": med / base - 1.0,
+                        "mcap_mb": size / 1e6 if mode == "mcap log" else None,
+                        "trajectories_identical": same,
+                    }
+                )
     print(f"{a.seconds:.0f} s simulated per episode, median of {a.repeats}, one BLAS thread")
     print(f"{'episode':>24} {'mode':>14} {'wall s':>7} {'overhead':>9} {'MB':>6} {'same':>5}")
     for r in rows:
         mb = "-" if r["mcap_mb"] is None else f"{r['mcap_mb']:.2f}"
-        print(f"{r['episode']:>24} {r['mode']:>14} {r['wall_s_median']:7.2f} "
-              f"{100 * r['overhead']:+8.1f}% {mb:>6} {r['trajectories_identical']!s:>5}")
-    meta = {"python": platform.python_version(), "platform": platform.platform(),
-            **{p: version(p) for p in ("mujoco", "numpy", "mcap", "protobuf")}}
+        print(
+            f"{r['episode']:>24} {r['mode']:>14} {r['wall_s_median']:7.2f} "
+            f"{100 * r['overhead']:+8.1f}% {mb:>6} {r['trajectories_identical']!s:>5}"
+        )
+    meta = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        **{p: version(p) for p in ("mujoco", "numpy", "mcap", "protobuf")},
+    }
     with open(a.out, "w") as f:
-        json.dump({"seconds": a.seconds, "repeats": a.repeats, "versions": meta, "rows": rows}, f,
-                  indent=2)
+        json.dump(
+            {"seconds": a.seconds, "repeats": a.repeats, "versions": meta, "rows": rows},
+            f,
+            indent=2,
+        )
     print(f"wrote {a.out}")
 
 

@@ -28,8 +28,15 @@ def one(job):
     try:
         m = run_episode(sc, seed=seed, planner=planner).metrics
     except Exception as e:  # recorded, never dropped
-        m = {"scenario": scenario, "planner": planner, "seed": seed, "outcome": "error",
-             "success": False, "collisions": None, "error": f"{type(e).__name__}: {e}"}
+        m = {
+            "scenario": scenario,
+            "planner": planner,
+            "seed": seed,
+            "outcome": "error",
+            "success": False,
+            "collisions": None,
+            "error": f"{type(e).__name__}: {e}",
+        }
     m.pop("collision_events", None)
     return m
 
@@ -41,12 +48,18 @@ def summary(rows: list[dict]) -> dict:
         "episodes": len(rows),
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "collision_free_rate": float(np.mean([r.get("collisions") == 0 for r in rows])),
-        "outcomes": {o: sum(r["outcome"] == o for r in rows)
-                     for o in ("success", "collision", "timeout", "stuck", "error")},
+        "outcomes": {
+            o: sum(r["outcome"] == o for r in rows)
+            for o in ("success", "collision", "timeout", "stuck", "error")
+        },
         "mean_time_to_goal": float(np.mean([r["time_to_goal"] for r in ok if r["success"]]))
-        if any(r["success"] for r in ok) else None,
-        "min_clearance_median": float(np.median([r["min_clearance"] for r in ok
-                                                 if r["min_clearance"] is not None])) if ok else None,
+        if any(r["success"] for r in ok)
+        else None,
+        "min_clearance_median": float(
+            np.median([r["min_clearance"] for r in ok if r["min_clearance"] is not None])
+        )
+        if ok
+        else None,
         "plan_ms_p50": float(np.median([r["plan_time_ms"]["p50"] for r in ok])) if ok else None,
         "rtf_median": float(np.median(rtf)) if rtf else None,
         "rtf_min": float(np.min(rtf)) if rtf else None,
@@ -69,23 +82,38 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
         rows = list(ex.map(one, jobs))
     wall = time.perf_counter() - t0
-    result = {"scenario": a.scenario, "seeds": a.seeds, "overrides": overrides, "wall_s": wall,
-              "summary": {}, "episodes": rows}
-    print(f"{a.scenario}, seeds {a.seeds}, overrides {overrides or '-'} ({wall:.0f} s wall, "
-          f"{a.jobs} workers)")
-    print(f"{'planner':>10} {'n':>4} {'success':>8} {'coll-free':>9} {'timeout':>7} {'stuck':>5} "
-          f"{'error':>5} {'t_goal s':>8} {'clear m':>7} {'plan ms':>7} {'RTF med':>7} {'RTF min':>7}")
+    result = {
+        "scenario": a.scenario,
+        "seeds": a.seeds,
+        "overrides": overrides,
+        "wall_s": wall,
+        "summary": {},
+        "episodes": rows,
+    }
+    print(
+        f"{a.scenario}, seeds {a.seeds}, overrides {overrides or '-'} ({wall:.0f} s wall, "
+        f"{a.jobs} workers)"
+    )
+    print(
+        f"{'planner':>10} {'n':>4} {'success':>8} {'coll-free':>9} {'timeout':>7} {'stuck':>5} "
+        f"{'error':>5} {'t_goal s':>8} {'clear m':>7} {'plan ms':>7} {'RTF med':>7} {'RTF min':>7}"
+    )
     for p in planners:
         s = summary([r for r in rows if r["planner"] == p])
         result["summary"][p] = s
         o = s["outcomes"]
+
         def fmt(v, f):
-            return (f.format(v) if v is not None else "-")
-        print(f"{p:>10} {s['episodes']:4d} {s['success_rate']:8.2f} {s['collision_free_rate']:9.2f} "
-              f"{o['timeout']:7d} {o['stuck']:5d} {o['error']:5d} "
-              f"{fmt(s['mean_time_to_goal'], '{:8.1f}'):>8} {fmt(s['min_clearance_median'], '{:7.2f}'):>7} "
-              f"{fmt(s['plan_ms_p50'], '{:7.2f}'):>7} {fmt(s['rtf_median'], '{:7.1f}'):>7} "
-              f"{fmt(s['rtf_min'], '{:7.1f}'):>7}")
+            return f.format(v) if v is not None else "-"
+
+        print(
+            f"{p:>10} {s['episodes']:4d} {s['success_rate']:8.2f} {s['collision_free_rate']:9.2f} "
+            f"{o['timeout']:7d} {o['stuck']:5d} {o['error']:5d} "
+            f"{fmt(s['mean_time_to_goal'], '{:8.1f}'):>8} "
+            f"{fmt(s['min_clearance_median'], '{:7.2f}'):>7} "
+            f"{fmt(s['plan_ms_p50'], '{:7.2f}'):>7} {fmt(s['rtf_median'], '{:7.1f}'):>7} "
+            f"{fmt(s['rtf_min'], '{:7.1f}'):>7}"
+        )
     with open(a.out, "w") as f:
         json.dump(result, f, indent=2, default=float)
     print(f"wrote {a.out}")

@@ -25,10 +25,13 @@ from ddm_mujoco.world.physics import Physics
 
 
 def world(timestep: float) -> WorldSpec:
-    movers = tuple(ObstacleSpec(f"m{i}", p, motion="random")
-                   for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0), (70.0, 90.0)]))
-    return WorldSpec(map=load_map(map_path("hall")), start=(23.5, 38.5, 0.0), obstacles=movers,
-                     timestep=timestep)
+    movers = tuple(
+        ObstacleSpec(f"m{i}", p, motion="random")
+        for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0), (70.0, 90.0)])
+    )
+    return WorldSpec(
+        map=load_map(map_path("hall")), start=(23.5, 38.5, 0.0), obstacles=movers, timestep=timestep
+    )
 
 
 def measure(every_step: bool, seconds: float, period: float, timestep: float) -> dict:
@@ -49,9 +52,14 @@ def measure(every_step: bool, seconds: float, period: float, timestep: float) ->
     t1 = time.perf_counter()
     mujoco.mj_step(model, d, nstep=steps)
     bare = time.perf_counter() - t1
-    return {"lidar": "every step" if every_step else "scan steps only", "steps": steps,
-            "steps_per_s": steps / wall, "us_per_step": 1e6 * wall / steps,
-            "bare_mj_step_us": 1e6 * bare / steps, "real_time_factor": seconds / wall}
+    return {
+        "lidar": "every step" if every_step else "scan steps only",
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "us_per_step": 1e6 * wall / steps,
+        "bare_mj_step_us": 1e6 * bare / steps,
+        "real_time_factor": seconds / wall,
+    }
 
 
 def measure_family(family: str, seed: int, seconds: float, period: float) -> dict:
@@ -70,8 +78,15 @@ def measure_family(family: str, seed: int, seconds: float, period: float) -> dic
         ph.step(min(per_scan, steps - k))
         ph.scan()
     wall = time.perf_counter() - t0
-    return {"family": family, "seed": seed, "movers": len(info.moving), "timestep": dt, "steps": steps,
-            "steps_per_s": steps / wall, "us_per_step": 1e6 * wall / steps}
+    return {
+        "family": family,
+        "seed": seed,
+        "movers": len(info.moving),
+        "timestep": dt,
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "us_per_step": 1e6 * wall / steps,
+    }
 
 
 def main() -> None:
@@ -83,18 +98,30 @@ def main() -> None:
     ap.add_argument("--families", default="", help="comma-separated families (seed 0) to time too")
     a = ap.parse_args()
     rows = [measure(e, a.seconds, a.period, a.timestep) for e in (True, False)]
-    fam = [measure_family(f.strip(), 0, a.seconds, a.period) for f in a.families.split(",") if f.strip()]
+    fam = [
+        measure_family(f.strip(), 0, a.seconds, a.period)
+        for f in a.families.split(",")
+        if f.strip()
+    ]
     print(f"{'lidar':>16} {'steps/s':>9} {'us/step':>8} {'bare mj_step us':>16} {'RTF':>7}")
     for r in rows:
-        print(f"{r['lidar']:>16} {r['steps_per_s']:9.0f} {r['us_per_step']:8.1f} "
-              f"{r['bare_mj_step_us']:16.1f} {r['real_time_factor']:7.1f}")
+        print(
+            f"{r['lidar']:>16} {r['steps_per_s']:9.0f} {r['us_per_step']:8.1f} "
+            f"{r['bare_mj_step_us']:16.1f} {r['real_time_factor']:7.1f}"
+        )
     if fam:
         print(f"{'family':>16} {'movers':>6} {'steps/s':>9} {'us/step':>8}")
         for r in fam:
-            print(f"{r['family']:>16} {r['movers']:6d} {r['steps_per_s']:9.0f} {r['us_per_step']:8.1f}")
+            print(
+                f"{r['family']:>16} {r['movers']:6d} {r['steps_per_s']:9.0f} "
+                f"{r['us_per_step']:8.1f}"
+            )
     with open(a.out, "w") as f:
-        json.dump({"timestep": a.timestep, "scan_period": a.period, "rows": rows, "families": fam}, f,
-                  indent=2)
+        json.dump(
+            {"timestep": a.timestep, "scan_period": a.period, "rows": rows, "families": fam},
+            f,
+            indent=2,
+        )
     print(f"wrote {a.out}")
 
 

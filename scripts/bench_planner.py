@@ -21,7 +21,8 @@ from ddm_mujoco.core.diffusion import diffusion_map, one_blas_thread
 from ddm_mujoco.demo import disc_grid
 
 TARGETS_MS = {1.0: 1.5, 0.25: 40.0, 0.1: 400.0}  # the speed targets (n ~ 300, ~4,600, ~29,000)
-TARGET_SPEEDUP = {1.0: 6.0, 0.5: 40.0}  # the speed targets (n ~ 300; n ~ 1,450 is this 0.5 m grid's 1,147)
+# the speed targets (n ~ 300; n ~ 1,450 is this 0.5 m grid's 1,147)
+TARGET_SPEEDUP = {1.0: 6.0, 0.5: 40.0}
 
 
 def best_of(fn, repeats: int) -> tuple[float, object]:

@@ -46,14 +46,27 @@ def main() -> None:
                 mb = path.stat().st_size / 1e6
             frames = ep.metrics["video_frames"]
             per = (wall - base) / frames
-            rows.append({"size": size, "shadows": shadows, "frames": frames,
-                         "ms_per_frame": 1e3 * per, "frames_per_s": 1.0 / per,
-                         "mb_per_minute_of_video": mb / (frames / cfg.fps / 60)})
-    print(f"paper-dynamic, {a.seconds:.0f} s simulated, camera {a.camera}, no-video run {base:.1f} s")
-    print(f"{'size':>10} {'shadows':>8} {'frames':>7} {'ms/frame':>9} {'frames/s':>9} {'MB/min':>7}")
+            rows.append(
+                {
+                    "size": size,
+                    "shadows": shadows,
+                    "frames": frames,
+                    "ms_per_frame": 1e3 * per,
+                    "frames_per_s": 1.0 / per,
+                    "mb_per_minute_of_video": mb / (frames / cfg.fps / 60),
+                }
+            )
+    print(
+        f"paper-dynamic, {a.seconds:.0f} s simulated, camera {a.camera}, no-video run {base:.1f} s"
+    )
+    print(
+        f"{'size':>10} {'shadows':>8} {'frames':>7} {'ms/frame':>9} {'frames/s':>9} {'MB/min':>7}"
+    )
     for r in rows:
-        print(f"{r['size']:>10} {r['shadows']!s:>8} {r['frames']:7d} {r['ms_per_frame']:9.1f} "
-              f"{r['frames_per_s']:9.1f} {r['mb_per_minute_of_video']:7.2f}")
+        print(
+            f"{r['size']:>10} {r['shadows']!s:>8} {r['frames']:7d} {r['ms_per_frame']:9.1f} "
+            f"{r['frames_per_s']:9.1f} {r['mb_per_minute_of_video']:7.2f}"
+        )
     with open(a.out, "w") as f:
         json.dump({"seconds": a.seconds, "camera": a.camera, "rows": rows}, f, indent=2)
     print(f"wrote {a.out}")

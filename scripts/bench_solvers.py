@@ -79,11 +79,22 @@ def measure(resolution: float, repeats: int) -> list[dict]:
     def residual(X):
         return float(np.linalg.norm(A @ X - B) / np.linalg.norm(B))
 
-    t_f, solver = _best(lambda: _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma)), repeats)
+    t_f, solver = _best(
+        lambda: _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma)), repeats
+    )
     t_s, X = _best(lambda: solver(B), repeats)
-    rows.append({"resolution": resolution, "n": n, "method": "superlu", "factor_ms": 1e3 * t_f,
-                 "solve4_ms": 1e3 * t_s, "residual": residual(X), "solves_per_call": solves,
-                 "call_solver_ms": 1e3 * (t_f + solves * t_s)})
+    rows.append(
+        {
+            "resolution": resolution,
+            "n": n,
+            "method": "superlu",
+            "factor_ms": 1e3 * t_f,
+            "solve4_ms": 1e3 * t_s,
+            "residual": residual(X),
+            "solves_per_call": solves,
+            "call_solver_ms": 1e3 * (t_f + solves * t_s),
+        }
+    )
     try:
         from cholespy import CholeskySolverD, MatrixType
     except ImportError:
@@ -100,15 +111,33 @@ def measure(resolution: float, repeats: int) -> list[dict]:
             return X
 
         t_s, X = _best(solve, repeats)
-        rows.append({"resolution": resolution, "n": n, "method": "cholespy", "factor_ms": 1e3 * t_f,
-                     "solve4_ms": 1e3 * t_s, "residual": residual(X), "solves_per_call": solves,
-                     "call_solver_ms": 1e3 * (t_f + solves * t_s)})
+        rows.append(
+            {
+                "resolution": resolution,
+                "n": n,
+                "method": "cholespy",
+                "factor_ms": 1e3 * t_f,
+                "solve4_ms": 1e3 * t_s,
+                "residual": residual(X),
+                "solves_per_call": solves,
+                "call_solver_ms": 1e3 * (t_f + solves * t_s),
+            }
+        )
     if n <= 5000:
         M = Pp.toarray()
         t_e, _ = _best(lambda: np.linalg.eigh(M), 1)
-        rows.append({"resolution": resolution, "n": n, "method": "dense eigh", "factor_ms": 1e3 * t_e,
-                     "solve4_ms": None, "residual": None, "solves_per_call": None,
-                     "call_solver_ms": 1e3 * t_e})
+        rows.append(
+            {
+                "resolution": resolution,
+                "n": n,
+                "method": "dense eigh",
+                "factor_ms": 1e3 * t_e,
+                "solve4_ms": None,
+                "residual": None,
+                "solves_per_call": None,
+                "call_solver_ms": 1e3 * t_e,
+            }
+        )
     return rows
 
 
@@ -122,14 +151,20 @@ def main() -> None:
     with one_blas_thread():
         for res in (float(r) for r in a.resolutions.split(",")):
             rows += measure(res, a.repeats)
-    print(f"{'res m':>6} {'n':>7} {'method':>11} {'factor ms':>10} {'solve x4 ms':>12} {'residual':>9} "
-          f"{'solves':>7} {'per call ms':>12}")
+    print(
+        f"{'res m':>6} {'n':>7} {'method':>11} {'factor ms':>10} {'solve x4 ms':>12} "
+        f"{'residual':>9} "
+        f"{'solves':>7} {'per call ms':>12}"
+    )
     for r in rows:
         s = "-" if r["solve4_ms"] is None else f"{r['solve4_ms']:.2f}"
         e = "-" if r["residual"] is None else f"{r['residual']:.1e}"
         k = "-" if r["solves_per_call"] is None else str(r["solves_per_call"])
-        print(f"{r['resolution']:6.2f} {r['n']:7d} {r['method']:>11} {r['factor_ms']:10.2f} {s:>12} {e:>9} "
-              f"{k:>7} {r['call_solver_ms']:12.1f}")
+        print(
+            f"{r['resolution']:6.2f} {r['n']:7d} {r['method']:>11} {r['factor_ms']:10.2f} "
+            f"{s:>12} {e:>9} "
+            f"{k:>7} {r['call_solver_ms']:12.1f}"
+        )
     with open(a.out, "w") as f:
         json.dump({"rows": rows, "note": __doc__}, f, indent=2)
     print(f"wrote {a.out}")

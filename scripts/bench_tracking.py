@@ -38,8 +38,15 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
     truth = []
 
     def on_cycle(ph, plan):  # ground truth at the scan's instant (the state has not moved since)
-        truth.append((ph.time, ph.scripts.pos.copy(), ph.scripts.vel.copy(), ph.scripts.radius.copy(),
-                      scan_points(ph.scan())))
+        truth.append(
+            (
+                ph.time,
+                ph.scripts.pos.copy(),
+                ph.scripts.vel.copy(),
+                ph.scripts.radius.copy(),
+                scan_points(ph.scan()),
+            )
+        )
 
     ep = run_episode(sc, seed=seed, planner=planner, keep_plans=True, on_cycle=on_cycle)
     first_seen: dict[int, float] = {}
@@ -80,12 +87,21 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
     def q(v, p):
         return float(np.percentile(v, p)) if v else None
 
-    return {"scenario": sc.name, "seed": seed, "cycles": cycles, "outcome": ep.metrics["outcome"],
-            "recall": float(np.mean(recall)) if recall else None,
-            "pos_err_p50": q(pos_err, 50), "vel_err_p50": q(vel_err, 50), "vel_err_p95": q(vel_err, 95),
-            "vel_err_1s_p50": q(vel_err_1s, 50), "vel_err_1s_p95": q(vel_err_1s, 95),
-            "id_switches": switches, "false_moving_track_cycles": false_movers,
-            "max_speed_away_from_movers": static_speed}
+    return {
+        "scenario": sc.name,
+        "seed": seed,
+        "cycles": cycles,
+        "outcome": ep.metrics["outcome"],
+        "recall": float(np.mean(recall)) if recall else None,
+        "pos_err_p50": q(pos_err, 50),
+        "vel_err_p50": q(vel_err, 50),
+        "vel_err_p95": q(vel_err, 95),
+        "vel_err_1s_p50": q(vel_err_1s, 50),
+        "vel_err_1s_p95": q(vel_err_1s, 95),
+        "id_switches": switches,
+        "false_moving_track_cycles": false_movers,
+        "max_speed_away_from_movers": static_speed,
+    }
 
 
 def main() -> None:
@@ -94,8 +110,13 @@ def main() -> None:
     ap.add_argument("--family", action="append", default=None)
     ap.add_argument("--seeds", default="0-2")
     ap.add_argument("--out", default="benchmarks/results/bench_tracking.json")
-    ap.add_argument("--set", action="append", default=[], metavar="tracking.KEY=VALUE",
-                    help="a tracker parameter for every episode (e.g. tracking.process_noise=0.5)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="tracking.KEY=VALUE",
+        help="a tracker parameter for every episode (e.g. tracking.process_noise=0.5)",
+    )
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     tkw = {}
@@ -103,7 +124,7 @@ def main() -> None:
         k, v = item.split("=", 1)
         if not k.startswith("tracking."):
             raise SystemExit(f"--set takes tracking.KEY=VALUE, got {item!r}")
-        tkw[k[len("tracking."):]] = float(v)
+        tkw[k[len("tracking.") :]] = float(v)
     cases = []
     for name in args.scenario or ([] if args.family else ["paper-dynamic", "paper-static"]):
         sc = load_scenario(builtin_path(name))
@@ -113,11 +134,24 @@ def main() -> None:
     if tkw:
         cases = [(replace(sc, tracking=replace(sc.tracking, **tkw)), s) for sc, s in cases]
     rows = [evaluate(sc, s) for sc, s in cases]
-    cols = ["scenario", "seed", "cycles", "outcome", "recall", "pos_err_p50", "vel_err_p50", "vel_err_p95",
-            "vel_err_1s_p50", "vel_err_1s_p95", "id_switches", "false_moving_track_cycles",
-            "max_speed_away_from_movers"]
+    cols = [
+        "scenario",
+        "seed",
+        "cycles",
+        "outcome",
+        "recall",
+        "pos_err_p50",
+        "vel_err_p50",
+        "vel_err_p95",
+        "vel_err_1s_p50",
+        "vel_err_1s_p95",
+        "id_switches",
+        "false_moving_track_cycles",
+        "max_speed_away_from_movers",
+    ]
     print("| " + " | ".join(cols) + " |")
     print("|" + " --- |" * len(cols))
+
     def cell(v):
         return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
 
@@ -128,15 +162,21 @@ def main() -> None:
         groups.setdefault(r["scenario"].split("#")[0], []).append(r)
     if any(len(g) > 1 for g in groups.values()):  # several seeds: the mean over episodes
         agg = ["recall", "vel_err_p50", "vel_err_p95", "vel_err_1s_p95"]
-        print("\n| scenario | episodes | " + " | ".join(f"mean {c}" for c in agg)
-              + " | id switches | false-mover cycles |")
+        print(
+            "\n| scenario | episodes | "
+            + " | ".join(f"mean {c}" for c in agg)
+            + " | id switches | false-mover cycles |"
+        )
         print("|" + " --- |" * (len(agg) + 4))
         for name, g in groups.items():
             means = [np.mean([r[c] for r in g if r[c] is not None]) for c in agg]
             switches = sum(r["id_switches"] for r in g)
             false = sum(r["false_moving_track_cycles"] for r in g)
-            print(f"| {name} | {len(g)} | " + " | ".join(f"{m:.3f}" for m in means)
-                  + f" | {switches} | {false} |")
+            print(
+                f"| {name} | {len(g)} | "
+                + " | ".join(f"{m:.3f}" for m in means)
+                + f" | {switches} | {false} |"
+            )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(rows, indent=1))
 

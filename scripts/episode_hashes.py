@@ -1,10 +1,11 @@
 """Fingerprints of a fixed set of episodes, to show that a change which should not alter behaviour
 does not: every family (one seed), the built-in scenarios, BARN worlds, each planner, a plug-in and
-the Gymnasium environment. Each episode's trajectory (time, pose, wheels, local goal) and the movers'
-tracks are hashed bit for bit.
+the Gymnasium environment. Each episode's trajectory (time, pose, wheels, local goal) and the
+movers' tracks are hashed bit for bit.
 
     python scripts/episode_hashes.py --out /tmp/before.json            # before the change
-    python scripts/episode_hashes.py --check /tmp/before.json          # after: exit 1 on a difference
+    # after: exit 1 on a difference
+    python scripts/episode_hashes.py --check /tmp/before.json
 
 Episodes are cut at ``--time-limit`` s of simulated time (a prefix of the full run, so a shorter
 limit still catches a change that shows before it). BARN worlds need ``../shared/barn`` (or
@@ -32,8 +33,13 @@ from ddm_mujoco.simulation import run_episode
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = f"{ROOT / 'examples' / 'potential_field.py'}:PotentialField"
 BARN_WORLDS = (7, 94)
-PLANNER_CASES = (("open-random", 1, "astar"), ("open-random", 1, "dwa"), ("open-random", 1, "mppi"),
-                 ("crossing", 2, "straight"), ("open-static", 0, PLUGIN))
+PLANNER_CASES = (
+    ("open-random", 1, "astar"),
+    ("open-random", 1, "dwa"),
+    ("open-random", 1, "mppi"),
+    ("crossing", 2, "straight"),
+    ("open-static", 0, PLUGIN),
+)
 
 
 def _digest(*arrays) -> str:
@@ -46,8 +52,11 @@ def _digest(*arrays) -> str:
 def _episode(sc, limit: float, planner: str | None = None) -> dict:
     ep = run_episode(replace(sc, time_limit=min(sc.time_limit, limit)), planner=planner)
     m = ep.metrics
-    return {"outcome": m["outcome"], "time": m.get("time"),
-            "hash": _digest(ep.trajectory[:, :8], ep.obstacle_tracks)}
+    return {
+        "outcome": m["outcome"],
+        "time": m.get("time"),
+        "hash": _digest(ep.trajectory[:, :8], ep.obstacle_tracks),
+    }
 
 
 def _gym(steps: int) -> dict:
@@ -78,23 +87,36 @@ def cases(barn: Path | None):
         yield f"scenario {name}", lambda name=name: load_scenario(builtin_path(name))
     for fam, seed, planner in PLANNER_CASES:
         label = "plug-in" if planner == PLUGIN else planner
-        yield (f"{label} {fam} #{seed}",
-               lambda fam=fam, seed=seed, planner=planner: (generate_case(fam, seed, planner)[0], planner))
-    yield "ddm-paper scenario paper-dynamic", lambda: (load_scenario(builtin_path("paper-dynamic")),
-                                                       "ddm-paper")
+        yield (
+            f"{label} {fam} #{seed}",
+            lambda fam=fam, seed=seed, planner=planner: (
+                generate_case(fam, seed, planner)[0],
+                planner,
+            ),
+        )
+    yield (
+        "ddm-paper scenario paper-dynamic",
+        lambda: (load_scenario(builtin_path("paper-dynamic")), "ddm-paper"),
+    )
     if barn is not None:
         from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 
         for i in BARN_WORLDS:
-            yield f"barn world {i}", lambda i=i: barn_scenario(
-                load_barn_world(barn / f"world_{i:03d}.json"), "ddm", "mapping", seed=0)
+            yield (
+                f"barn world {i}",
+                lambda i=i: barn_scenario(
+                    load_barn_world(barn / f"world_{i:03d}.json"), "ddm", "mapping", seed=0
+                ),
+            )
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the fingerprints here (JSON)")
     ap.add_argument("--check", type=Path, help="compare with fingerprints written before")
-    ap.add_argument("--time-limit", type=float, default=25.0, help="s of simulated time per episode")
+    ap.add_argument(
+        "--time-limit", type=float, default=25.0, help="s of simulated time per episode"
+    )
     ap.add_argument("--barn", type=Path, default=ROOT.parent / "shared" / "barn")
     ap.add_argument("--only", help="run only the episodes whose name contains this")
     args = ap.parse_args(argv)
@@ -126,8 +148,11 @@ def main(argv=None) -> int:
         args.out.write_text(json.dumps(got, indent=1) + "\n")
     if args.check:
         missing = sorted(set(want) - set(got)) if not args.only else []
-        print(f"{len(got) - len(differ)} of {len(got)} identical" + (f"; differ: {differ}" if differ else "")
-              + (f"; not run: {missing}" if missing else ""))
+        print(
+            f"{len(got) - len(differ)} of {len(got)} identical"
+            + (f"; differ: {differ}" if differ else "")
+            + (f"; not run: {missing}" if missing else "")
+        )
         return 1 if differ or missing else 0
     return 0
 

@@ -37,20 +37,30 @@ def _toml_value(v) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--seed", type=int, default=36)
     ap.add_argument("--map-out", default=str(ROOT / "models" / "maps" / "office.txt"))
     ap.add_argument("--toml-out", default=str(ROOT / "ddm_mujoco" / "scenarios" / "office.toml"))
     a = ap.parse_args(argv)
     fp = floor_plan(np.random.default_rng(a.seed), name="office")
-    Path(a.map_out).write_text(format_map(
-        fp.map.occupied, fp.map.resolution, fp.map.origin, fp.map.wall_height,
-        comment=f"The office floor plan: python scripts/make_office.py --seed {a.seed} (indoor generator)"))
+    Path(a.map_out).write_text(
+        format_map(
+            fp.map.occupied,
+            fp.map.resolution,
+            fp.map.origin,
+            fp.map.wall_height,
+            comment=f"The office floor plan: python scripts/make_office.py --seed {a.seed} "
+            "(indoor generator)",
+        )
+    )
     _, _, y0, y1 = fp.corridor
     lines = [
         'name = "office"',
-        f'description = "An office floor (scripts/make_office.py --seed {a.seed}): rooms on both sides of a '
-        f'{y1 - y0:.2f} m corridor, doorways {min(fp.doors):.2f}-{max(fp.doors):.2f} m, furniture, '
+        f'description = "An office floor (scripts/make_office.py --seed {a.seed}): rooms on '
+        "both sides of a "
+        f"{y1 - y0:.2f} m corridor, doorways {min(fp.doors):.2f}-{max(fp.doors):.2f} m, furniture, "
         f'{sum(o.moving for o in fp.obstacles)} people walking the corridor."',
         'map = "office"',
         f"start = {_toml_value(fp.start)}",
@@ -58,8 +68,14 @@ def main(argv=None) -> None:
         "time_limit = 180.0",
     ]
     for o in fp.obstacles:
-        lines += ["", "[[obstacles]]", f'name = "{o.name}"', f"position = {_toml_value(o.position)}",
-                  f"radius = {_toml_value(o.radius)}", f'motion = "{o.motion}"']
+        lines += [
+            "",
+            "[[obstacles]]",
+            f'name = "{o.name}"',
+            f"position = {_toml_value(o.position)}",
+            f"radius = {_toml_value(o.radius)}",
+            f'motion = "{o.motion}"',
+        ]
         if o.moving:
             lines += [f"speed = {_toml_value(o.speed)}", f"waypoints = {_toml_value(o.waypoints)}"]
     Path(a.toml_out).write_text("\n".join(lines) + "\n")

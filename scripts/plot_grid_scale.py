@@ -1,9 +1,10 @@
-"""The local grid ``ddm`` fits to what it sees, drawn in three places: open space (the paper's hall),
-a BARN world and a 0.9 m doorway. Each scene is driven with the default ``ddm`` (no planner keys)
-until the given time; that cycle's grid, path, local goal and lidar hits are drawn and the lattice
-it chose is written beside the picture.
+"""The local grid ``ddm`` fits to what it sees, drawn in three places: open space (the paper's
+hall), a BARN world and a 0.9 m doorway. Each scene is driven with the default ``ddm`` (no planner
+keys) until the given time; that cycle's grid, path, local goal and lidar hits are drawn and the
+lattice it chose is written beside the picture.
 
-    python scripts/plot_grid_scale.py --barn ../shared/barn     # benchmarks/results/grid_scale.png + .json
+    # benchmarks/results/grid_scale.png + .json
+    python scripts/plot_grid_scale.py --barn ../shared/barn
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from ddm_mujoco.simulation import Simulation
 
 
 def snapshot(sc, at: float) -> dict:
-    """Drive ``sc`` with its planner until simulated time ``at`` (s); that cycle's grid and lattice."""
+    """Drive ``sc`` with its planner until simulated time ``at`` (s); that cycle's grid and
+    lattice."""
     sim = Simulation(sc)
     obs = sim.reset()
     while True:
@@ -38,12 +40,20 @@ def snapshot(sc, at: float) -> dict:
         if obs is None:
             raise RuntimeError(f"{sc.name} ended before {at} s")
     lv = sim.planner.level
-    return {"scene": sc.name, "time": round(obs.time, 3), "pose": [float(v) for v in obs.pose],
-            "resolution": lv.resolution, "perception": lv.perception,
-            "neighbour_radius": lv.neighbour_radius, "margin": lv.margin, "points": len(plan.grid),
-            "grid": np.asarray(plan.grid).tolist(), "path": np.asarray(plan.path).tolist(),
-            "goal": list(plan.goal) if plan.goal is not None else None,
-            "hits": scan_points(obs.scan).tolist()}
+    return {
+        "scene": sc.name,
+        "time": round(obs.time, 3),
+        "pose": [float(v) for v in obs.pose],
+        "resolution": lv.resolution,
+        "perception": lv.perception,
+        "neighbour_radius": lv.neighbour_radius,
+        "margin": lv.margin,
+        "points": len(plan.grid),
+        "grid": np.asarray(plan.grid).tolist(),
+        "path": np.asarray(plan.path).tolist(),
+        "goal": list(plan.goal) if plan.goal is not None else None,
+        "hits": scan_points(obs.scan).tolist(),
+    }
 
 
 def main() -> None:
@@ -55,10 +65,15 @@ def main() -> None:
     a = ap.parse_args()
     from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
 
-    scenes = [(load_scenario(builtin_path("paper-static")), 4.0, "open space (paper-static)"),
-              (barn_scenario(load_barn_world(Path(a.barn) / f"world_{a.world:03d}.json")), a.at,
-               f"BARN world {a.world}"),
-              (load_scenario(builtin_path("doorway")), 5.0, "a 0.9 m doorway (doorway)")]
+    scenes = [
+        (load_scenario(builtin_path("paper-static")), 4.0, "open space (paper-static)"),
+        (
+            barn_scenario(load_barn_world(Path(a.barn) / f"world_{a.world:03d}.json")),
+            a.at,
+            f"BARN world {a.world}",
+        ),
+        (load_scenario(builtin_path("doorway")), 5.0, "a 0.9 m doorway (doorway)"),
+    ]
     shots = [snapshot(sc, t) for sc, t, _ in scenes]
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
     for ax, s, (_, _, title) in zip(axes, shots, scenes, strict=True):
@@ -74,19 +89,32 @@ def main() -> None:
         ax.set_xlim(s["pose"][0] - r - 0.5, s["pose"][0] + r + 0.5)
         ax.set_ylim(s["pose"][1] - r - 0.5, s["pose"][1] + r + 0.5)
         ax.set_aspect("equal")
-        ax.set_title(f"{title}\n{s['resolution']:.2f} m lattice within {r:.1f} m, "
-                     f"R = {s['neighbour_radius']:.2f} m: {s['points']} points", fontsize=10)
+        ax.set_title(
+            f"{title}\n{s['resolution']:.2f} m lattice within {r:.1f} m, "
+            f"R = {s['neighbour_radius']:.2f} m: {s['points']} points",
+            fontsize=10,
+        )
     axes[0].legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     out = Path(a.out)
     fig.savefig(out, dpi=110)
     summary = [{k: v for k, v in s.items() if k not in ("grid", "path", "hits")} for s in shots]
-    out.with_suffix(".json").write_text(json.dumps(
-        {"command": f"python scripts/plot_grid_scale.py --barn {a.barn} --world {a.world} --at {a.at:g}",
-         "scenes": summary}, indent=1) + "\n")
+    out.with_suffix(".json").write_text(
+        json.dumps(
+            {
+                "command": f"python scripts/plot_grid_scale.py --barn {a.barn} "
+                f"--world {a.world} --at {a.at:g}",
+                "scenes": summary,
+            },
+            indent=1,
+        )
+        + "\n"
+    )
     for s in summary:
-        print(f"{s['scene']:>14s} t={s['time']:5.2f} s: {s['resolution']:.3f} m lattice within "
-              f"{s['perception']:.1f} m, {s['points']} points")
+        print(
+            f"{s['scene']:>14s} t={s['time']:5.2f} s: {s['resolution']:.3f} m lattice within "
+            f"{s['perception']:.1f} m, {s['points']} points"
+        )
 
 
 if __name__ == "__main__":

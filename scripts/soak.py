@@ -33,20 +33,35 @@ def main() -> None:
     while sim < 3600 * a.hours:
         m = run_episode(sc, seed=seed).metrics
         sim += m["sim_time"]
-        rows.append({"seed": seed, "outcome": m["outcome"], "sim_time": m["sim_time"],
-                     "nan_in_state": m["nan_in_state"], "rss_mb": rss_mb()})
+        rows.append(
+            {
+                "seed": seed,
+                "outcome": m["outcome"],
+                "sim_time": m["sim_time"],
+                "nan_in_state": m["nan_in_state"],
+                "rss_mb": rss_mb(),
+            }
+        )
         rss_after_first = rss_after_first or rows[-1]["rss_mb"]
         seed += 1
-    res = {"scenario": a.scenario, "episodes": len(rows), "sim_time_s": sim,
-           "wall_s": time.perf_counter() - t0, "rss_start_mb": start_rss,
-           "rss_after_first_episode_mb": rss_after_first, "rss_end_mb": rss_mb(),
-           "any_nan": any(r["nan_in_state"] for r in rows),
-           "outcomes": {o: sum(r["outcome"] == o for r in rows) for o in {r["outcome"] for r in rows}},
-           "rows": rows}
-    print(f"{res['episodes']} episodes, {sim:.0f} s simulated in {res['wall_s']:.0f} s; RSS "
-          f"{start_rss:.0f} MB at start, {rss_after_first:.0f} MB after the first episode, "
-          f"{res['rss_end_mb']:.0f} MB at the end; NaN in state: {res['any_nan']}; "
-          f"outcomes {res['outcomes']}")
+    res = {
+        "scenario": a.scenario,
+        "episodes": len(rows),
+        "sim_time_s": sim,
+        "wall_s": time.perf_counter() - t0,
+        "rss_start_mb": start_rss,
+        "rss_after_first_episode_mb": rss_after_first,
+        "rss_end_mb": rss_mb(),
+        "any_nan": any(r["nan_in_state"] for r in rows),
+        "outcomes": {o: sum(r["outcome"] == o for r in rows) for o in {r["outcome"] for r in rows}},
+        "rows": rows,
+    }
+    print(
+        f"{res['episodes']} episodes, {sim:.0f} s simulated in {res['wall_s']:.0f} s; RSS "
+        f"{start_rss:.0f} MB at start, {rss_after_first:.0f} MB after the first episode, "
+        f"{res['rss_end_mb']:.0f} MB at the end; NaN in state: {res['any_nan']}; "
+        f"outcomes {res['outcomes']}"
+    )
     with open(a.out, "w") as f:
         json.dump(res, f, indent=2)
     print(f"wrote {a.out}")

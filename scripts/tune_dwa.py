@@ -31,14 +31,19 @@ FAMILIES = ("open-random", "dynabarn-medium", "indoor")
 def barn_one(path: str, params: dict) -> dict:
     w = load_barn_world(path)
     m = run_episode(barn_scenario(w, "dwa", params=params)).metrics
-    return {"world": w.index, "outcome": m["outcome"],
-            "nav_metric": w.nav_metric(m["outcome"] == "success", m.get("time_to_goal"))}
+    return {
+        "world": w.index,
+        "outcome": m["outcome"],
+        "nav_metric": w.nav_metric(m["outcome"] == "success", m.get("time_to_goal")),
+    }
 
 
 def rates(rows: list[dict]) -> tuple[float, float]:
     n = max(len(rows), 1)
-    return (sum(r["outcome"] == "success" for r in rows) / n,
-            sum(r["outcome"] == "collision" for r in rows) / n)
+    return (
+        sum(r["outcome"] == "success" for r in rows) / n,
+        sum(r["outcome"] == "collision" for r in rows) / n,
+    )
 
 
 def main() -> None:
@@ -52,10 +57,20 @@ def main() -> None:
     out = []
     for name, params in VARIANTS:
         barn = parallel_map(barn_one, [(p, params) for p in worlds], jobs=a.jobs, progress=False)
-        fam = parallel_map(run_case, [(f, "dwa", s, params) for f in FAMILIES for s in range(a.seeds)],
-                           jobs=a.jobs, progress=False)
-        out.append({"variant": name, "params": params, "barn": barn,
-                    "families": [{k: r.get(k) for k in ("family", "seed", "outcome")} for r in fam]})
+        fam = parallel_map(
+            run_case,
+            [(f, "dwa", s, params) for f in FAMILIES for s in range(a.seeds)],
+            jobs=a.jobs,
+            progress=False,
+        )
+        out.append(
+            {
+                "variant": name,
+                "params": params,
+                "barn": barn,
+                "families": [{k: r.get(k) for k in ("family", "seed", "outcome")} for r in fam],
+            }
+        )
     head = f"{'variant':<20} {'BARN (50)':>14} " + " ".join(f"{f:>18}" for f in FAMILIES)
     print(head)
     for v in out:
@@ -67,7 +82,11 @@ def main() -> None:
             cells.append(f"{fs:.2f} / {fc:.2f}".rjust(18))
         print(f"{v['variant']:<20} {s:>6.2f} ({nav:.3f}) " + " ".join(cells))
     with open(a.out, "w") as fh:
-        json.dump({"worlds": worlds, "families": FAMILIES, "seeds": a.seeds, "variants": out}, fh, indent=1)
+        json.dump(
+            {"worlds": worlds, "families": FAMILIES, "seeds": a.seeds, "variants": out},
+            fh,
+            indent=1,
+        )
     print(f"wrote {a.out}")
 
 

@@ -14,8 +14,13 @@ def shared_barn() -> Path:
         return Path(os.environ["DDM_SHARED"]) / "barn"
     here = Path(__file__).resolve().parent
     try:
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True,
-                             text=True, check=True).stdout.strip()
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
         root = Path(top)
     except (OSError, subprocess.CalledProcessError):
         root = here.parent
@@ -25,7 +30,9 @@ def shared_barn() -> Path:
 def barn_missing(world: str = "world_001.json") -> str:
     """Why a test that needs the BARN world ``world`` is skipped ("" when it is there)."""
     path = shared_barn() / world
-    return "" if path.is_file() else f"BARN world {path} is not present (set DDM_SHARED to its folder)"
+    return (
+        "" if path.is_file() else f"BARN world {path} is not present (set DDM_SHARED to its folder)"
+    )
 
 
 def lattice(xmin, xmax, ymin, ymax, res=1.0):
@@ -62,18 +69,27 @@ def cup_points(gap: float, depth: float = 0.6, step: float = 0.02):
     ``gap`` / 2 to either side, ``depth`` m long (x from 0.3 - depth to 0.3)."""
     ys = np.arange(-gap / 2, gap / 2 + 1e-9, step)
     xs = np.arange(0.3 - depth, 0.3 + 1e-9, step)
-    return np.vstack([np.column_stack([np.full_like(ys, 0.3), ys]),
-                      np.column_stack([xs, np.full_like(xs, gap / 2)]),
-                      np.column_stack([xs, np.full_like(xs, -gap / 2)])])
+    return np.vstack(
+        [
+            np.column_stack([np.full_like(ys, 0.3), ys]),
+            np.column_stack([xs, np.full_like(xs, gap / 2)]),
+            np.column_stack([xs, np.full_like(xs, -gap / 2)]),
+        ]
+    )
 
 
 def scan_of_points(pts, fov: float, time: float, max_range: float = 10.0):
     """A lidar scan from the origin facing +x (2 beams per degree over ``fov`` degrees: a full
-    ring, or centred ahead) whose ranges are the nearest of ``pts`` within 0.6 degrees of each beam."""
+    ring, or centred ahead) whose ranges are the nearest of ``pts`` within 0.6 degrees of each
+    beam."""
     from ddm_mujoco.world.lidar import raw_to_scan
 
     n = int(fov * 2)
-    ang = np.deg2rad(np.arange(n) * 0.5) if fov == 360.0 else np.deg2rad(np.linspace(-fov / 2, fov / 2, n))
+    ang = (
+        np.deg2rad(np.arange(n) * 0.5)
+        if fov == 360.0
+        else np.deg2rad(np.linspace(-fov / 2, fov / 2, n))
+    )
     rel = np.arctan2(pts[:, 1], pts[:, 0])
     r = np.full(n, -1.0)
     for k in range(n):
@@ -92,9 +108,19 @@ def plans_in_a_cup(planner, fov: float, cycles: int, period: float = 0.25):
 
     cup = cup_points(0.5, depth=1.0)
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
-    return [planner.plan(Observation(scan_of_points(cup, fov, period * k), (0.0, 0.0, 0.0), route,
-                                     0.0, (5.0, 0.0), period * k))
-            for k in range(cycles)]
+    return [
+        planner.plan(
+            Observation(
+                scan_of_points(cup, fov, period * k),
+                (0.0, 0.0, 0.0),
+                route,
+                0.0,
+                (5.0, 0.0),
+                period * k,
+            )
+        )
+        for k in range(cycles)
+    ]
 
 
 def jackal_box():
@@ -105,7 +131,8 @@ def jackal_box():
 
 
 def door_map(gap_cells: int):
-    """10 x 6 m at 0.1 m: a wall across x = 5 with a door of ``gap_cells`` cells centred on y = 3."""
+    """10 x 6 m at 0.1 m: a wall across x = 5 with a door of ``gap_cells`` cells centred on
+    y = 3."""
     from ddm_mujoco.world.maps import parse_map
 
     rows = []
@@ -144,8 +171,16 @@ def barn_world_dict(index: int = 0) -> dict:
     """A BARN world file's contents: two rows of cylinders with a 1.2 m gap in front of the
     start, BARN's layout otherwise."""
     obs = [[x / 10, 6.0] for x in range(-45, -30)] + [[x / 10, 6.0] for x in range(-18, 0)]
-    return {"world_index": index, "obstacle_radius": 0.075, "obstacle_height": 1.0,
-            "obstacles_xy": obs, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
-            "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 100.0,
-            "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
-            "optimal_time": 5.0}
+    return {
+        "world_index": index,
+        "obstacle_radius": 0.075,
+        "obstacle_height": 1.0,
+        "obstacles_xy": obs,
+        "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
+        "goal": {"x": -2.25, "y": 13.0},
+        "goal_tolerance": 1.0,
+        "time_limit": 100.0,
+        "reference_path": [[-2.25, 3.0], [-2.25, 13.0]],
+        "reference_path_length": 10.0,
+        "optimal_time": 5.0,
+    }

@@ -8,7 +8,13 @@ from pathlib import Path
 import pytest
 from helpers import barn_missing, barn_world_dict, shared_barn
 
-from ddm_mujoco.bench.barn import BarnError, barn_scenario, load_barn_world, world_files, world_indices
+from ddm_mujoco.bench.barn import (
+    BarnError,
+    barn_scenario,
+    load_barn_world,
+    world_files,
+    world_indices,
+)
 from ddm_mujoco.cli import main
 
 SHARED = shared_barn()
@@ -44,8 +50,22 @@ def test_barn_command_writes_results(tmp_path):
     synthetic_world(tmp_path, 0)
     synthetic_world(tmp_path, 1)
     out = tmp_path / "out"
-    rc = main(["barn", "--data", str(tmp_path), "--worlds", "0-5", "--planner", "ddm",
-               "--jobs", "1", "--out", str(out), "--quiet"])
+    rc = main(
+        [
+            "barn",
+            "--data",
+            str(tmp_path),
+            "--worlds",
+            "0-5",
+            "--planner",
+            "ddm",
+            "--jobs",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert [r["world"] for r in rows] == ["0", "1"]
@@ -69,8 +89,23 @@ def test_bad_worlds_are_clear_errors(tmp_path):
     assert main(["barn", "--data", str(tmp_path / "nope"), "--quiet"]) == 2
     synthetic_world(tmp_path, 3)
     for bad in ("planner.footprnt=0.3", "time_limit=5"):
-        assert main(["barn", "--data", str(tmp_path), "--worlds", "3", "--set", bad, "--quiet",
-                     "--out", str(tmp_path / "o")]) == 2
+        assert (
+            main(
+                [
+                    "barn",
+                    "--data",
+                    str(tmp_path),
+                    "--worlds",
+                    "3",
+                    "--set",
+                    bad,
+                    "--quiet",
+                    "--out",
+                    str(tmp_path / "o"),
+                ]
+            )
+            == 2
+        )
 
 
 @pytest.mark.skipif(bool(barn_missing("world_001.json")), reason=barn_missing("world_001.json"))
@@ -80,14 +115,25 @@ def test_one_real_world_loads_and_runs():
     from ddm_mujoco.simulation import run_episode
 
     m = run_episode(barn_scenario(w)).metrics
-    assert m["outcome"] == "success" and m["collisions"] == 0  # as in benchmarks/results/barn/results.csv
+    # as in benchmarks/results/barn/results.csv
+    assert m["outcome"] == "success" and m["collisions"] == 0
 
 
 def test_a_barn_sweep_is_journaled_and_never_overwritten(tmp_path, capsys):
     synthetic_world(tmp_path, 3)
     out = tmp_path / "o"
-    args = ["barn", "--data", str(tmp_path), "--worlds", "3", "--planner", "straight", "--quiet",
-            "--out", str(out)]
+    args = [
+        "barn",
+        "--data",
+        str(tmp_path),
+        "--worlds",
+        "3",
+        "--planner",
+        "straight",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert len(rows) == 1 and len((out / "results.jsonl").read_text().splitlines()) == 1

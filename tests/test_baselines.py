@@ -32,8 +32,11 @@ def test_astar_reports_unreachable():
     assert grid_astar(pts, 0, 2, 2.0) is None
 
 
-ROOM = "resolution: 1.0\norigin: -10 -10\n---\n" + "\n".join(
-    ["#" * 20] + ["#" + "." * 18 + "#"] * 18 + ["#" * 20]) + "\n"
+ROOM = (
+    "resolution: 1.0\norigin: -10 -10\n---\n"
+    + "\n".join(["#" * 20] + ["#" + "." * 18 + "#"] * 18 + ["#" * 20])
+    + "\n"
+)
 
 
 def test_dwa_stops_in_front_of_a_wall_it_cannot_pass_then_recovers_without_touching_it():
@@ -113,14 +116,28 @@ def test_dwa_drives_the_jackal_through_a_slot_only_its_box_fits():
     from ddm_mujoco.world.obstacles import ObstacleSpec
 
     ys = [y for y in np.arange(-3.0, 3.0 + 1e-9, 0.1) if abs(y) >= 0.35]
-    posts = tuple(ObstacleSpec(f"p{k}", (2.0, float(y)), radius=0.05, height=1.0) for k, y in enumerate(ys))
-    model, info = build_world(WorldSpec(start=(0.0, 0.0, 0.0), obstacles=posts, robot="jackal",
-                                        lidar=LidarConfig(beams=720, fov=270.0, range=5.0)), 0)
+    posts = tuple(
+        ObstacleSpec(f"p{k}", (2.0, float(y)), radius=0.05, height=1.0) for k, y in enumerate(ys)
+    )
+    model, info = build_world(
+        WorldSpec(
+            start=(0.0, 0.0, 0.0),
+            obstacles=posts,
+            robot="jackal",
+            lidar=LidarConfig(beams=720, fov=270.0, range=5.0),
+        ),
+        0,
+    )
     ph = Physics(model, info, np.random.default_rng(0))
     from ddm_mujoco.nav.planners.guard import Footprint
 
-    dwa = make_planner("dwa", {"margin": 0.05}, info.planning_radius, 1.0,
-                       footprint=Footprint(info.robot_radius, info.robot_box))
+    dwa = make_planner(
+        "dwa",
+        {"margin": 0.05},
+        info.planning_radius,
+        1.0,
+        footprint=Footprint(info.robot_radius, info.robot_box),
+    )
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.0, 0.0]]))
     steps = round(0.25 / model.opt.timestep)
     for _ in range(40):
@@ -239,7 +256,9 @@ def test_dwa_turn_recovery_keeps_to_one_side_and_backs_up_where_it_cannot_go_on(
     yaw, cmds = 0.0, []
     for k in range(20):
         t = 0.25 * k
-        obs = Observation(scan_of_points(post, 360.0, t), (0.0, 0.0, yaw), route, 0.0, (5.0, 0.0), t)
+        obs = Observation(
+            scan_of_points(post, 360.0, t), (0.0, 0.0, yaw), route, 0.0, (5.0, 0.0), t
+        )
         rec = dwa._recover(obs, post, moving=False)  # no arc moves it: the recoveries are due
         cmds.append(None if rec is None else rec[0])
         if rec is not None:

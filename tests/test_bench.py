@@ -15,8 +15,22 @@ from ddm_mujoco.world.obstacles import ObstacleSpec
 
 def test_small_sweep_writes_results_and_summary(tmp_path):
     out = tmp_path / "b"
-    rc = main(["bench", "--planners", "ddm,dwa", "--family", "open-static,headon", "--seeds", "0-4",
-               "--jobs", "2", "--out", str(out), "--quiet"])
+    rc = main(
+        [
+            "bench",
+            "--planners",
+            "ddm,dwa",
+            "--family",
+            "open-static,headon",
+            "--seeds",
+            "0-4",
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert len(rows) == 20
@@ -31,15 +45,21 @@ def test_small_sweep_writes_results_and_summary(tmp_path):
 def test_outcome_shares_count_every_episode_once():
     from ddm_mujoco.output.figures import OUTCOMES, outcome_shares
 
-    rows = ([{"family": "a", "planner": "p", "outcome": "success", "time_to_goal": 10.0}] * 3
-            + [{"family": "a", "planner": "p", "outcome": "collision"}]
-            + [{"family": "b", "planner": "p", "outcome": "incomplete"},
-               {"family": "b", "planner": "q", "outcome": "error"}])
+    rows = (
+        [{"family": "a", "planner": "p", "outcome": "success", "time_to_goal": 10.0}] * 3
+        + [{"family": "a", "planner": "p", "outcome": "collision"}]
+        + [
+            {"family": "b", "planner": "p", "outcome": "incomplete"},
+            {"family": "b", "planner": "q", "outcome": "error"},
+        ]
+    )
     pairs, shares = outcome_shares(rows)
     assert pairs == [("a", "p"), ("b", "p"), ("b", "q")]
     total = sum(shares[k] for k in (*OUTCOMES, "other"))
     assert np.allclose(total, 1.0)
-    assert shares["success"][0] == pytest.approx(0.75) and shares["collision"][0] == pytest.approx(0.25)
+    assert shares["success"][0] == pytest.approx(0.75) and shares["collision"][0] == pytest.approx(
+        0.25
+    )
     assert shares["other"][1] == 1.0 and shares["error"][2] == 1.0
 
 
@@ -88,7 +108,9 @@ def test_generated_cases_are_solvable_and_rejections_are_counted(monkeypatch):
     for seed in range(20):
         sc, k = fam.generate_case("open-static", seed)
         assert solvable(sc, need)
-    wall = tuple(ObstacleSpec(f"w{i}", (10.0, y), radius=0.6) for i, y in enumerate(np.arange(0.5, 40, 1.0)))
+    wall = tuple(
+        ObstacleSpec(f"w{i}", (10.0, y), radius=0.6) for i, y in enumerate(np.arange(0.5, 40, 1.0))
+    )
     closed = replace(generate("open-static", 0), obstacles=wall)
     assert not solvable(closed, need)  # a row of discs 1 m apart across the hall: no way through
     assert solvable(replace(closed, obstacles=wall[:-3]), need)
@@ -114,7 +136,11 @@ def test_dynabarn_worlds_follow_the_generator(level, mean):
             assert abs(np.mean(o.speed_profile) - mean) < 0.25 * mean
             assert np.hypot(o.position[0] - sc.start[0], o.position[1] - sc.start[1]) > 2.5
             ends = np.array([o.position, o.waypoints[-1]])
-            assert np.any(np.abs(ends) >= 4.99) or np.any(ends[:, 1] <= 0.01) or np.any(ends[:, 1] >= 9.99)
+            assert (
+                np.any(np.abs(ends) >= 4.99)
+                or np.any(ends[:, 1] <= 0.01)
+                or np.any(ends[:, 1] >= 9.99)
+            )
 
 
 def test_ray_executor_gives_the_same_rows_as_the_local_one():
@@ -135,18 +161,51 @@ def test_ray_executor_gives_the_same_rows_as_the_local_one():
 
 def test_bench_sweeps_a_scenario_file_over_seeds(tmp_path, capsys):
     f = tmp_path / "walkers.toml"
-    f.write_text('name = "walkers"\nstart = [0.0, 0.0, 0.0]\ndestination = [20.0, 0.0]\n'
-                 'time_limit = 60.0\n[[obstacles]]\nposition = [10.0, 1.5]\nradius = 0.5\n'
-                 'motion = "random"\nspeed = 1.0\nregion = [4.0, -5.0, 16.0, 5.0]\n')
+    f.write_text(
+        'name = "walkers"\nstart = [0.0, 0.0, 0.0]\ndestination = [20.0, 0.0]\n'
+        "time_limit = 60.0\n[[obstacles]]\nposition = [10.0, 1.5]\nradius = 0.5\n"
+        'motion = "random"\nspeed = 1.0\nregion = [4.0, -5.0, 16.0, 5.0]\n'
+    )
     out = tmp_path / "b"
-    assert main(["bench", "--planners", "straight", "--scenario-file", str(f), "--family", "headon",
-                 "--seeds", "0-2", "--jobs", "2", "--quiet", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--planners",
+                "straight",
+                "--scenario-file",
+                str(f),
+                "--family",
+                "headon",
+                "--seeds",
+                "0-2",
+                "--jobs",
+                "2",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader(open(out / "results.csv")))
-    assert [(r["family"], r["seed"]) for r in rows] == [("headon", "0"), ("headon", "1"), ("headon", "2"),
-                                                         ("walkers", "0"), ("walkers", "1"), ("walkers", "2")]
+    assert [(r["family"], r["seed"]) for r in rows] == [
+        ("headon", "0"),
+        ("headon", "1"),
+        ("headon", "2"),
+        ("walkers", "0"),
+        ("walkers", "1"),
+        ("walkers", "2"),
+    ]
     walkers = [r for r in rows if r["family"] == "walkers"]
     assert all(r["outcome"] != "error" for r in walkers)
-    assert len({r["min_mover_clearance"] for r in walkers}) > 1  # the seed moves the walker differently
-    (tmp_path / "bad.toml").write_text('name = "x"\nstart = [0, 0, 0]\ndestination = [1, 1]\nspeeed = 1\n')
-    assert main(["bench", "--scenario-file", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "c")]) == 2
+    # the seed moves the walker differently
+    assert len({r["min_mover_clearance"] for r in walkers}) > 1
+    (tmp_path / "bad.toml").write_text(
+        'name = "x"\nstart = [0, 0, 0]\ndestination = [1, 1]\nspeeed = 1\n'
+    )
+    assert (
+        main(["bench", "--scenario-file", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "c")])
+        == 2
+    )
     assert "bad.toml" in capsys.readouterr().err

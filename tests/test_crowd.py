@@ -28,8 +28,13 @@ OPEN = (-20.0, -20.0, 20.0, 20.0)
 def walk(specs, steps, *, boxes=None, bounds=OPEN, robot=None, config=None):
     """Positions (steps, k, 2) of ``specs`` walking for ``steps`` physics steps."""
     boxes = np.zeros((0, 4)) if boxes is None else boxes
-    ms = MotionScripts(list(specs), boxes, bounds, np.random.default_rng(0),
-                       crowd_config=config or CrowdConfig(visible=robot is not None))
+    ms = MotionScripts(
+        list(specs),
+        boxes,
+        bounds,
+        np.random.default_rng(0),
+        crowd_config=config or CrowdConfig(visible=robot is not None),
+    )
     return ms.advance(DT, steps, robot)
 
 
@@ -39,8 +44,13 @@ def person(name, start, goal, motion="orca", **kw):
 
 @pytest.mark.parametrize("motion", ["orca", "social_force"])
 def test_two_people_walking_head_on_pass_without_contact(motion):
-    P = walk([person("a", (-4.0, 0.0), (4.0, 0.0), motion), person("b", (4.0, 0.02), (-4.0, 0.0), motion)],
-             3000)
+    P = walk(
+        [
+            person("a", (-4.0, 0.0), (4.0, 0.0), motion),
+            person("b", (4.0, 0.02), (-4.0, 0.0), motion),
+        ],
+        3000,
+    )
     gap = np.hypot(*(P[:, 0] - P[:, 1]).T) - 0.6
     assert gap.min() > 0.0  # never overlap ...
     assert P[-1, 0, 0] > 3.5 and P[-1, 1, 0] < -3.5  # ... and both get across
@@ -50,8 +60,15 @@ def test_two_people_walking_head_on_pass_without_contact(motion):
 
 @pytest.mark.parametrize("motion", ["orca", "social_force"])
 def test_people_walk_no_faster_than_their_top_speed(motion):
-    specs = [person(f"p{i}", (4.0 * np.cos(a), 4.0 * np.sin(a)), (-4.0 * np.cos(a), -4.0 * np.sin(a)), motion)
-             for i, a in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False))]
+    specs = [
+        person(
+            f"p{i}",
+            (4.0 * np.cos(a), 4.0 * np.sin(a)),
+            (-4.0 * np.cos(a), -4.0 * np.sin(a)),
+            motion,
+        )
+        for i, a in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False))
+    ]
     P = walk(specs, 2000)
     speed = np.hypot(*np.diff(P, axis=0).transpose(2, 0, 1)) / DT
     top = SOCIAL_FORCE_TOP if motion == "social_force" else 1.0
@@ -60,7 +77,8 @@ def test_people_walk_no_faster_than_their_top_speed(motion):
     assert speed.max() > 0.5  # and they do walk
     alone = walk([person("x", (0.0, 0.0), (8.0, 0.0), motion)], 600)
     v = np.hypot(*np.diff(alone[:, 0], axis=0).T) / DT
-    assert v[-1] == pytest.approx(1.0, abs=1e-6 if motion == "orca" else 0.01)  # alone: at its v_pref
+    # alone: at its v_pref
+    assert v[-1] == pytest.approx(1.0, abs=1e-6 if motion == "orca" else 0.01)
 
 
 def test_a_person_at_its_goal_stays_and_a_looping_one_comes_back():
@@ -79,8 +97,12 @@ def test_a_person_at_its_goal_stays_and_a_looping_one_comes_back():
 def test_a_visible_robot_in_the_way_is_avoided_an_invisible_one_is_not():
     robot = RobotState(np.array([0.0, 0.0]), np.zeros(2), 0.25)
     for visible in (True, False):
-        P = walk([person("p", (-4.0, 0.05), (4.0, 0.05))], 2000, robot=robot,
-                 config=CrowdConfig(visible=visible))
+        P = walk(
+            [person("p", (-4.0, 0.05), (4.0, 0.05))],
+            2000,
+            robot=robot,
+            config=CrowdConfig(visible=visible),
+        )
         gap = np.hypot(*P[:, 0].T).min() - 0.55
         if visible:
             assert gap > 0.0  # stepped aside
@@ -91,9 +113,14 @@ def test_a_visible_robot_in_the_way_is_avoided_an_invisible_one_is_not():
 
 
 def _standing_robot_scenario(visible: bool) -> dict:
-    return {"name": "stand", "start": [0.0, 0.0, 0.0], "destination": [6.0, 6.0], "time_limit": 12.0,
-            "crowd": {"visible": visible},
-            "obstacles": [{"motion": "orca", "position": [-4.0, 0.05], "goal": [4.0, 0.0]}]}
+    return {
+        "name": "stand",
+        "start": [0.0, 0.0, 0.0],
+        "destination": [6.0, 6.0],
+        "time_limit": 12.0,
+        "crowd": {"visible": visible},
+        "obstacles": [{"motion": "orca", "position": [-4.0, 0.05], "goal": [4.0, 0.0]}],
+    }
 
 
 @pytest.mark.parametrize("visible", [True, False])
@@ -117,10 +144,12 @@ def test_social_force_people_stay_out_of_walls():
     the person's radius (mocap bodies would pass through the walls; nothing else stops them)."""
     mp = load_map(C.map_path("doorway"))
     boxes = mp.box_array()
-    specs = [person("a", (3.0, 2.7), (9.5, 2.7), "social_force"),
-             person("b", (9.5, 2.9), (3.0, 2.5), "social_force"),
-             person("c", (1.0, 0.8), (5.5, 4.6), "social_force", goals=((1.0, 4.6),), loop=True),
-             person("d", (3.0, 4.5), (3.0, 0.2), "social_force")]  # a goal inside the wall
+    specs = [
+        person("a", (3.0, 2.7), (9.5, 2.7), "social_force"),
+        person("b", (9.5, 2.9), (3.0, 2.5), "social_force"),
+        person("c", (1.0, 0.8), (5.5, 4.6), "social_force", goals=((1.0, 4.6),), loop=True),
+        person("d", (3.0, 4.5), (3.0, 0.2), "social_force"),
+    ]  # a goal inside the wall
     P = walk(specs, 6000, boxes=boxes, bounds=mp.bounds)
     for k in range(len(specs)):
         clear = clearance_to_boxes(P[:, k], boxes, mp.bounds)
@@ -131,15 +160,22 @@ def test_social_force_people_stay_out_of_walls():
 @pytest.mark.parametrize("motion", ["orca", "social_force"])
 def test_a_seed_gives_the_same_crowd_step_for_step(motion):
     sc = generate("crowdnav-circle", 3)
-    specs = [ObstacleSpec(name=o.name, position=o.position, radius=o.radius, motion=motion, goal=o.goal)
-             for o in sc.obstacles]
+    specs = [
+        ObstacleSpec(name=o.name, position=o.position, radius=o.radius, motion=motion, goal=o.goal)
+        for o in sc.obstacles
+    ]
     robot = RobotState(np.array([0.0, -4.0]), np.array([0.0, 1.0]), 0.25)
     a = walk(specs, 1500, robot=robot)
     b = walk(specs, 1500, robot=robot)
     assert np.array_equal(a, b)
     # Advanced in stretches or step by step: the same positions, bit for bit.
-    ms = MotionScripts(list(specs), np.zeros((0, 4)), OPEN, np.random.default_rng(0),
-                       crowd_config=CrowdConfig(visible=True))
+    ms = MotionScripts(
+        list(specs),
+        np.zeros((0, 4)),
+        OPEN,
+        np.random.default_rng(0),
+        crowd_config=CrowdConfig(visible=True),
+    )
     c = np.array([ms.advance(DT, 1, robot)[0] for _ in range(1500)])
     assert np.array_equal(a, c)
 
@@ -150,7 +186,9 @@ def test_crowdnav_families_draw_as_crowdnav_does(family):
     for seed in range(5):
         sc = generate(family, seed)
         people = sc.obstacles
-        assert len(people) == f.count[0] and all(o.motion == "orca" and o.radius == 0.3 for o in people)
+        assert len(people) == f.count[0] and all(
+            o.motion == "orca" and o.radius == 0.3 for o in people
+        )
         assert sc.goal_tolerance == 0.3 and sc.time_limit == 25.0 and sc.map is None
         starts = np.array([sc.start[:2], *[o.position for o in people]])
         goals = np.array([sc.destination, *[o.goal for o in people]])
@@ -165,40 +203,57 @@ def test_crowdnav_families_draw_as_crowdnav_does(family):
             assert np.allclose(g, -p)  # the point opposite
             assert np.all(np.abs(np.hypot(*p.T) - CROWDNAV_CIRCLE) <= 0.5 * np.sqrt(2) + 1e-9)
         else:
-            assert np.all(np.sign(p[:, 0]) != np.sign(g[:, 0]))  # crosses from one side to the other
+            # crosses from one side to the other
+            assert np.all(np.sign(p[:, 0]) != np.sign(g[:, 0]))
             assert np.all(np.abs(np.concatenate([p, g])) <= CROWDNAV_SQUARE / 2)
-    assert FAMILIES[family + "-visible" if family != "crowdnav-circle-20" else family].visible == \
-        (family != "crowdnav-circle-20")
+    assert FAMILIES[family + "-visible" if family != "crowdnav-circle-20" else family].visible == (
+        family != "crowdnav-circle-20"
+    )
 
 
-@pytest.mark.parametrize("change, key", [
-    ({"speed": 1.0}, "speed"),  # a person walks at v_pref
-    ({"goal": [1.0]}, "goal"),
-    ({"goals": "x"}, "goals"),
-    ({"loop": 1}, "loop"),
-    ({"v_pref": -1.0}, "v_pref"),
-    ({"goal": None}, "goal"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"speed": 1.0}, "speed"),  # a person walks at v_pref
+        ({"goal": [1.0]}, "goal"),
+        ({"goals": "x"}, "goals"),
+        ({"loop": 1}, "loop"),
+        ({"v_pref": -1.0}, "v_pref"),
+        ({"goal": None}, "goal"),
+    ],
+)
 def test_bad_person_keys_are_refused_naming_the_key(change, key):
     o = {"motion": "orca", "position": [-4.0, 0.0], "goal": [4.0, 0.0], **change}
     if change.get("goal", 0) is None:
         del o["goal"]
     with pytest.raises(ScenarioError, match=key):
-        parse_scenario({"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "obstacles": [o]})
+        parse_scenario(
+            {"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "obstacles": [o]}
+        )
 
 
-@pytest.mark.parametrize("crowd, key", [({"visible": "yes"}, "visible"), ({"period": 0.0}, "period"),
-                                        ({"max_neighbors": 0}, "max_neighbors"),
-                                        ({"anisotropy": 2.0}, "anisotropy"),
-                                        ({"neighbour": 1.0}, "neighbour")])
+@pytest.mark.parametrize(
+    "crowd, key",
+    [
+        ({"visible": "yes"}, "visible"),
+        ({"period": 0.0}, "period"),
+        ({"max_neighbors": 0}, "max_neighbors"),
+        ({"anisotropy": 2.0}, "anisotropy"),
+        ({"neighbour": 1.0}, "neighbour"),
+    ],
+)
 def test_bad_crowd_keys_are_refused_naming_the_key(crowd, key):
     with pytest.raises(ScenarioError, match=key):
-        parse_scenario({"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "crowd": crowd})
+        parse_scenario(
+            {"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "crowd": crowd}
+        )
 
 
 def test_a_person_defaults_to_crowdnavs_radius_and_speed():
     o = {"motion": "social_force", "position": [-4.0, 0.0], "goal": [4.0, 0.0]}
-    sc = parse_scenario({"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "obstacles": [o]})
+    sc = parse_scenario(
+        {"name": "x", "start": [0.0, 0.0, 0.0], "destination": [5.0, 5.0], "obstacles": [o]}
+    )
     o = sc.obstacles[0]
     assert o.radius == 0.3 and o.v_pref == 1.0 and o.moving and o.person
     assert sc.crowd == CrowdConfig() and not sc.crowd.visible

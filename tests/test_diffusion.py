@@ -174,8 +174,13 @@ def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
     def truncated(self, Pp, shift, p, width):
         C = Pp.tocoo()
         keep = np.sum((p[C.row] - p[C.col]) ** 2, axis=1) <= 16.0 * sigma
-        real(self, sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=Pp.shape),
-             shift, p, np.sqrt(16.0 * sigma))
+        real(
+            self,
+            sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=Pp.shape),
+            shift,
+            p,
+            np.sqrt(16.0 * sigma),
+        )
 
     monkeypatch.setattr(diffusion._ShiftedSolver, "__init__", truncated)
     fast = diffusion_map(pts, sigma=sigma)

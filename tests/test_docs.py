@@ -35,9 +35,15 @@ def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
     page = _hooks().scenario_keys_page()
     listed = set(re.findall(r"^\| `([a-z_.]+)` \|", page, re.M))
     expected = {f"{t.name}.{k}" if t.name else k for t in schema.TABLES for k in t.names}
-    for prefix, cls in (("planner", DDMConfig), ("planner", DWAConfig), ("planner", MPPIConfig),
-                        ("tracking", TrackerConfig), ("faults", FaultConfig), ("crowd", CrowdConfig),
-                        ("obstacles", ObstacleSpec)):
+    for prefix, cls in (
+        ("planner", DDMConfig),
+        ("planner", DWAConfig),
+        ("planner", MPPIConfig),
+        ("tracking", TrackerConfig),
+        ("faults", FaultConfig),
+        ("crowd", CrowdConfig),
+        ("obstacles", ObstacleSpec),
+    ):
         expected |= {f"{prefix}.{f.name}" for f in fields(cls) if f.name != "speed"}
     assert expected - listed == set()
     assert listed - expected == set()
@@ -89,15 +95,27 @@ def test_the_results_page_names_every_sweep_and_its_command():
         assert command in page
 
 
-@pytest.mark.skipif(shutil.which("mkdocs") is None and importlib.util.find_spec("mkdocs") is None,
-                    reason="mkdocs is not installed (the dev and docs extras install it)")
+@pytest.mark.skipif(
+    shutil.which("mkdocs") is None and importlib.util.find_spec("mkdocs") is None,
+    reason="mkdocs is not installed (the dev and docs extras install it)",
+)
 def test_the_documentation_site_builds_in_strict_mode(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
-                        str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     site = tmp_path / "site"
-    for page in ("index.html", "reference/scenario-keys/index.html", "results/index.html",
-                 "reference/api/index.html", "method/index.html"):
+    for page in (
+        "index.html",
+        "reference/scenario-keys/index.html",
+        "results/index.html",
+        "reference/api/index.html",
+        "method/index.html",
+    ):
         assert (site / page).is_file(), page
     assert "planner.adapt" in (site / "reference/scenario-keys/index.html").read_text()
     assert (site / "results/files/grid_scale.png").is_file()
@@ -105,21 +123,30 @@ def test_the_documentation_site_builds_in_strict_mode(tmp_path):
 
 def test_the_project_speaks_of_itself_as_it_is_now():
     """No tracked Markdown or Python file outside CHANGELOG.md speaks of sessions or issues."""
-    files = subprocess.run(["git", "ls-files", "*.md", "*.py"], cwd=ROOT, capture_output=True,
-                           text=True).stdout.split()
+    files = subprocess.run(
+        ["git", "ls-files", "*.md", "*.py"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.split()
     if not files:
         pytest.skip("not a git checkout")
     pattern = re.compile(r"session [0-9]|issue [0-9]+", re.I)
-    bad = [f for f in files if f != "CHANGELOG.md" and (ROOT / f).is_file()
-           and pattern.search((ROOT / f).read_text(errors="replace"))]
+    bad = [
+        f
+        for f in files
+        if f != "CHANGELOG.md"
+        and (ROOT / f).is_file()
+        and pattern.search((ROOT / f).read_text(errors="replace"))
+    ]
     assert bad == []
 
 
 def test_the_scenario_examples_in_the_documentation_load(tmp_path):
     from ddm_mujoco.scenario import load_scenario
 
-    blocks = [b for page in sorted((ROOT / "docs").glob("*.md"))
-              for b in re.findall(r"```toml\n(.*?)```", page.read_text(), re.S)]
+    blocks = [
+        b
+        for page in sorted((ROOT / "docs").glob("*.md"))
+        for b in re.findall(r"```toml\n(.*?)```", page.read_text(), re.S)
+    ]
     assert blocks
     for k, block in enumerate(blocks):
         f = tmp_path / f"example{k}.toml"

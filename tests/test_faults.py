@@ -41,13 +41,16 @@ def test_frozen_and_delayed_scans():
     assert times == [0.0, 0.0, 0.0, 0.25, 0.5]
 
 
-@pytest.mark.parametrize("faults", [
-    {"noise_std": 0.03},
-    {"dropout": 0.1},
-    {"nan_rate": 0.05, "inf_rate": 0.05},
-    {"freeze_every": 4.0, "freeze_cycles": 3},
-    {"delay_cycles": 1},
-])
+@pytest.mark.parametrize(
+    "faults",
+    [
+        {"noise_std": 0.03},
+        {"dropout": 0.1},
+        {"nan_rate": 0.05, "inf_rate": 0.05},
+        {"freeze_every": 4.0, "freeze_cycles": 3},
+        {"delay_cycles": 1},
+    ],
+)
 def test_robot_reaches_the_goal_through_mild_faults(faults):
     over = {"time_limit": 90.0, **{f"faults.{k}": v for k, v in faults.items()}}
     sc = load_scenario(builtin_path("crossing"), over)
@@ -57,8 +60,9 @@ def test_robot_reaches_the_goal_through_mild_faults(faults):
     # The faults did happen, as often as asked (every cycle's scan of 360 beams goes through them).
     got = m["sensor_faults"]
     readings = 360 * m["cycles"]
-    invalid = 1.0 - (1.0 - faults.get("dropout", 0.0)) * (1.0 - faults.get("nan_rate", 0.0)) \
-        * (1.0 - faults.get("inf_rate", 0.0))
+    invalid = 1.0 - (1.0 - faults.get("dropout", 0.0)) * (1.0 - faults.get("nan_rate", 0.0)) * (
+        1.0 - faults.get("inf_rate", 0.0)
+    )
     assert got["corrupted_readings"] == pytest.approx(invalid * readings, rel=0.1, abs=0)
     if "freeze_every" in faults:  # 3 frozen cycles every 4 s of scans
         expect = faults["freeze_cycles"] * m["sim_time"] / faults["freeze_every"]
@@ -68,18 +72,22 @@ def test_robot_reaches_the_goal_through_mild_faults(faults):
 
 
 def test_a_blind_robot_never_drives_into_the_unknown():
-    sc = load_scenario(builtin_path("crossing"), {"time_limit": 40.0, "stuck_time": 15.0,
-                                                  "faults.dropout": 1.0})
+    sc = load_scenario(
+        builtin_path("crossing"), {"time_limit": 40.0, "stuck_time": 15.0, "faults.dropout": 1.0}
+    )
     m = run_episode(sc).metrics
     assert m["outcome"] in ("stuck", "timeout") and m["collisions"] == 0
     assert m["path_length"] < 0.5 and m["planner_failures"] == m["cycles"]
 
 
-@pytest.mark.parametrize("over,match", [
-    ({"faults.dropout": 1.5}, "probability"),
-    ({"faults.delay_cycles": 1.5}, "integer"),
-    ({"faults.noise": 0.1}, "did you mean 'noise_std'"),
-])
+@pytest.mark.parametrize(
+    "over,match",
+    [
+        ({"faults.dropout": 1.5}, "probability"),
+        ({"faults.delay_cycles": 1.5}, "integer"),
+        ({"faults.noise": 0.1}, "did you mean 'noise_std'"),
+    ],
+)
 def test_bad_fault_settings(over, match):
     with pytest.raises(ScenarioError, match=match):
         load_scenario(builtin_path("crossing"), over)

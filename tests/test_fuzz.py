@@ -28,8 +28,28 @@ from ddm_mujoco.scenario import (
 )
 from ddm_mujoco.world.maps import MapError, parse_map
 
-BAD = [math.nan, math.inf, -math.inf, -1.0, 0, 0.0, 1e12, -1e12, 2.5, "x", "", True, False, [],
-       [1.0], [1.0, 2.0, 3.0, 4.0, 5.0], [[1.0, 2.0], "x"], [math.nan, 0.0], {"a": 1}, {}]
+BAD = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    -1.0,
+    0,
+    0.0,
+    1e12,
+    -1e12,
+    2.5,
+    "x",
+    "",
+    True,
+    False,
+    [],
+    [1.0],
+    [1.0, 2.0, 3.0, 4.0, 5.0],
+    [[1.0, 2.0], "x"],
+    [math.nan, 0.0],
+    {"a": 1},
+    {},
+]
 TABLES = {t.name: t for t in schema.TABLES if t.name and t.name != "obstacles"}
 
 
@@ -66,7 +86,9 @@ def _set(data: dict, path: tuple, value) -> dict:
 
 
 # derandomize: the same 400 draws in every run (CI must not pass or fail by chance)
-@settings(max_examples=400, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=400, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(st.sampled_from(PATHS), st.sampled_from(BAD))
 def test_a_bad_value_anywhere_is_refused_naming_the_key_or_loads(where, value):
     name, path = where
@@ -98,6 +120,7 @@ def test_every_key_of_every_built_in_scenario_refuses_nan_and_a_string(name, val
             parse_scenario(data, f"{name}.toml", base_dir=builtin_path(name).parent)
         assert str(path[-1]) in str(e.value), (path, value, str(e.value))
 
+
 MAP = """resolution: 0.5
 origin: 0.0 0.0
 wall_height: 1.5
@@ -112,7 +135,9 @@ wall_height: 1.5
 @pytest.mark.parametrize("value", ["nan", "inf", "-1", "0", "x", "1 2 3", ""])
 def test_a_bad_map_header_field_is_a_map_error_naming_it(field, value):
     lines = MAP.splitlines()
-    text = "\n".join(f"{field}: {value}" if ln.startswith(field + ":") else ln for ln in lines) + "\n"
+    text = (
+        "\n".join(f"{field}: {value}" if ln.startswith(field + ":") else ln for ln in lines) + "\n"
+    )
     with pytest.raises(MapError) as e:
         parse_map(text)
     assert field in str(e.value), str(e.value)
@@ -120,7 +145,16 @@ def test_a_bad_map_header_field_is_a_map_error_naming_it(field, value):
 
 # -- through the command line: exit 2, the key named, no traceback, nothing in --out ------------
 CLI_BAD = [math.nan, math.inf, -1.0, 0, 1e12, "x", [1.0, 2.0, 3.0, 4.0, 5.0], {"a": 1}, True]
-CLI_PLANNER_KEYS = ("name", "period", "resolution", "margin", "perception", "adapt", "refine", "alpha")
+CLI_PLANNER_KEYS = (
+    "name",
+    "period",
+    "resolution",
+    "margin",
+    "perception",
+    "adapt",
+    "refine",
+    "alpha",
+)
 
 
 def _cli_paths(name: str) -> list[tuple]:
@@ -158,7 +192,11 @@ def test_every_refused_variant_of_a_scenario_file_is_exit_2_naming_the_key(tmp_p
         key = str(path[-1]) if isinstance(path[-1], str) else f"obstacles[{path[1]}]"
         assert rc == 2 and "Traceback" not in err and not out.exists(), (path, value, rc, err)
         assert err.startswith("ddm-mujoco: error: ") and err.count("\n") == 1, (path, value, err)
-        named = [key, f"obstacles[{path[1]}]", "s1"] if path[0] == "obstacles" and len(path) > 1 else [key]
+        named = (
+            [key, f"obstacles[{path[1]}]", "s1"]
+            if path[0] == "obstacles" and len(path) > 1
+            else [key]
+        )
         assert any(k in err for k in named), (path, value, err)
         assert str(f) in err, (path, value, err)
         n += 1
@@ -172,8 +210,11 @@ def test_a_bad_set_value_is_exit_2_naming_the_key(tmp_path, capsys):
     """`ddm-mujoco run paper-static --set KEY=VALUE` for every key of the top level and the
     tables (a sample of [planner]'s) with each bad text that loading refuses."""
     keys = [k for k in schema.TOP.names if k not in TABLES and k != "obstacles"]
-    keys += [f"{t}.{k}" for t, table in TABLES.items()
-             for k in (CLI_PLANNER_KEYS if t == "planner" else sorted(table.names))]
+    keys += [
+        f"{t}.{k}"
+        for t, table in TABLES.items()
+        for k in (CLI_PLANNER_KEYS if t == "planner" else sorted(table.names))
+    ]
     n = 0
     for key in keys:
         for text in SET_TEXTS:
@@ -184,16 +225,34 @@ def test_a_bad_set_value_is_exit_2_naming_the_key(tmp_path, capsys):
             except ScenarioError:
                 pass
             out = tmp_path / f"out{n}"
-            rc = main(["run", "paper-static", "--set", item, "--no-video", "--quiet", "--out", str(out)])
+            rc = main(
+                ["run", "paper-static", "--set", item, "--no-video", "--quiet", "--out", str(out)]
+            )
             err = capsys.readouterr().err
             assert rc == 2 and "Traceback" not in err and not out.exists(), (item, rc, err)
             assert key.split(".")[-1] in err, (item, err)
             n += 1
     # not --set's form; and a speed the robot's wheels cannot drive (refused when the run starts)
-    for item in ("planner.margin", "=1", "nosuchkey=1", "planner.nosuch=1", "robot.speed.x=1",
-                 "robot.speed=1e12"):
-        rc = main(["run", "paper-static", "--set", item, "--no-video", "--quiet", "--out",
-                   str(tmp_path / "o")])
+    for item in (
+        "planner.margin",
+        "=1",
+        "nosuchkey=1",
+        "planner.nosuch=1",
+        "robot.speed.x=1",
+        "robot.speed=1e12",
+    ):
+        rc = main(
+            [
+                "run",
+                "paper-static",
+                "--set",
+                item,
+                "--no-video",
+                "--quiet",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
         err = capsys.readouterr().err
         assert rc == 2 and "Traceback" not in err and not (tmp_path / "o").exists(), (item, err)
         n += 1

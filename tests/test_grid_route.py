@@ -33,8 +33,16 @@ def disc_scan(origin, centre, radius, max_range=10.0, t=0.0):
 def test_grid_excludes_the_obstacle_and_its_margin_and_keeps_line_of_sight():
     scan = disc_scan((0.0, 0.0, 0.0), (4.0, 0.0), 1.5)
     route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
-    g = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), resolution=1.0, perception=10.0,
-                   inflation=0.5)
+    g = build_grid(
+        scan,
+        (0.0, 0.0, 0.0),
+        route,
+        0.0,
+        (20.0, 0.0),
+        resolution=1.0,
+        perception=10.0,
+        inflation=0.5,
+    )
     p = g.points
     assert np.allclose(p[0], [0, 0])
     assert np.all(np.hypot(*p[1:].T) <= 10.0)
@@ -51,8 +59,16 @@ def test_grid_excludes_the_obstacle_and_its_margin_and_keeps_line_of_sight():
 def test_visible_destination_becomes_the_goal():
     scan = disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)
     route = RouteTrack.of(np.array([[0.0, 0.0], [5.2, 1.3]]))
-    g = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (5.2, 1.3), resolution=1.0, perception=10.0,
-                   inflation=0.5)
+    g = build_grid(
+        scan,
+        (0.0, 0.0, 0.0),
+        route,
+        0.0,
+        (5.2, 1.3),
+        resolution=1.0,
+        perception=10.0,
+        inflation=0.5,
+    )
     assert g.goal_is_destination and np.allclose(g.points[g.goal], [5.2, 1.3])
 
 
@@ -61,8 +77,9 @@ def test_invalid_beams_are_unknown_not_free():
     raw[80:100] = np.nan  # a dead sector to the left
     scan = raw_to_scan(raw, ANG, 10.0, 0.0, (0.0, 0.0, 0.0))
     route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
-    g = build_grid(scan, (0, 0, 0), route, 0.0, (20, 0), resolution=1.0, perception=10.0,
-                   inflation=0.5)
+    g = build_grid(
+        scan, (0, 0, 0), route, 0.0, (20, 0), resolution=1.0, perception=10.0, inflation=0.5
+    )
     bearing = np.degrees(np.arctan2(g.points[1:, 1], g.points[1:, 0]))
     assert not np.any((bearing > 81) & (bearing < 98))
 
@@ -131,9 +148,15 @@ def test_a_gap_the_lattice_closes_at_the_margin_opens_at_min_margin():
         g = pl.local_grid(obs)
         assert bool(g.points[g.goal][0] > 3.0) is through, (min_margin, g.points[g.goal])
         if through:  # kept 0.5 m from every hit, and no farther out than it needs to
-            hits = np.column_stack([pose[0] + scan.ranges[scan.hit] * np.cos(angles[scan.hit]),
-                                    pose[1] + scan.ranges[scan.hit] * np.sin(angles[scan.hit])])
-            d = np.hypot(g.points[1:, None, 0] - hits[:, 0], g.points[1:, None, 1] - hits[:, 1]).min(axis=1)
+            hits = np.column_stack(
+                [
+                    pose[0] + scan.ranges[scan.hit] * np.cos(angles[scan.hit]),
+                    pose[1] + scan.ranges[scan.hit] * np.sin(angles[scan.hit]),
+                ]
+            )
+            d = np.hypot(
+                g.points[1:, None, 0] - hits[:, 0], g.points[1:, None, 1] - hits[:, 1]
+            ).min(axis=1)
             assert d.min() > 0.5 and d.min() < 0.85
 
 
@@ -182,8 +205,11 @@ def test_ctrl_c_keeps_what_was_simulated_and_marks_it_incomplete():
 def test_unreachable_destination_fails_before_the_simulation_starts():
     from dataclasses import replace
 
-    box = parse_map("resolution: 1\norigin: -3 -3\n---\n" + "\n".join(
-        ["######", "#....#", "#....#", "#....#", "#....#", "######"]) + "\n")
+    box = parse_map(
+        "resolution: 1\norigin: -3 -3\n---\n"
+        + "\n".join(["######", "#....#", "#....#", "#....#", "#....#", "######"])
+        + "\n"
+    )
     sc = replace(load_scenario(builtin_path("empty")), map=box, destination=(20.0, 0.0))
     with pytest.raises(RouteError, match="outside the map"):
         run_episode(sc)
@@ -224,15 +250,16 @@ def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_op
     closed = door_map(0)
     with pytest.raises(RouteError, match="at all"):
         plan_route(closed, (2.0, 3.0), (8.0, 3.0), 0.1)
-    (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n'
-                                     '[route]\nmargin = -0.1\n')
+    (tmp_path / "s.toml").write_text(
+        'name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n[route]\nmargin = -0.1\n'
+    )
     with pytest.raises(ScenarioError, match=r"route\.margin"):
         load_scenario(tmp_path / "s.toml")
-    (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n'
-                                     '[route]\nmargn = 0.1\n')
+    (tmp_path / "s.toml").write_text(
+        'name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n[route]\nmargn = 0.1\n'
+    )
     with pytest.raises(ScenarioError, match="did you mean 'margin'"):
         load_scenario(tmp_path / "s.toml")
     (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n')
     sc = load_scenario(tmp_path / "s.toml", {"route.margin": 0.1})
     assert sc.route_margin == 0.1
-

@@ -32,15 +32,26 @@ def _obs(scan, pose, dest=(14.5, 0.5)):
 
 
 def test_the_ladder_halves_down_to_the_footprint_and_never_looks_beyond_the_lidar():
-    lv = ladder(resolution=1.0, perception=10.0, neighbour_radius=2.0, margin=0.6, min_margin=0.25,
-                moving_margin=1.5, refine=2, finest=0.15, min_perception=3.0, max_range=5.0)
+    lv = ladder(
+        resolution=1.0,
+        perception=10.0,
+        neighbour_radius=2.0,
+        margin=0.6,
+        min_margin=0.25,
+        moving_margin=1.5,
+        refine=2,
+        finest=0.15,
+        min_perception=3.0,
+        max_range=5.0,
+    )
     assert [round(v.resolution, 6) for v in lv] == [1.0, 0.5, 0.25, 0.15]
     assert [v.perception for v in lv] == [5.0, 5.0, 3.0, 3.0]  # 10 cells, at least 3 m, within 5 m
     for v in lv:  # the Path Finder radius and the margins scale with the cell
         s = v.resolution
         assert v.neighbour_radius == pytest.approx(2 * s) and v.margin == pytest.approx(0.6 * s)
         assert v.min_margin == pytest.approx(0.25 * s) and v.moving_margin == pytest.approx(1.5 * s)
-    assert [v.refine for v in lv] == [0, 2, 2, 0]  # passage points between the coarsest and the finest
+    # passage points between the coarsest and the finest
+    assert [v.refine for v in lv] == [0, 2, 2, 0]
 
 
 def test_in_open_space_the_grid_is_the_coarse_lattice_and_no_denser_than_the_fixed_one():
@@ -69,7 +80,8 @@ def test_a_gap_the_coarse_lattice_closes_keeps_connected_points_on_a_finer_one(g
     g = pl.local_grid(_obs(scan, pose))
     assert g.points[g.goal][0] > 3.5 and pl.level.resolution < 1.0
     at_wall = g.points[np.abs(g.points[:, 0] - 3.5) <= pl.level.resolution / 2 + 1e-9]
-    assert len(at_wall) and np.all(np.abs(at_wall[:, 1] - 0.5) < gap / 2)  # in the gap, none elsewhere
+    # in the gap, none elsewhere
+    assert len(at_wall) and np.all(np.abs(at_wall[:, 1] - 0.5) < gap / 2)
     # connected: every point within a lattice step (1.5 cells) of another, the gap's included
     d = np.hypot(*(g.points[:, None, :] - g.points[None, :, :]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
@@ -90,7 +102,8 @@ def test_the_path_check_sees_a_post_between_two_free_lattice_points():
 
 
 def test_the_route_falls_back_to_the_widest_margin_that_joins_start_and_destination():
-    door = door_map(10)  # 1.0 m: the robot's centre keeps at most 0.45 m (cell centres) from the jambs
+    # 1.0 m: the robot's centre keeps at most 0.45 m (cell centres) from the jambs
+    door = door_map(10)
     with pytest.raises(RouteError):
         plan_route(door, (2.0, 3.0), (8.0, 3.0), RADIUS + 0.25)
     pts, used = plan_fitted_route(door, (2.0, 3.0), (8.0, 3.0), RADIUS, 0.25)

@@ -36,10 +36,21 @@ def test_box_footprint_follows_the_heading():
 def jackal_beside_a_post():
     """The Jackal at the origin facing +x; a 5 cm post 0.36 m away at 70 degrees, clear of the
     box (0.508 x 0.430 m) but inside the circle its corners sweep (0.333 m)."""
-    post = ObstacleSpec("post", (0.36 * np.cos(np.radians(70)), 0.36 * np.sin(np.radians(70))),
-                        radius=0.05, height=1.0)
-    model, info = build_world(WorldSpec(start=(0.0, 0.0, 0.0), obstacles=(post,), robot="jackal",
-                                        lidar=LidarConfig(beams=720, fov=360.0, range=5.0)), 0)
+    post = ObstacleSpec(
+        "post",
+        (0.36 * np.cos(np.radians(70)), 0.36 * np.sin(np.radians(70))),
+        radius=0.05,
+        height=1.0,
+    )
+    model, info = build_world(
+        WorldSpec(
+            start=(0.0, 0.0, 0.0),
+            obstacles=(post,),
+            robot="jackal",
+            lidar=LidarConfig(beams=720, fov=360.0, range=5.0),
+        ),
+        0,
+    )
     return Physics(model, info, np.random.default_rng(0)), info
 
 

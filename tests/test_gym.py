@@ -78,4 +78,5 @@ def test_the_readme_example_runs(capsys):
     block = re.search(r"### Gymnasium.*?```python\n(.*?)```", text, re.S).group(1)
     exec(compile(block, "README.md", "exec"), {})
     out = capsys.readouterr().out.split()
-    assert out[0] == "success" and float(out[1]) == pytest.approx(28.53, abs=0.005)  # as printed there
+    # as printed there
+    assert out[0] == "success" and float(out[1]) == pytest.approx(28.53, abs=0.005)

@@ -44,7 +44,9 @@ def test_a_doorway_the_lattice_misses_keeps_connected_points_with_refine(width):
     fine = build_grid(scan, pose, route, 0.0, (9.0, 3.0), refine=2, **kw)
     assert fine.points[:, 0].max() > 7.0 and fine.points[fine.goal][0] > 7.0
     hits = scan_points(scan)
-    d = np.hypot(fine.points[1:, None, 0] - hits[:, 0], fine.points[1:, None, 1] - hits[:, 1]).min(axis=1)
+    d = np.hypot(fine.points[1:, None, 0] - hits[:, 0], fine.points[1:, None, 1] - hits[:, 1]).min(
+        axis=1
+    )
     assert d.min() > 0.35
     door = fine.points[np.abs(fine.points[:, 0] - 5.0) < 0.1]
     assert len(door) and np.all((door[:, 1] > lo + 0.35) & (door[:, 1] < hi - 0.35))
@@ -55,7 +57,9 @@ def test_passage_points_lie_on_the_middle_of_a_gap_and_nowhere_along_a_plain_wal
     assert len(passage_points(wall, (0.0, 1.0), 4.0, 0.5, 0.125, 0.35)) == 0
     # Two discs of radius 0.5 with a 1.0 m gap between them, centred on x = 0.
     t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
-    discs = np.vstack([np.column_stack([c + 0.5 * np.cos(t), 0.5 * np.sin(t)]) for c in (-1.0, 1.0)])
+    discs = np.vstack(
+        [np.column_stack([c + 0.5 * np.cos(t), 0.5 * np.sin(t)]) for c in (-1.0, 1.0)]
+    )
     pts = passage_points(discs, (0.0, 2.0), 4.0, 0.5, 0.125, 0.35)
     # (Ridges inside the discs' outlines are left to the grid's line-of-sight test.)
     out = np.hypot(np.abs(pts[:, 0]) - 1.0, pts[:, 1]) > 0.5
@@ -75,7 +79,9 @@ def test_alpha_one_distances_do_not_depend_on_how_densely_the_grid_samples_space
     bent by the denser half (0.29)."""
     U = _lattice(0.5, 0, 12, 0, 6)
     extra = _lattice(0.25, 0, 6, 0, 6)
-    extra = extra[np.hypot(*(extra[:, None, :] - U[None, :, :]).transpose(2, 0, 1)).min(axis=1) > 1e-9]
+    extra = extra[
+        np.hypot(*(extra[:, None, :] - U[None, :, :]).transpose(2, 0, 1)).min(axis=1) > 1e-9
+    ]
     R = np.vstack([U, extra])
     k = int(np.argmin(np.hypot(U[:, 0] - 11.75, U[:, 1] - 3.25)))
     dev = {}
@@ -111,7 +117,7 @@ def _office_map():
     occ = np.zeros((120, 200), dtype=bool)
 
     def fill(x0, x1, y0, y1, v=True):
-        occ[round(y0 / res):round(y1 / res), round(x0 / res):round(x1 / res)] = v
+        occ[round(y0 / res) : round(y1 / res), round(x0 / res) : round(x1 / res)] = v
 
     fill(0, 20, 0, 0.2), fill(0, 20, 11.8, 12), fill(0, 0.2, 0, 12), fill(19.8, 20, 0, 12)
     fill(0, 20, 3.8, 4.0), fill(0, 20, 6.0, 6.2), fill(16.8, 17.0, 6.2, 11.8)
@@ -149,13 +155,18 @@ def test_a_narrow_doorway_is_passed_by_the_05_m_robot(cells):
     occ = np.zeros((120, 200), dtype=bool)
     occ[:4, :] = occ[-4:, :] = occ[:, :4] = occ[:, -4:] = True
     occ[:, 98:102] = True  # the wall x = 4.9-5.1
-    occ[60 - cells // 2:60 + cells // 2, 98:102] = False  # the doorway, centred on y = 3
+    occ[60 - cells // 2 : 60 + cells // 2, 98:102] = False  # the doorway, centred on y = 3
     m = OccupancyMap(occ, res, (0.0, 0.0), name="door")
-    sc = Scenario(name="door", map=m, start=(2.0, 1.5, 0.0), destination=(8.0, 4.5), time_limit=60.0)
+    sc = Scenario(
+        name="door", map=m, start=(2.0, 1.5, 0.0), destination=(8.0, 4.5), time_limit=60.0
+    )
     ep = run_episode(sc)
     assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
-    assert ep.metrics["route_margin_used"] < sc.route_margin  # the widest way: half the door less 0.25 m
-    assert ep.metrics["route_margin_used"] == pytest.approx(cells * res / 2 - 0.25 - res / 2, abs=1e-3)
+    # the widest way: half the door less 0.25 m
+    assert ep.metrics["route_margin_used"] < sc.route_margin
+    assert ep.metrics["route_margin_used"] == pytest.approx(
+        cells * res / 2 - 0.25 - res / 2, abs=1e-3
+    )
     tr = ep.trajectory
     k = int(np.argmin(np.abs(tr[:, 1] - 5.0)))
     half = cells * res / 2
@@ -167,7 +178,9 @@ def test_floor_plans_are_solvable_reproducible_and_within_their_ranges():
     for seed in range(5):
         sc, _ = generate_case("indoor", seed)
         again, _ = generate_case("indoor", seed)
-        assert np.array_equal(sc.map.occupied, again.map.occupied) and sc.obstacles == again.obstacles
+        assert (
+            np.array_equal(sc.map.occupied, again.map.occupied) and sc.obstacles == again.obstacles
+        )
         fp = floor_plan(np.random.default_rng(seed), c)
         assert all(c.door[0] - 1e-9 <= d <= c.door[1] + 1e-9 for d in fp.doors)
         _, _, y0, y1 = fp.corridor

@@ -22,9 +22,20 @@ def test_empty_scenario_reaches_the_goal(tmp_path):
     assert m["path_length"] == pytest.approx(20.0, rel=0.1)
     assert m["time_to_goal"] < 40
     assert (out / "trajectory.csv").stat().st_size > 0 and (out / "trajectory.png").exists()
-    for key in ("scenario", "planner", "seed", "route_length", "min_clearance", "max_route_deviation",
-                "plan_time_ms", "grid_points", "planner_failures", "sim_time", "wall_time",
-                "real_time_factor"):
+    for key in (
+        "scenario",
+        "planner",
+        "seed",
+        "route_length",
+        "min_clearance",
+        "max_route_deviation",
+        "plan_time_ms",
+        "grid_points",
+        "planner_failures",
+        "sim_time",
+        "wall_time",
+        "real_time_factor",
+    ):
         assert key in m
 
 
@@ -47,7 +58,15 @@ def test_straight_planner_collides_on_paper_static(tmp_path):
 
 def test_all_builtin_scenarios_load():
     names = builtin_names()
-    for want in ("paper-static", "paper-dynamic", "corridor-headon", "crossing", "crowd", "empty", "office"):
+    for want in (
+        "paper-static",
+        "paper-dynamic",
+        "corridor-headon",
+        "crossing",
+        "crowd",
+        "empty",
+        "office",
+    ):
         assert want in names
     for n in names:
         load_scenario(builtin_path(n))
@@ -58,30 +77,56 @@ def test_unknown_key_suggests_the_closest(tmp_path):
     f.write_text('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\ntime_limt = 3\n')
     with pytest.raises(ScenarioError, match=r"time_limt.*did you mean 'time_limit'"):
         load_scenario(f)
-    rc = main(["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")])
+    rc = main(
+        ["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")]
+    )
     assert rc == 2
 
 
-@pytest.mark.parametrize("body,match", [
-    ('name = "x"\nstart = [0, 0]\ndestination = [5, 0]\n', "start must be a list of 3"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\ntimestep = 0\n', "timestep must be > 0"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[[obstacles]]\nposition = [1, 1]\n'
-     'radius = -1\n', "radius must be > 0"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nresolution = 0\n',
-     "resolution must be > 0"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\nmap = "nope"\n', "not found"),
-    ('name = "x"\nstart = [0, 0, 0\n', "malformed TOML"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[[obstacles]]\nposition = [5.5, 0]\n'
-     'radius = 1\n', "destination .* inside"),
-    ('name = "x"\nmap = "hall"\nstart = [0.5, 0.5, 0]\ndestination = [27.5, 103.5]\n',
-     "start .* inside a wall"),
-    ('name = "x"\nmap = "hall"\nstart = [23.5, 38.5, 0]\ndestination = [500, 3]\n',
-     "outside the map"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nperception = 1\n',
-     "perception must be at least planner.neighbour_radius"),
-    ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nescape = 1\n',
-     "escape must be true or false"),
-])
+@pytest.mark.parametrize(
+    "body,match",
+    [
+        ('name = "x"\nstart = [0, 0]\ndestination = [5, 0]\n', "start must be a list of 3"),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\ntimestep = 0\n',
+            "timestep must be > 0",
+        ),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[[obstacles]]\nposition = [1, '
+            "1]\n"
+            "radius = -1\n",
+            "radius must be > 0",
+        ),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nresolution = 0\n',
+            "resolution must be > 0",
+        ),
+        ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\nmap = "nope"\n', "not found"),
+        ('name = "x"\nstart = [0, 0, 0\n', "malformed TOML"),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[[obstacles]]\nposition = '
+            "[5.5, 0]\n"
+            "radius = 1\n",
+            "destination .* inside",
+        ),
+        (
+            'name = "x"\nmap = "hall"\nstart = [0.5, 0.5, 0]\ndestination = [27.5, 103.5]\n',
+            "start .* inside a wall",
+        ),
+        (
+            'name = "x"\nmap = "hall"\nstart = [23.5, 38.5, 0]\ndestination = [500, 3]\n',
+            "outside the map",
+        ),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nperception = 1\n',
+            "perception must be at least planner.neighbour_radius",
+        ),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nescape = 1\n',
+            "escape must be true or false",
+        ),
+    ],
+)
 def test_bad_scenarios_name_file_key_and_problem(tmp_path, body, match):
     f = tmp_path / "bad.toml"
     f.write_text(body)
@@ -94,7 +139,9 @@ def test_unreachable_destination_is_exit_2_before_the_run(tmp_path):
     f = tmp_path / "walled.toml"
     (tmp_path / "box.txt").write_text("resolution: 1\n---\n#######\n#..#..#\n#..#..#\n#######\n")
     f.write_text('name = "w"\nmap = "box.txt"\nstart = [1.5, 1.5, 0]\ndestination = [4.5, 1.5]\n')
-    rc = main(["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")])
+    rc = main(
+        ["run", "--scenario-file", str(f), "--quiet", "--no-video", "--out", str(tmp_path / "o")]
+    )
     assert rc == 2
     assert not (tmp_path / "o" / "metrics.json").exists()
 

@@ -23,7 +23,9 @@ def ring_scan(origin, discs_at, max_range=5.0, beams=720, radius=0.05):
     p = np.asarray(discs_at, dtype=float).reshape(-1, 2) - [ox, oy]  # (D, 2)
     along = u @ p.T  # (B, D)
     perp = np.abs(u[:, :1] * p[:, 1] - u[:, 1:] * p[:, 0])
-    t = np.where((perp < radius) & (along > 0), along - np.sqrt(np.maximum(radius**2 - perp**2, 0)), np.inf)
+    t = np.where(
+        (perp < radius) & (along > 0), along - np.sqrt(np.maximum(radius**2 - perp**2, 0)), np.inf
+    )
     r = np.minimum(t.min(axis=1), max_range)
     hit = r < max_range
     return Scan(ang, r, hit, np.ones(beams, bool), max_range, 0.0, origin)
@@ -72,7 +74,8 @@ def test_the_route_goes_through_the_gap_with_the_lethal_clearance():
     occ = m.cell_centres(*np.nonzero(m.occupied))
     d = np.min(np.hypot(*(route[:, None, :] - occ[None]).transpose(2, 0, 1)), axis=1)
     assert d.min() >= lethal
-    assert np.hypot(*np.diff(route, axis=0).T).max() <= 1.5 * np.sqrt(2) * m.resolution  # 8-connected
+    # 8-connected
+    assert np.hypot(*np.diff(route, axis=0).T).max() <= 1.5 * np.sqrt(2) * m.resolution
 
 
 def test_no_way_through_or_off_the_grid_gives_the_straight_line():
@@ -93,14 +96,25 @@ def test_bad_mapping_config_is_a_clear_error():
 def cul_de_sac(folder):
     """BARN layout with a cup open toward the start across the start-goal line: the straight
     route leads into it; the way on is around it."""
-    cup = ([[x / 100, 7.0] for x in range(-330, -119, 15)]
-           + [[-3.3, y / 100] for y in range(500, 700, 15)] + [[-1.2, y / 100] for y in range(500, 700, 15)])
+    cup = (
+        [[x / 100, 7.0] for x in range(-330, -119, 15)]
+        + [[-3.3, y / 100] for y in range(500, 700, 15)]
+        + [[-1.2, y / 100] for y in range(500, 700, 15)]
+    )
     border = [[x, y / 100] for x in (-4.425, -0.075) for y in range(7, 960, 15)]
-    d = {"world_index": 0, "obstacle_radius": 0.075, "obstacle_height": 1.0,
-         "obstacles_xy": cup + border, "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
-         "goal": {"x": -2.25, "y": 13.0}, "goal_tolerance": 1.0, "time_limit": 60.0,
-         "reference_path": [[-2.25, 3.0], [-2.25, 13.0]], "reference_path_length": 10.0,
-         "optimal_time": 5.0}
+    d = {
+        "world_index": 0,
+        "obstacle_radius": 0.075,
+        "obstacle_height": 1.0,
+        "obstacles_xy": cup + border,
+        "start": {"x": -2.25, "y": 3.0, "yaw": 1.57},
+        "goal": {"x": -2.25, "y": 13.0},
+        "goal_tolerance": 1.0,
+        "time_limit": 60.0,
+        "reference_path": [[-2.25, 3.0], [-2.25, 13.0]],
+        "reference_path_length": 10.0,
+        "optimal_time": 5.0,
+    }
     p = folder / "world_000.json"
     p.write_text(json.dumps(d))
     return load_barn_world(p)
@@ -142,8 +156,10 @@ def _pocket_map() -> str:
     occ = np.zeros((60, 56), dtype=bool)
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
     for x0, y0, x1, y1 in ((8.0, 5.0, 8.5, 21.0), (19.5, 5.0, 20.0, 21.0), (8.0, 5.0, 20.0, 5.5)):
-        occ[int(y0 / res):int(np.ceil(y1 / res)), int(x0 / res):int(np.ceil(x1 / res))] = True
-    return "resolution: 0.5\n---\n" + "\n".join("".join("#" if c else "." for c in r) for r in occ[::-1])
+        occ[int(y0 / res) : int(np.ceil(y1 / res)), int(x0 / res) : int(np.ceil(x1 / res))] = True
+    return "resolution: 0.5\n---\n" + "\n".join(
+        "".join("#" if c else "." for c in r) for r in occ[::-1]
+    )
 
 
 def test_a_pocket_deeper_than_the_perception_range_is_left(tmp_path):
@@ -152,8 +168,10 @@ def test_a_pocket_deeper_than_the_perception_range_is_left(tmp_path):
     of the route (across the wall) and the robot dithered there until the time limit."""
     (tmp_path / "pocket.txt").write_text(_pocket_map() + "\n")
     (tmp_path / "pocket.toml").write_text(
-        'name = "pocket"\nmap = "pocket.txt"\nstart = [14.0, 7.0, 1.5708]\ndestination = [14.0, 2.5]\n'
-        "time_limit = 150.0\nmapping = true\n")
+        'name = "pocket"\nmap = "pocket.txt"\nstart = [14.0, 7.0, 1.5708]\ndestination = [14.0, '
+        "2.5]\n"
+        "time_limit = 150.0\nmapping = true\n"
+    )
     from ddm_mujoco.scenario import load_scenario
 
     ep = run_episode(load_scenario(tmp_path / "pocket.toml"))
@@ -166,7 +184,8 @@ def test_a_kept_out_spot_sends_the_route_through_another_gap_and_is_passable_whe
     it (``keep_out``): the route goes through the other gap. With the other gap closed the route
     goes through the kept-out one again (the cost is high, not infinite)."""
     lethal = 0.25
-    blocks = wall(3.0, -4.0, -0.4) + wall(3.0, 0.4, 2.6) + wall(3.0, 3.4, 6.0)  # 0.8 m gaps at x 0 and 3
+    # 0.8 m gaps at x 0 and 3
+    blocks = wall(3.0, -4.0, -0.4) + wall(3.0, 0.4, 2.6) + wall(3.0, 3.4, 6.0)
     m = MappingRoute(MappingConfig(lethal=lethal, padding=4.0), (0.0, 0.0), (0.0, 8.0))
     m.integrate(ring_scan((0.0, 0.0, 0.0), blocks, max_range=8.0))
 
@@ -190,8 +209,16 @@ def test_barn_283_the_pocket_the_box_backs_out_of_is_kept_out_of_the_route():
     ``ddm`` backs out, marks the spot, and the route goes the other way to the goal, without a
     contact. The fitted grid (the default) passes the world without a contact too."""
     world = load_barn_world(SHARED / "world_283.json")
-    fixed = {"adapt": False, "refine": 0, "alpha": 0.0, "resolution": 0.15, "perception": 3.0,
-             "neighbour_radius": 0.3, "margin": 0.05, "moving_margin": 0.0}
+    fixed = {
+        "adapt": False,
+        "refine": 0,
+        "alpha": 0.0,
+        "resolution": 0.15,
+        "perception": 3.0,
+        "neighbour_radius": 0.3,
+        "margin": 0.05,
+        "moving_margin": 0.0,
+    }
     ep = run_episode(barn_scenario(world, "ddm", params=fixed), keep_plans=True)
     assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0
     assert any(p.keepout is not None for _, p in ep.plans)

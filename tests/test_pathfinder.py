@@ -22,7 +22,9 @@ def _is_table_one(pts, H, path, goal, radius):
     seen, uphill = set(), 0
     for a, b in itertools.pairwise(path):
         seen.add(a)
-        nb = [j for j in np.flatnonzero(np.hypot(*(pts - pts[a]).T) <= radius + 1e-9) if j not in seen]
+        nb = [
+            j for j in np.flatnonzero(np.hypot(*(pts - pts[a]).T) <= radius + 1e-9) if j not in seen
+        ]
         assert b == nb[int(np.argmin(d[nb]))]
         uphill += int(d[b] > d[a])
     return uphill

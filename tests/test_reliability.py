@@ -43,11 +43,23 @@ def test_collinear_points_tiny_and_huge_sigma():
 
 
 def test_a_moving_obstacle_ramming_a_standing_robot_is_a_metric_not_an_exception():
-    sc = load_scenario(builtin_path("empty"), {
-        "time_limit": 15.0, "robot.speed": 0.05,
-        "obstacles": [{"name": "ram", "position": [-6.0, 0.0], "radius": 1.0, "motion": "linear",
-                       "speed": 1.5, "heading": 0.0}],
-    })
+    sc = load_scenario(
+        builtin_path("empty"),
+        {
+            "time_limit": 15.0,
+            "robot.speed": 0.05,
+            "obstacles": [
+                {
+                    "name": "ram",
+                    "position": [-6.0, 0.0],
+                    "radius": 1.0,
+                    "motion": "linear",
+                    "speed": 1.5,
+                    "heading": 0.0,
+                }
+            ],
+        },
+    )
     m = run_episode(sc, planner="ddm-paper").metrics
     # ddm-paper does not dodge; the 1.5 m/s disc hits the crawling robot: one event, on record
     assert m["outcome"] == "collision" and m["complete"] and m["error"] is None
@@ -55,18 +67,40 @@ def test_a_moving_obstacle_ramming_a_standing_robot_is_a_metric_not_an_exception
     assert not m["nan_in_state"]
 
 
-keys = st.sampled_from(["name", "start", "destination", "time_limit", "timestep", "seed",
-                        "map", "robot", "planner", "obstacles", "lidar", "faults", "bogus"])
+keys = st.sampled_from(
+    [
+        "name",
+        "start",
+        "destination",
+        "time_limit",
+        "timestep",
+        "seed",
+        "map",
+        "robot",
+        "planner",
+        "obstacles",
+        "lidar",
+        "faults",
+        "bogus",
+    ]
+)
 values = st.recursive(
-    st.none() | st.booleans() | st.integers(-5, 200) | st.floats(-1e3, 1e3)
-    | st.just(float("nan")) | st.text(max_size=8),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+    st.none()
+    | st.booleans()
+    | st.integers(-5, 200)
+    | st.floats(-1e3, 1e3)
+    | st.just(float("nan"))
+    | st.text(max_size=8),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
     max_leaves=8,
 )
 
 
-base = st.fixed_dictionaries({"name": st.just("f"), "start": st.just([0.0, 0.0, 0.0]),
-                              "destination": st.just([5.0, 0.0])})
+base = st.fixed_dictionaries(
+    {"name": st.just("f"), "start": st.just([0.0, 0.0, 0.0]), "destination": st.just([5.0, 0.0])}
+)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -93,10 +127,13 @@ def test_malformed_toml_is_a_scenario_error(tmp_path_factory, text):
 
 
 def test_a_boxed_in_robot_ends_stuck():
-    ring = [{"name": f"b{k}", "position": [1.6 * np.cos(a), 1.6 * np.sin(a)], "radius": 0.7}
-            for k, a in enumerate(np.linspace(0, 2 * np.pi, 9)[:-1])]
-    sc = load_scenario(builtin_path("empty"), {"time_limit": 60.0, "stuck_time": 12.0,
-                                               "obstacles": ring})
+    ring = [
+        {"name": f"b{k}", "position": [1.6 * np.cos(a), 1.6 * np.sin(a)], "radius": 0.7}
+        for k, a in enumerate(np.linspace(0, 2 * np.pi, 9)[:-1])
+    ]
+    sc = load_scenario(
+        builtin_path("empty"), {"time_limit": 60.0, "stuck_time": 12.0, "obstacles": ring}
+    )
     m = run_episode(sc).metrics
     # no gap of the ring fits the robot: it ends stuck, without touching the ring
     assert m["outcome"] == "stuck" and m["collisions"] == 0
@@ -104,9 +141,14 @@ def test_a_boxed_in_robot_ends_stuck():
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.lists(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=3),
-                min_size=0, max_size=12),
-       st.floats(allow_nan=True, allow_infinity=True))
+@given(
+    st.lists(
+        st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=3),
+        min_size=0,
+        max_size=12,
+    ),
+    st.floats(allow_nan=True, allow_infinity=True),
+)
 def test_planner_core_raises_only_value_errors(raw, sigma):
     try:
         pts = np.array(raw, dtype=float)
@@ -128,10 +170,25 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
 
     out = tmp_path / "o"
     # A slow robot: the episode lasts far longer than the wait below, however fast the loop runs.
-    p = subprocess.Popen([sys.executable, "-m", "ddm_mujoco.cli", "run", "paper-dynamic",
-                          "--no-video", "--quiet", "--out", str(out), "--set", "robot.speed=0.2"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, MUJOCO_GL="egl"))
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ddm_mujoco.cli",
+            "run",
+            "paper-dynamic",
+            "--no-video",
+            "--quiet",
+            "--out",
+            str(out),
+            "--set",
+            "robot.speed=0.2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, MUJOCO_GL="egl"),
+    )
     t0 = time.monotonic()
     while not out.exists() and time.monotonic() - t0 < 60:  # the scenario is loaded ...
         time.sleep(0.1)
@@ -171,25 +228,53 @@ def test_ctrl_c_while_the_outputs_are_written_keeps_metrics_and_trajectory(tmp_p
     assert len(rows) > 100 and rows[-1].count(",") == rows[0].count(",")
 
 
-@pytest.mark.parametrize("obstacle, message", [
-    ({"motion": "patrol", "waypoints": True}, r"obstacles\[0\]\.waypoints must be a non-empty list"),
-    ({"motion": "patrol", "waypoints": float("inf")}, r"obstacles\[0\]\.waypoints must be a non-empty list"),
-    ({"speed": 1e12}, r"obstacles\[0\]\.speed does nothing for a static obstacle"),
-    ({"heading": 1e12}, r"obstacles\[0\]\.heading does nothing for a static obstacle"),
-    ({"motion": "random", "waypoints": [[1.0, 1.0]]}, r"obstacles\[0\]\.waypoints does nothing for a random"),
-    ({"motion": "linear", "region": [0, 0, 9, 9]}, r"obstacles\[0\]\.region does nothing for a linear"),
-    ({"name": 3}, r"obstacles\[0\]\.name must be a string, got 3"),
-    ({"name": ""}, r"obstacles\[0\]\.name must be a non-empty string"),
-])
+@pytest.mark.parametrize(
+    "obstacle, message",
+    [
+        (
+            {"motion": "patrol", "waypoints": True},
+            r"obstacles\[0\]\.waypoints must be a non-empty list",
+        ),
+        (
+            {"motion": "patrol", "waypoints": float("inf")},
+            r"obstacles\[0\]\.waypoints must be a non-empty list",
+        ),
+        ({"speed": 1e12}, r"obstacles\[0\]\.speed does nothing for a static obstacle"),
+        ({"heading": 1e12}, r"obstacles\[0\]\.heading does nothing for a static obstacle"),
+        (
+            {"motion": "random", "waypoints": [[1.0, 1.0]]},
+            r"obstacles\[0\]\.waypoints does nothing for a random",
+        ),
+        (
+            {"motion": "linear", "region": [0, 0, 9, 9]},
+            r"obstacles\[0\]\.region does nothing for a linear",
+        ),
+        ({"name": 3}, r"obstacles\[0\]\.name must be a string, got 3"),
+        ({"name": ""}, r"obstacles\[0\]\.name must be a non-empty string"),
+    ],
+)
 def test_an_obstacle_key_of_the_wrong_shape_or_for_another_motion_is_refused(obstacle, message):
-    data = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0],
-            "obstacles": [{"position": [2.0, 2.0], **obstacle}]}
+    data = {
+        "name": "s",
+        "start": [0.0, 0.0, 0.0],
+        "destination": [5.0, 0.0],
+        "obstacles": [{"position": [2.0, 2.0], **obstacle}],
+    }
     with pytest.raises(ScenarioError, match=message):
         parse_scenario(data, "s.toml")
 
 
-@pytest.mark.parametrize("key, value", [("name", 0), ("name", [1, 2, 3]), ("name", {"a": 1}), ("name", ""),
-                                        ("description", float("nan")), ("description", 3)])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("name", 0),
+        ("name", [1, 2, 3]),
+        ("name", {"a": 1}),
+        ("name", ""),
+        ("description", float("nan")),
+        ("description", 3),
+    ],
+)
 def test_a_name_or_description_that_is_not_a_string_is_refused(key, value):
     data = {"name": "s", "start": [0.0, 0.0, 0.0], "destination": [5.0, 0.0], key: value}
     with pytest.raises(ScenarioError, match=rf"s\.toml: {key} must be a"):

@@ -12,15 +12,33 @@ from ddm_mujoco.cli import main
 
 
 def colour_mask(frames, rgb_test):
-    return np.array([rgb_test(f[..., 0].astype(int), f[..., 1].astype(int), f[..., 2].astype(int)).sum()
-                     for f in frames])
+    return np.array(
+        [
+            rgb_test(f[..., 0].astype(int), f[..., 1].astype(int), f[..., 2].astype(int)).sum()
+            for f in frames
+        ]
+    )
 
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     out = tmp_path_factory.mktemp("render") / "run"
-    rc = main(["run", "crossing", "--set", "time_limit=4", "--out", str(out), "--quiet",
-               "--size", "320x240", "--fps", "10", "--report"])
+    rc = main(
+        [
+            "run",
+            "crossing",
+            "--set",
+            "time_limit=4",
+            "--out",
+            str(out),
+            "--quiet",
+            "--size",
+            "320x240",
+            "--fps",
+            "10",
+            "--report",
+        ]
+    )
     assert rc == 0
     return out
 
@@ -54,17 +72,48 @@ def test_report_embeds_video_plot_and_metrics(rendered):
 def test_no_video_never_creates_a_gl_context(tmp_path):
     env = dict(os.environ, MUJOCO_GL="no-such-backend")
     out = tmp_path / "o"
-    p = subprocess.run([sys.executable, "-m", "ddm_mujoco.cli", "run", "empty", "--no-video",
-                        "--quiet", "--set", "time_limit=2", "--out", str(out)],
-                       env=env, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ddm_mujoco.cli",
+            "run",
+            "empty",
+            "--no-video",
+            "--quiet",
+            "--set",
+            "time_limit=2",
+            "--out",
+            str(out),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert (out / "metrics.json").exists() and not (out / "episode.mp4").exists()
 
 
 def test_bad_gl_backend_with_video_is_a_clear_error(tmp_path):
     env = dict(os.environ, MUJOCO_GL="no-such-backend")
-    p = subprocess.run([sys.executable, "-m", "ddm_mujoco.cli", "run", "empty", "--quiet",
-                        "--set", "time_limit=1", "--out", str(tmp_path / "o")],
-                       env=env, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ddm_mujoco.cli",
+            "run",
+            "empty",
+            "--quiet",
+            "--set",
+            "time_limit=1",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
     assert "MUJOCO_GL" in p.stderr and "--no-video" in p.stderr and "Traceback" not in p.stderr

@@ -63,11 +63,18 @@ def test_run_episode_is_the_simulation_stepped_with_its_planner():
 
 def test_the_examples_run_and_importing_the_package_does_not_import_mujoco():
     env = {**os.environ, "MUJOCO_GL": "disable"}
-    out = subprocess.run([sys.executable, str(ROOT / "examples" / "drive_by_hand.py")], env=env,
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "drive_by_hand.py")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.count("success") == 2
-    probe = "import sys, ddm_mujoco; ddm_mujoco.diffusion_coordinates; print('mujoco' in sys.modules)"
+    probe = (
+        "import sys, ddm_mujoco; ddm_mujoco.diffusion_coordinates; print('mujoco' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "False"
 
@@ -75,11 +82,26 @@ def test_the_examples_run_and_importing_the_package_does_not_import_mujoco():
 def test_bad_settings_known_before_the_start_are_exit_2_with_the_reason(tmp_path, capsys):
     from ddm_mujoco.cli import main
 
-    for setting, says in [("time_limit=-1", "time_limit must be > 0"),
-                          ("robot.speed=5", "more than the diffbot robot's wheels can drive (2.00 m/s"),
-                          ("planner.resolution=0.02", "grid points; the diffusion maps take at most")]:
-        assert main(["run", "empty", "--no-video", "--quiet", "--out", str(tmp_path / "x"),
-                     "--set", setting]) == 2
+    for setting, says in [
+        ("time_limit=-1", "time_limit must be > 0"),
+        ("robot.speed=5", "more than the diffbot robot's wheels can drive (2.00 m/s"),
+        ("planner.resolution=0.02", "grid points; the diffusion maps take at most"),
+    ]:
+        assert (
+            main(
+                [
+                    "run",
+                    "empty",
+                    "--no-video",
+                    "--quiet",
+                    "--out",
+                    str(tmp_path / "x"),
+                    "--set",
+                    setting,
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err
         assert says in err and err.count("empty.toml") == 1, err
     assert not (tmp_path / "x" / "metrics.json").exists()  # nothing ran

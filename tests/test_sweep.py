@@ -14,8 +14,18 @@ from ddm_mujoco.bench import cases as bench
 from ddm_mujoco.bench.sweep import JOURNAL, MANIFEST, Journal, run_cases
 from ddm_mujoco.cli import main
 
-SWEEP = ["bench", "--planners", "straight", "--family", "headon", "--seeds", "0-9", "--jobs", "2",
-         "--quiet"]
+SWEEP = [
+    "bench",
+    "--planners",
+    "straight",
+    "--family",
+    "headon",
+    "--seeds",
+    "0-9",
+    "--jobs",
+    "2",
+    "--quiet",
+]
 
 
 def _csv(path, drop=bench.TIMING):
@@ -36,11 +46,15 @@ def reference(tmp_path_factory):
 
 def _start(out, executor):
     env = {**os.environ, "MUJOCO_GL": "disable"}
-    return subprocess.Popen([sys.executable, "-m", "ddm_mujoco.cli", *SWEEP, "--executor", executor,
-                             "--out", str(out)], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True,
-                            # Ctrl-C reaches it even where this test runs with SIGINT ignored
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    return subprocess.Popen(
+        [sys.executable, "-m", "ddm_mujoco.cli", *SWEEP, "--executor", executor, "--out", str(out)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Ctrl-C reaches it even where this test runs with SIGINT ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 @pytest.mark.parametrize("executor", ["local", "ray"])
@@ -79,8 +93,18 @@ def test_a_killed_sweep_keeps_its_rows_and_resume_finishes_it(tmp_path, referenc
 
 def test_an_existing_sweep_is_never_overwritten_and_resume_checks_the_case_list(tmp_path, capsys):
     out = tmp_path / "b"
-    args = ["bench", "--planners", "straight", "--family", "headon", "--seeds", "0", "--quiet",
-            "--out", str(out)]
+    args = [
+        "bench",
+        "--planners",
+        "straight",
+        "--family",
+        "headon",
+        "--seeds",
+        "0",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     before = (out / JOURNAL).read_text()
     assert main(args) == 2
@@ -103,8 +127,20 @@ def test_an_existing_sweep_is_never_overwritten_and_resume_checks_the_case_list(
 
 def test_retry_errors_reruns_only_the_error_rows(tmp_path, monkeypatch):
     out = tmp_path / "b"
-    args = ["bench", "--planners", "straight", "--family", "headon", "--seeds", "0-2", "--quiet",
-            "--jobs", "2", "--out", str(out)]
+    args = [
+        "bench",
+        "--planners",
+        "straight",
+        "--family",
+        "headon",
+        "--seeds",
+        "0-2",
+        "--quiet",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+    ]
     real = bench.run_case
 
     def flaky(family, planner, seed, params=None):
@@ -142,28 +178,68 @@ def test_a_hanging_episode_times_out_and_a_dead_worker_is_retried_once(tmp_path,
     monkeypatch.setattr(bench, "run_case", _fake_case)
     out = tmp_path / "b"
     t0 = time.monotonic()
-    rc = main(["bench", "--planners", "straight", "--family", "headon", "--seeds", "0-3", "--jobs", "2",
-               "--quiet", "--episode-timeout", "3", "--out", str(out)])
+    rc = main(
+        [
+            "bench",
+            "--planners",
+            "straight",
+            "--family",
+            "headon",
+            "--seeds",
+            "0-3",
+            "--jobs",
+            "2",
+            "--quiet",
+            "--episode-timeout",
+            "3",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0 and time.monotonic() - t0 < 60
     rows = {int(r["seed"]): r for r in _csv(out / "results.csv", drop=())}
-    assert rows[0]["outcome"] != "error" and rows[2]["outcome"] != "error"  # seed 2 on its second try
-    assert rows[1]["outcome"] == "error" and "timeout" in rows[1]["error"] and "3 s" in rows[1]["error"]
-    assert rows[3]["outcome"] == "error" and "died" in rows[3]["error"] and "2 times" in rows[3]["error"]
+    # seed 2 on its second try
+    assert rows[0]["outcome"] != "error" and rows[2]["outcome"] != "error"
+    assert (
+        rows[1]["outcome"] == "error"
+        and "timeout" in rows[1]["error"]
+        and "3 s" in rows[1]["error"]
+    )
+    assert (
+        rows[3]["outcome"] == "error"
+        and "died" in rows[3]["error"]
+        and "2 times" in rows[3]["error"]
+    )
 
 
 def test_ray_tasks_time_out_and_lost_workers_become_error_rows():
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        rows = {}  # lambdas travel to the Ray workers by value (this module is not importable there)
+        # lambdas travel to the Ray workers by value (this module is not importable there)
+        rows = {}
         err = lambda c, e: {"error": e}  # noqa: E731
-        run_cases(lambda s: time.sleep(s), [(0.1,), (600,), (1,)], rows.__setitem__, err,
-                  executor="ray", timeout=5, progress=False)
+        run_cases(
+            lambda s: time.sleep(s),
+            [(0.1,), (600,), (1,)],
+            rows.__setitem__,
+            err,
+            executor="ray",
+            timeout=5,
+            progress=False,
+        )
         assert rows[0] is None and rows[2] is None  # time.sleep's row
         assert "timeout" in rows[1]["error"]
         rows = {}
-        run_cases(lambda code: os._exit(code), [(1,)], rows.__setitem__, err, executor="ray",
-                  timeout=60, progress=False)
+        run_cases(
+            lambda code: os._exit(code),
+            [(1,)],
+            rows.__setitem__,
+            err,
+            executor="ray",
+            timeout=60,
+            progress=False,
+        )
         assert "error" in rows[0]  # the worker died on every try
     finally:
         ray.shutdown()

@@ -12,7 +12,14 @@ from ddm_mujoco.nav.prediction import (
     follow,
     steer,
 )
-from ddm_mujoco.nav.tracking import Track, Tracker, TrackerConfig, fit_disc, segments, split_at_peaks
+from ddm_mujoco.nav.tracking import (
+    Track,
+    Tracker,
+    TrackerConfig,
+    fit_disc,
+    segments,
+    split_at_peaks,
+)
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
 from ddm_mujoco.world.build import WorldSpec, build_world
@@ -47,8 +54,10 @@ def _seen(scan, centre, radius):
     return int(np.count_nonzero(np.abs(np.hypot(*(pts - centre).T) - radius) < 0.05))
 
 
-@pytest.mark.parametrize(("radius", "speed", "start", "heading"),
-                         [(2.5, 1.0, (-13.0, 4.0), 0.0), (0.3, 1.5, (11.0, -3.0), np.pi)])
+@pytest.mark.parametrize(
+    ("radius", "speed", "start", "heading"),
+    [(2.5, 1.0, (-13.0, 4.0), 0.0), (0.3, 1.5, (11.0, -3.0), np.pi)],
+)
 def test_velocity_error_within_a_second_of_coming_into_view(radius, speed, start, heading):
     ob = ObstacleSpec("m", start, radius=radius, motion="linear", speed=speed, heading=heading)
     ph = _standing_robot([ob])
@@ -115,8 +124,10 @@ def test_static_hall_gives_no_moving_track():
 def test_crossing_obstacles_keep_their_identities():
     """Two discs cross in front of the robot in opposite directions at different depths; the near
     one hides the far one for a moment."""
-    obs = [ObstacleSpec("near", (-6.0, 4.0), radius=0.5, motion="linear", speed=1.0, heading=0.0),
-           ObstacleSpec("far", (6.0, 7.0), radius=0.5, motion="linear", speed=1.0, heading=np.pi)]
+    obs = [
+        ObstacleSpec("near", (-6.0, 4.0), radius=0.5, motion="linear", speed=1.0, heading=0.0),
+        ObstacleSpec("far", (6.0, 7.0), radius=0.5, motion="linear", speed=1.0, heading=np.pi),
+    ]
     ph = _standing_robot(obs)
     tracker = Tracker()
     ids: list[set] = [set(), set()]
@@ -221,7 +232,8 @@ def test_grid_points_in_a_crossers_way_are_blocked_at_arrival_time():
     blocked = blocked_in_time(pts, t, [tr], 0.25, c)
     assert blocked.tolist() == [False, True, False, False]
     assert not blocked_in_time(pts, t, [], 0.25, c).any()
-    assert not blocked_in_time(pts, t, [tr], 0.25, PredictionConfig(horizon=2.0)).any()  # too far ahead
+    # too far ahead
+    assert not blocked_in_time(pts, t, [tr], 0.25, PredictionConfig(horizon=2.0)).any()
 
 
 def _evasion(ch, speed=1.0, pose=(0.0, 0.0, 0.0)):
@@ -241,7 +253,9 @@ def test_speed_choice_sees_a_disc_curving_into_the_path_only_with_its_turn_rate(
     toward it at 0.8 rad/s: straight, it passes 0.87 m clear; turning, it crosses the path ahead,
     and the robot yields."""
     P = np.diag([0.0025] * 4)
-    tr = Track(0, np.array([1.0, -1.6]), np.array([1.0, 0.0]), 0.3, P, 2.0, True, 0.0, turn_rate=0.8)
+    tr = Track(
+        0, np.array([1.0, -1.6]), np.array([1.0, 0.0]), 0.3, P, 2.0, True, 0.0, turn_rate=0.8
+    )
     path = np.column_stack([np.linspace(0.0, 4.0, 9), np.zeros(9)])
     straight = choose_speed(path, 1.0, [tr], 0.3, np.zeros((0, 2)), PredictionConfig(turn=False))
     turning = choose_speed(path, 1.0, [tr], 0.3, np.zeros((0, 2)), PredictionConfig(turn=True))
@@ -285,8 +299,12 @@ def test_an_evasion_outruns_a_chaser_faster_than_v_only_with_the_sprint():
     c = PredictionConfig()
     path = np.array([[0.0, 0.0], [6.0, 0.0]])
     xs = np.linspace(-3, 9, 121)
-    walls = np.vstack([np.column_stack([xs, np.full_like(xs, 0.7)]),
-                       np.column_stack([xs, np.full_like(xs, -0.7)])])
+    walls = np.vstack(
+        [
+            np.column_stack([xs, np.full_like(xs, 0.7)]),
+            np.column_stack([xs, np.full_like(xs, -0.7)]),
+        ]
+    )
     chaser = _track((-1.5, 0.0), (1.5, 0.0))
     plain = choose_speed(path, 1.0, [chaser], 0.25, walls, c)
     assert plain.clearance < 0  # the best at V (on along the path at V) still meets the disc
@@ -309,8 +327,12 @@ def test_the_last_evasion_is_held_while_it_is_about_as_good():
     assert (held.heading, held.speed, held.command) == (last.heading, last.speed, last.command)
     # Not when it is clearly worse: the last evasion was into the disc's way.
     into = choose_speed(path, 1.0, [_track((3.0, 2.0), (-1.5, -1.5))], 0.25, np.zeros((0, 2)), c)
-    assert choose_speed(path, 1.0, [_track((3.0, -2.0), (-1.5, 1.5))], 0.25, np.zeros((0, 2)), c,
-                        previous=into) != into
+    assert (
+        choose_speed(
+            path, 1.0, [_track((3.0, -2.0), (-1.5, 1.5))], 0.25, np.zeros((0, 2)), c, previous=into
+        )
+        != into
+    )
 
 
 def test_mover_metrics_are_exact_for_a_pass_by():
@@ -328,16 +350,17 @@ def test_robot_yields_to_a_crossing_obstacle(tmp_path):
     """A disc timed to cross the robot's line where the robot will be: the default ddm waits or
     steers behind it and reaches the goal without touching it."""
     f = tmp_path / "yield.toml"
-    f.write_text('name = "yield"\nstart = [0, 0, 0]\ndestination = [16, 0]\ntime_limit = 60\n'
-                 "[[obstacles]]\nname = \"c\"\nposition = [8, -7]\nradius = 0.8\nmotion = \"linear\"\n"
-                 "speed = 1.0\nheading = 1.5707963\n")
+    f.write_text(
+        'name = "yield"\nstart = [0, 0, 0]\ndestination = [16, 0]\ntime_limit = 60\n'
+        '[[obstacles]]\nname = "c"\nposition = [8, -7]\nradius = 0.8\nmotion = "linear"\n'
+        "speed = 1.0\nheading = 1.5707963\n"
+    )
     sc = load_scenario(f)
     ep = run_episode(sc, keep_plans=True)
     m = ep.metrics
     assert m["outcome"] == "success" and m["collisions"] == 0
     assert m["min_mover_clearance"] > 0.2
     assert any(tr.moving for _, tracks in ep.tracks for tr in tracks)
-
 
 
 def test_a_sidestep_passes_behind_a_crosser_the_path_would_wait_for():
@@ -378,10 +401,13 @@ def test_a_movers_hits_keep_the_grid_off_only_where_it_will_be_with_movers_in_ti
     own = np.hypot(hits[:, 0] - 3.0, hits[:, 1]) < 0.6
     kw = dict(resolution=0.25, perception=5.0, inflation=0.85)
     as_static = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), **kw)
-    as_mover = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), own=own, own_inflation=0.35, **kw)
+    as_mover = build_grid(
+        scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), own=own, own_inflation=0.35, **kw
+    )
 
     def nearest(g):
         return np.hypot(*(g.points[1:, None] - hits[None]).transpose(2, 0, 1)).min(axis=1).min()
+
     assert nearest(as_static) > 0.85 and 0.35 < nearest(as_mover) < 0.85
     assert len(as_mover.points) > len(as_static.points)
 
@@ -400,20 +426,47 @@ def test_in_view_is_false_behind_the_robot_beyond_range_and_on_invalid_readings(
 
     near, far = ((1.5, 0.0), 0.3), ((4.0, 0.0), 0.4)
     scan = _scan_270(0.0, 0.0, [near])
-    centres = np.array([[4.0, 0.0], [1.5, 0.0], [-3.0, 0.0], [0.0, 3.0], [14.0, 1.0], [0.0, -3.0],
-                        [-2.0, 2.1], [-2.0, 1.9]])
+    centres = np.array(
+        [
+            [4.0, 0.0],
+            [1.5, 0.0],
+            [-3.0, 0.0],
+            [0.0, 3.0],
+            [14.0, 1.0],
+            [0.0, -3.0],
+            [-2.0, 2.1],
+            [-2.0, 1.9],
+        ]
+    )
     radii = np.full(len(centres), 0.4)
     # behind the near disc (looked, not seen); the near disc; in the blind sector; free beam to the
     # left; beyond the range; free beam to the right; just inside / outside the blind sector's edge
     # (the last beam is at 135 degrees)
-    assert in_view(scan, centres, radii).tolist() == [True, True, False, True, False, True, True, False]
+    assert in_view(scan, centres, radii).tolist() == [
+        True,
+        True,
+        False,
+        True,
+        False,
+        True,
+        True,
+        False,
+    ]
     # turned round, the blind sector is ahead (+x) and what was behind is in view
     back = _scan_270(0.0, np.pi, [far])
     assert in_view(back, centres[[0, 2]], radii[:2]).tolist() == [False, True]
     # an invalid reading (a fault) says nothing
-    bad = raw_to_scan(np.where(np.abs(scan.angles) < 0.2, np.nan, scan.ranges), scan.angles, 10.0,
-                      0.0, (0.0, 0.0, 0.0))
-    assert in_view(bad, np.array([[4.0, 0.0], [0.0, 3.0]]), np.full(2, 0.4)).tolist() == [False, True]
+    bad = raw_to_scan(
+        np.where(np.abs(scan.angles) < 0.2, np.nan, scan.ranges),
+        scan.angles,
+        10.0,
+        0.0,
+        (0.0, 0.0, 0.0),
+    )
+    assert in_view(bad, np.array([[4.0, 0.0], [0.0, 3.0]]), np.full(2, 0.4)).tolist() == [
+        False,
+        True,
+    ]
 
 
 def test_a_track_out_of_view_coasts_to_max_hidden_and_one_in_view_dies_at_max_unseen():

@@ -42,16 +42,40 @@ def _geoms(scene, rgba, kind):
 def test_overlay_geoms_for_one_cycle_match_the_plan():
     scene = mujoco.MjvScene(mujoco.MjModel.from_xml_string("<mujoco/>"), maxgeom=500)
     grid = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0], [2.0, 1.0]])
-    path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]])  # one straight run, one corner
+    # one straight run, one corner
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]])
     plan = Plan(heading=0.0, speed=1.0, grid=grid, goal=(2.0, 1.0), path=path)
-    mover = Track(id=3, position=np.array([4.0, 0.0]), velocity=np.array([0.0, 1.0]), radius=0.4,
-                  covariance=np.eye(4) * 0.01, age=2.0, moving=True, seen=0.0)
-    standing = Track(id=4, position=np.array([5.0, 5.0]), velocity=np.zeros(2), radius=0.3,
-                     covariance=np.eye(4) * 0.01, age=2.0, moving=False, seen=0.0)
+    mover = Track(
+        id=3,
+        position=np.array([4.0, 0.0]),
+        velocity=np.array([0.0, 1.0]),
+        radius=0.4,
+        covariance=np.eye(4) * 0.01,
+        age=2.0,
+        moving=True,
+        seen=0.0,
+    )
+    standing = Track(
+        id=4,
+        position=np.array([5.0, 5.0]),
+        velocity=np.zeros(2),
+        radius=0.3,
+        covariance=np.eye(4) * 0.01,
+        age=2.0,
+        moving=False,
+        seen=0.0,
+    )
     route = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0]])
     style = OverlayStyle()
-    draw_planner(Overlay(scene), style, (0.0, 0.0, 0.0), route=route, trail=[(-1.0, 0.0)],
-                 plan=plan, tracks=(mover, standing))
+    draw_planner(
+        Overlay(scene),
+        style,
+        (0.0, 0.0, 0.0),
+        route=route,
+        trail=[(-1.0, 0.0)],
+        plan=plan,
+        tracks=(mover, standing),
+    )
     G = mujoco.mjtGeom
     dots = _geoms(scene, CYAN, G.mjGEOM_BOX)
     assert sorted(tuple(np.round(g.pos[:2], 9)) for g in dots) == sorted(map(tuple, grid[1:]))
@@ -91,10 +115,14 @@ def _read_mcap(path):
     out, protobuf = {}, DecoderFactory()
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
-            decode = json.loads if channel.message_encoding == "json" else protobuf.decoder_for(
-                channel.message_encoding, schema)
-            out.setdefault(channel.topic, []).append((schema.name, message.log_time,
-                                                      decode(message.data)))
+            decode = (
+                json.loads
+                if channel.message_encoding == "json"
+                else protobuf.decoder_for(channel.message_encoding, schema)
+            )
+            out.setdefault(channel.topic, []).append(
+                (schema.name, message.log_time, decode(message.data))
+            )
     return out
 
 
@@ -121,13 +149,26 @@ def test_mcap_log_holds_every_scan_and_the_trajectorys_poses(logged):
     for scan, (_, t_ns, msg) in zip(rec.scans, scans, strict=True):
         assert t_ns == round(scan.time * 1e9)
         logged_ranges = np.array(msg.ranges)
-        assert np.array_equal(logged_ranges, np.where(scan.valid, scan.ranges, np.nan), equal_nan=True)
-        assert abs(msg.start_angle - scan.angles[0]) < 1e-12 and abs(msg.end_angle - scan.angles[-1]) < 1e-12
+        assert np.array_equal(
+            logged_ranges, np.where(scan.valid, scan.ranges, np.nan), equal_nan=True
+        )
+        assert (
+            abs(msg.start_angle - scan.angles[0]) < 1e-12
+            and abs(msg.end_angle - scan.angles[-1]) < 1e-12
+        )
         assert abs(msg.pose.position.x - scan.origin[0]) < 1e-12
     poses = topics["/robot/pose"]
     assert len(poses) == len(traj)
-    xy_yaw = np.array([(p.pose.position.x, p.pose.position.y,
-                        2 * np.arctan2(p.pose.orientation.z, p.pose.orientation.w)) for _, _, p in poses])
+    xy_yaw = np.array(
+        [
+            (
+                p.pose.position.x,
+                p.pose.position.y,
+                2 * np.arctan2(p.pose.orientation.z, p.pose.orientation.w),
+            )
+            for _, _, p in poses
+        ]
+    )
     csv = {"rtol": 5e-6, "atol": 1e-12}  # trajectory.csv keeps 6 significant digits
     assert np.allclose(xy_yaw, traj[:, 1:4], **csv)
     assert np.allclose([t * 1e-9 for _, t, _ in poses], traj[:, 0], **csv)
@@ -160,9 +201,22 @@ def test_a_watcher_that_stops_the_episode_leaves_its_record_without_an_error():
 
 def test_view_without_a_display_exits_2_with_a_message(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    p = subprocess.run([sys.executable, "-m", "ddm_mujoco.cli", "view", "crossing", "--quiet",
-                        "--out", str(tmp_path / "o")], env=env, capture_output=True, text=True,
-                       timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ddm_mujoco.cli",
+            "view",
+            "crossing",
+            "--quiet",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and "display" in p.stderr and "xvfb-run" in p.stderr
     assert "Traceback" not in p.stderr and not (tmp_path / "o").exists()
 
@@ -176,10 +230,30 @@ def test_view_under_xvfb_runs_to_the_end_and_shows_the_robot_and_the_plan(tmp_pa
     from PIL import Image
 
     out, png = tmp_path / "view", tmp_path / "screen.png"
-    p = subprocess.run([XVFB, "-a", *SCREEN, sys.executable, "-m", "ddm_mujoco.cli", "view",
-                        "crossing", "--set", "time_limit=3", "--speed", "0", "--quiet", "--out",
-                        str(out), "--screenshot", str(png)], capture_output=True, text=True,
-                       timeout=300)
+    p = subprocess.run(
+        [
+            XVFB,
+            "-a",
+            *SCREEN,
+            sys.executable,
+            "-m",
+            "ddm_mujoco.cli",
+            "view",
+            "crossing",
+            "--set",
+            "time_limit=3",
+            "--speed",
+            "0",
+            "--quiet",
+            "--out",
+            str(out),
+            "--screenshot",
+            str(png),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["complete"] and abs(m["sim_time"] - 3.0) < 1e-6 and m["stopped"] is None
@@ -218,8 +292,13 @@ print(json.dumps(ep.metrics))
 @pytest.mark.skipif(XVFB is None, reason="needs xvfb-run (Debian's xvfb)")
 def test_closing_the_viewer_ends_the_run_with_its_metrics():
     env = dict(os.environ, MUJOCO_GL="glfw")
-    p = subprocess.run([XVFB, "-a", *SCREEN, sys.executable, "-c", CLOSE], capture_output=True,
-                       text=True, timeout=300, env=env)
+    p = subprocess.run(
+        [XVFB, "-a", *SCREEN, sys.executable, "-c", CLOSE],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout.strip().splitlines()[-1])
     assert m["stopped"] == "the viewer's window was closed" and m["error"] is None
@@ -231,11 +310,33 @@ def test_bench_log_dir_writes_one_log_per_episode(tmp_path):
     scenario = tmp_path / "short.toml"
     scenario.write_text(text)
     out, logs = tmp_path / "sweep", tmp_path / "logs"
-    assert main(["bench", "--planners", "ddm,straight", "--family", "", "--scenario-file",
-                 str(scenario), "--seeds", "0-1", "--jobs", "1", "--out", str(out), "--log-dir",
-                 str(logs), "--quiet"]) == 0
-    rows = {(r["planner"], r["seed"]): r
-            for r in (json.loads(line)["row"] for line in (out / "results.jsonl").open())}
+    assert (
+        main(
+            [
+                "bench",
+                "--planners",
+                "ddm,straight",
+                "--family",
+                "",
+                "--scenario-file",
+                str(scenario),
+                "--seeds",
+                "0-1",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+                "--log-dir",
+                str(logs),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    rows = {
+        (r["planner"], r["seed"]): r
+        for r in (json.loads(line)["row"] for line in (out / "results.jsonl").open())
+    }
     names = sorted(p.name for p in logs.iterdir())
     assert names == sorted(f"short_{p}_seed{s}.mcap" for p, s in rows)
     for (planner, seed), row in rows.items():

@@ -49,7 +49,9 @@ def test_wheel_commands_give_commanded_speed_and_turn_rate(v, omega):
     ph.step(100)  # settle on the floor
     ph.set_unicycle(v, omega)
     ph.step(int(3.0 / ph.model.opt.timestep))
-    fwd, lat, yaw_rate = np.mean([ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0)
+    fwd, lat, yaw_rate = np.mean(
+        [ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0
+    )
     assert fwd == pytest.approx(v, abs=0.05 * max(abs(v), 0.2))
     assert yaw_rate == pytest.approx(omega, abs=0.05 * max(abs(omega), 0.2))
     assert abs(lat) < 0.02  # no sideways drift
@@ -71,9 +73,13 @@ def test_beam_reads_a_wall_at_a_known_distance():
         # Every beam of a square room: distance to the square's boundary along the beam.
         a = heading + scan.angles
         tx = np.where(np.cos(a) > 1e-9, (9 - x) / np.maximum(np.cos(a), 1e-9), np.inf)
-        tx = np.minimum(tx, np.where(np.cos(a) < -1e-9, (-9 - x) / np.minimum(np.cos(a), -1e-9), np.inf))
+        tx = np.minimum(
+            tx, np.where(np.cos(a) < -1e-9, (-9 - x) / np.minimum(np.cos(a), -1e-9), np.inf)
+        )
         ty = np.where(np.sin(a) > 1e-9, (9 - y) / np.maximum(np.sin(a), 1e-9), np.inf)
-        ty = np.minimum(ty, np.where(np.sin(a) < -1e-9, (-9 - y) / np.minimum(np.sin(a), -1e-9), np.inf))
+        ty = np.minimum(
+            ty, np.where(np.sin(a) < -1e-9, (-9 - y) / np.minimum(np.sin(a), -1e-9), np.inf)
+        )
         np.testing.assert_allclose(scan.ranges, np.minimum(tx, ty), atol=0.01)
 
 
@@ -132,7 +138,7 @@ def test_contact_events_are_mujocos_touches_merged_within_the_rearm_time(back):
         ph.set_unicycle(v, 0.0)
         for _ in range(int(seconds / m.opt.timestep)):
             ph.step(1)
-            pairs = d.contact.geom[:d.ncon].tolist()
+            pairs = d.contact.geom[: d.ncon].tolist()
             if any({g0, g1} & robot and post_geom in (g0, g1) for g0, g1 in pairs):
                 touches.append(float(d.time))
     expect = [[touches[0], touches[0]]]
@@ -165,7 +171,8 @@ def test_mocap_obstacle_rams_a_standing_robot_and_pushes_it():
 
 
 def test_obstacle_passing_half_a_metre_away_is_no_collision():
-    # Centre line at y = 1.25: the obstacle's surface passes 1.25 - 0.5 - 0.25 = 0.5 m from the robot.
+    # Centre line at y = 1.25: the obstacle's surface passes 1.25 - 0.5 - 0.25 = 0.5 m from the
+    # robot.
     ob = ObstacleSpec("pass", (-5.0, 1.25), radius=0.5, motion="linear", speed=1.0, heading=0.0)
     ph = make(WorldSpec(floor_size=(30, 30), obstacles=(ob,)))
     ph.step(int(10.0 / ph.model.opt.timestep))
@@ -180,8 +187,9 @@ def test_random_obstacle_stays_in_free_space_for_ten_minutes():
         for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])
     ]
     statics = np.array([[70.0, 30.0, 2.5]])
-    ms = MotionScripts(specs, hall.box_array(), hall.bounds, np.random.default_rng(3),
-                       static_discs=statics)
+    ms = MotionScripts(
+        specs, hall.box_array(), hall.bounds, np.random.default_rng(3), static_discs=statics
+    )
     dt = 0.005
     worst = np.inf
     travelled = np.zeros(len(specs))
@@ -205,11 +213,14 @@ def test_batched_obstacle_steps_are_the_step_by_step_ones_bit_for_bit(linear):
     hall = load_map(map_path("hall"))
 
     def scripts():
-        specs = [ObstacleSpec(f"r{i}", p, radius=2.0, motion="random", speed=1.3, turn_interval=1.0)
-                 for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])]
+        specs = [
+            ObstacleSpec(f"r{i}", p, radius=2.0, motion="random", speed=1.3, turn_interval=1.0)
+            for i, p in enumerate([(60.0, 35.0), (85.0, 60.0), (30.0, 95.0)])
+        ]
         if linear:
-            specs.append(ObstacleSpec("l", (50.0, 50.0), radius=0.5, motion="linear", speed=0.7,
-                                      heading=0.3))
+            specs.append(
+                ObstacleSpec("l", (50.0, 50.0), radius=0.5, motion="linear", speed=0.7, heading=0.3)
+            )
         return MotionScripts(specs, hall.box_array(), hall.bounds, np.random.default_rng(5))
 
     one, batch = scripts(), scripts()
@@ -232,8 +243,10 @@ def test_mocap_rows_written_as_a_slice_or_by_index_give_the_same_run():
     are consecutive (as built) and by index otherwise: both runs are the same bit for bit."""
     from ddm_mujoco.world.physics import Physics
 
-    obs = tuple(ObstacleSpec(f"m{i}", p, radius=0.5, motion="random", speed=1.0)
-                for i, p in enumerate([(3.0, 0.5), (-3.0, -1.0), (0.0, 3.0)]))
+    obs = tuple(
+        ObstacleSpec(f"m{i}", p, radius=0.5, motion="random", speed=1.0)
+        for i, p in enumerate([(3.0, 0.5), (-3.0, -1.0), (0.0, 3.0)])
+    )
     runs = []
     for by_index in (False, True):
         model, info = build_world(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), 0)
@@ -257,20 +270,32 @@ def test_clearances_of_many_steps_are_each_steps_clearance():
     from ddm_mujoco.world.contacts import ContactMonitor
     from ddm_mujoco.world.maps import clearance_to_boxes
 
-    obs = (ObstacleSpec("m", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
-           ObstacleSpec("s", (-4.0, 2.0), radius=0.8))
+    obs = (
+        ObstacleSpec("m", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
+        ObstacleSpec("s", (-4.0, 2.0), radius=0.8),
+    )
     model, info = build_world(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), 0)
     mon = ContactMonitor(model, info)
     rng = np.random.default_rng(0)
     xy = rng.uniform(-8, 8, (40, 2))
     movers = rng.uniform(-8, 8, (40, 1, 2))
     many = mon.clearances(xy, movers)
-    (sx, sy, sr), = info.static_discs
-    near = [math.hypot(movers[j, 0, 0] - xy[j, 0], movers[j, 0, 1] - xy[j, 1]) - 0.6 - info.robot_radius
-            for j in range(40)]
-    each = [min(min(float(clearance_to_boxes(xy[j:j + 1], info.wall_boxes)[0]),
-                    math.hypot(sx - xy[j, 0], sy - xy[j, 1]) - sr) - info.robot_radius, near[j])
-            for j in range(40)]
+    ((sx, sy, sr),) = info.static_discs
+    near = [
+        math.hypot(movers[j, 0, 0] - xy[j, 0], movers[j, 0, 1] - xy[j, 1]) - 0.6 - info.robot_radius
+        for j in range(40)
+    ]
+    each = [
+        min(
+            min(
+                float(clearance_to_boxes(xy[j : j + 1], info.wall_boxes)[0]),
+                math.hypot(sx - xy[j, 0], sy - xy[j, 1]) - sr,
+            )
+            - info.robot_radius,
+            near[j],
+        )
+        for j in range(40)
+    ]
     assert np.allclose(many, each, rtol=0, atol=1e-12)
     assert np.allclose(mon.mover_clearances(xy, movers), near, rtol=0, atol=1e-12)
     assert mon.clearance(xy[7], movers[7]) == many[7]  # one position is a batch of one
@@ -278,8 +303,10 @@ def test_clearances_of_many_steps_are_each_steps_clearance():
 
 def test_same_seed_gives_bit_identical_trajectories():
     def run(seed):
-        obs = (ObstacleSpec("r", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
-               ObstacleSpec("p", (-3.0, -3.0), radius=0.5, motion="patrol", waypoints=((3, -3),)))
+        obs = (
+            ObstacleSpec("r", (3.0, 0.5), radius=0.6, motion="random", speed=1.0),
+            ObstacleSpec("p", (-3.0, -3.0), radius=0.5, motion="patrol", waypoints=((3, -3),)),
+        )
         ph = make(WorldSpec(map=parse_map(WALL_MAP), obstacles=obs), seed)
         ph.set_unicycle(0.8, 0.3)
         out = []
@@ -328,12 +355,17 @@ def test_missing_map_file():
 
 @pytest.mark.parametrize("v,omega", [(2.0, 0.0), (1.0, 0.8), (0.0, 1.2)])
 def test_jackal_preset_drives_as_commanded(v, omega):
-    ph = make(WorldSpec(robot="jackal", floor_size=(60, 60),
-                        lidar=LidarConfig(beams=720, fov=270.0, range=5.0)))
+    ph = make(
+        WorldSpec(
+            robot="jackal", floor_size=(60, 60), lidar=LidarConfig(beams=720, fov=270.0, range=5.0)
+        )
+    )
     ph.step(100)
     ph.set_unicycle(v, omega)
     ph.step(int(3.0 / ph.model.opt.timestep))
-    fwd, lat, yaw_rate = np.mean([ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0)
+    fwd, lat, yaw_rate = np.mean(
+        [ph.body_velocity() for _ in range(20) if ph.step(5) is None], axis=0
+    )
     assert fwd == pytest.approx(v, abs=0.05 * max(abs(v), 0.2))
     assert yaw_rate == pytest.approx(omega, abs=0.05 * max(abs(omega), 0.2))
     assert abs(lat) < 0.02 and ph.tilt() < np.deg2rad(3)

@@ -1,1 +1,2 @@
-"""Benchmarks: one episode as one row (cases), sweeps that survive (sweep), scenario families, BARN."""
+"""Benchmarks: one episode as one row (cases), sweeps that survive (sweep), scenario families,
+BARN."""

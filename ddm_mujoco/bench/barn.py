@@ -26,9 +26,16 @@ ROUTE_MODES = ("mapping", "straight", "reference")
 # (nav/gridscale.py). The baselines keep theirs: ``dwa``'s reach and margin, and ``mppi``'s own grid
 # with an obstacle cost over 0.2 m at weight 5 (its 0.5 m / 20 for open spaces priced every way
 # through BARN's 0.15 m gaps alike: 3 of 11 sample worlds against 10 of 11).
-BASELINE_BARN = {"dwa": {"perception": 3.0, "margin": 0.05},
-                 "mppi": {"resolution": 0.15, "perception": 3.0, "margin": 0.05, "inflation": 0.2,
-                          "w_obstacle": 5.0}}
+BASELINE_BARN = {
+    "dwa": {"perception": 3.0, "margin": 0.05},
+    "mppi": {
+        "resolution": 0.15,
+        "perception": 3.0,
+        "margin": 0.05,
+        "inflation": 0.2,
+        "w_obstacle": 5.0,
+    },
+}
 BARN_LIDAR_RANGE = 5.0  # m (the Hokuyo reads 30 m; the planner looks 3 m ahead)
 BARN_LIDAR = {"lidar_beams": 720, "lidar_fov": 270.0}  # the Jackal's Hokuyo UST-10LX
 
@@ -90,7 +97,11 @@ def _xy(d: dict, key: str, src: str) -> np.ndarray:
     """(N, 2) finite points from a list of [x, y]."""
     raw = _get(d, key, src)
     try:
-        pts = np.asarray(raw, dtype=float).reshape(-1, 2) if raw == [] else np.asarray(raw, dtype=float)
+        pts = (
+            np.asarray(raw, dtype=float).reshape(-1, 2)
+            if raw == []
+            else np.asarray(raw, dtype=float)
+        )
     except (TypeError, ValueError):
         pts = None
     if not isinstance(raw, list) or pts is None or pts.ndim != 2 or pts.shape[1] != 2:
@@ -124,8 +135,11 @@ def load_barn_world(path: str | Path) -> BarnWorld:
         obstacles=obstacles,
         radius=_field(d, "obstacle_radius", src, positive=True),
         height=_field(d, "obstacle_height", src, positive=True),
-        start=(_field(start, "x", src, "start."), _field(start, "y", src, "start."),
-               _float(start.get("yaw", 0.0), "start.yaw", src)),
+        start=(
+            _field(start, "x", src, "start."),
+            _field(start, "y", src, "start."),
+            _float(start.get("yaw", 0.0), "start.yaw", src),
+        ),
         goal=(_field(goal, "x", src, "goal."), _field(goal, "y", src, "goal.")),
         goal_tolerance=_field(d, "goal_tolerance", src, positive=True),
         time_limit=_field(d, "time_limit", src, positive=True),
@@ -156,9 +170,15 @@ def world_files(data_dir: str | Path, spec: str) -> list[Path]:
     return files
 
 
-def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
-                  speed: float = 1.0, seed: int = 0, robot: str = "jackal",
-                  params: dict | None = None) -> Scenario:
+def barn_scenario(
+    w: BarnWorld,
+    planner: str = "ddm",
+    route: str = "mapping",
+    speed: float = 1.0,
+    seed: int = 0,
+    robot: str = "jackal",
+    params: dict | None = None,
+) -> Scenario:
     """``params``: planner parameters (keys of ``[planner]``; for ``dwa`` and ``mppi`` on top of
     :data:`BASELINE_BARN`)."""
     if route not in ROUTE_MODES:
@@ -167,14 +187,29 @@ def barn_scenario(w: BarnWorld, planner: str = "ddm", route: str = "mapping",
         check_planner_keys(params or {})
     except ScenarioError as e:
         raise BarnError(str(e)) from None
-    obstacles = tuple(ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
-                      for i, (x, y) in enumerate(w.obstacles))
+    obstacles = tuple(
+        ObstacleSpec(f"c{i}", (float(x), float(y)), radius=w.radius, height=w.height)
+        for i, (x, y) in enumerate(w.obstacles)
+    )
     ref = tuple(map(tuple, w.reference_path)) if route == "reference" else None
-    return Scenario(name=f"barn-{w.index:03d}", map=None, start=w.start, destination=w.goal,
-                    description=f"BARN world {w.index}", time_limit=w.time_limit, seed=seed,
-                    goal_tolerance=w.goal_tolerance, stuck_time=20.0, speed=speed,
-                    lidar_range=BARN_LIDAR_RANGE, robot=robot,
-                    **(BARN_LIDAR if robot == "jackal" else {}), planner=planner,
-                    planner_params={**BASELINE_BARN.get(planner, {}), **(params or {})},
-                    obstacles=obstacles, route=ref,
-                    mapping=route == "mapping", source=w.source)
+    return Scenario(
+        name=f"barn-{w.index:03d}",
+        map=None,
+        start=w.start,
+        destination=w.goal,
+        description=f"BARN world {w.index}",
+        time_limit=w.time_limit,
+        seed=seed,
+        goal_tolerance=w.goal_tolerance,
+        stuck_time=20.0,
+        speed=speed,
+        lidar_range=BARN_LIDAR_RANGE,
+        robot=robot,
+        **(BARN_LIDAR if robot == "jackal" else {}),
+        planner=planner,
+        planner_params={**BASELINE_BARN.get(planner, {}), **(params or {})},
+        obstacles=obstacles,
+        route=ref,
+        mapping=route == "mapping",
+        source=w.source,
+    )

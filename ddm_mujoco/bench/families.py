@@ -81,33 +81,137 @@ CROWDNAV_DISCOMFORT = 0.2  # m, discomfort_dist
 CROWDNAV_DRAWS = 10_000  # draws of one person's start and goal before the case is drawn again
 
 
-FAMILIES = {f.name: f for f in [
-    Family("open-static", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "static", (4, 20), (0.3, 2.5),
-           (0.0, 0.0), 150.0, "open 40 m hall, 4-20 static discs (mapping route)", mapping=True),
-    Family("open-random", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "random", (4, 12), (0.3, 1.5),
-           (0.5, 1.5), 150.0, "open 40 m hall, 4-12 discs moving at random"),
-    Family("crossing", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "crossing", (1, 6), (0.3, 1.5),
-           (0.5, 1.5), 150.0, "open hall, discs timed to cross the robot's line"),
-    Family("headon", "corridor", (3.5, 6.0, 0.0), (56.5, 6.0), "headon", (1, 3), (0.3, 1.2),
-           (0.5, 1.5), 150.0, "10 m-wide corridor, 1-3 discs coming head-on"),
-    Family("patrol", "open40", (3.5, 3.5, 0.785), (36.5, 36.5), "patrol", (2, 8), (0.3, 1.5),
-           (0.5, 1.5), 150.0, "open hall, discs patrolling across the robot's line"),
-    Family("hall-random", "hall", (23.5, 38.5, 0.0), (27.5, 103.5), "random", (3, 8), (1.0, 2.5),
-           (0.5, 1.5), 400.0, "the paper's hall, 3-8 discs moving at random"),
-    *[Family(f"dynabarn-{level}", None, (0.0, 0.0, np.pi / 2), (0.0, 10.0), "dynabarn", (2, 6),
-             (0.5, 0.5), (mean, mean), 60.0,
-             f"DynaBARN {level}: Jackal, 2-6 discs (r 0.5 m) on random curves at ~{mean} m/s", "jackal")
-      for level, mean in (("easy", 0.5), ("medium", 1.0), ("hard", 1.5))],
-    *[Family(f"crowdnav-{layout}{'' if n == 5 else f'-{n}'}{'-visible' if visible else ''}", None,
-             (0.0, -CROWDNAV_CIRCLE, np.pi / 2), (0.0, CROWDNAV_CIRCLE), f"crowd-{layout}", (n, n),
-             (0.3, 0.3), (1.0, 1.0), 25.0,
-             f"CrowdNav {layout} crossing: {n} ORCA people at 1 m/s, the robot "
-             f"{'visible' if visible else 'invisible'} to them", visible=visible)
-      for layout, n, visible in (("circle", 5, False), ("circle", 5, True), ("square", 5, False),
-                                 ("square", 5, True), ("circle", 10, False), ("circle", 20, False))],
-    Family("indoor", None, (0.0, 0.0, 0.0), (0.0, 0.0), "indoor", (1, 3), (0.25, 0.25), (0.4, 1.0), 180.0,
-           "office floor plans: rooms, a 1.2-2.5 m corridor, 0.9-1.5 m doorways, up to 3 people walking"),
-]}
+FAMILIES = {
+    f.name: f
+    for f in [
+        Family(
+            "open-static",
+            "open40",
+            (3.5, 3.5, 0.785),
+            (36.5, 36.5),
+            "static",
+            (4, 20),
+            (0.3, 2.5),
+            (0.0, 0.0),
+            150.0,
+            "open 40 m hall, 4-20 static discs (mapping route)",
+            mapping=True,
+        ),
+        Family(
+            "open-random",
+            "open40",
+            (3.5, 3.5, 0.785),
+            (36.5, 36.5),
+            "random",
+            (4, 12),
+            (0.3, 1.5),
+            (0.5, 1.5),
+            150.0,
+            "open 40 m hall, 4-12 discs moving at random",
+        ),
+        Family(
+            "crossing",
+            "open40",
+            (3.5, 3.5, 0.785),
+            (36.5, 36.5),
+            "crossing",
+            (1, 6),
+            (0.3, 1.5),
+            (0.5, 1.5),
+            150.0,
+            "open hall, discs timed to cross the robot's line",
+        ),
+        Family(
+            "headon",
+            "corridor",
+            (3.5, 6.0, 0.0),
+            (56.5, 6.0),
+            "headon",
+            (1, 3),
+            (0.3, 1.2),
+            (0.5, 1.5),
+            150.0,
+            "10 m-wide corridor, 1-3 discs coming head-on",
+        ),
+        Family(
+            "patrol",
+            "open40",
+            (3.5, 3.5, 0.785),
+            (36.5, 36.5),
+            "patrol",
+            (2, 8),
+            (0.3, 1.5),
+            (0.5, 1.5),
+            150.0,
+            "open hall, discs patrolling across the robot's line",
+        ),
+        Family(
+            "hall-random",
+            "hall",
+            (23.5, 38.5, 0.0),
+            (27.5, 103.5),
+            "random",
+            (3, 8),
+            (1.0, 2.5),
+            (0.5, 1.5),
+            400.0,
+            "the paper's hall, 3-8 discs moving at random",
+        ),
+        *[
+            Family(
+                f"dynabarn-{level}",
+                None,
+                (0.0, 0.0, np.pi / 2),
+                (0.0, 10.0),
+                "dynabarn",
+                (2, 6),
+                (0.5, 0.5),
+                (mean, mean),
+                60.0,
+                f"DynaBARN {level}: Jackal, 2-6 discs (r 0.5 m) on random curves at ~{mean} m/s",
+                "jackal",
+            )
+            for level, mean in (("easy", 0.5), ("medium", 1.0), ("hard", 1.5))
+        ],
+        *[
+            Family(
+                f"crowdnav-{layout}{'' if n == 5 else f'-{n}'}{'-visible' if visible else ''}",
+                None,
+                (0.0, -CROWDNAV_CIRCLE, np.pi / 2),
+                (0.0, CROWDNAV_CIRCLE),
+                f"crowd-{layout}",
+                (n, n),
+                (0.3, 0.3),
+                (1.0, 1.0),
+                25.0,
+                f"CrowdNav {layout} crossing: {n} ORCA people at 1 m/s, the robot "
+                f"{'visible' if visible else 'invisible'} to them",
+                visible=visible,
+            )
+            for layout, n, visible in (
+                ("circle", 5, False),
+                ("circle", 5, True),
+                ("square", 5, False),
+                ("square", 5, True),
+                ("circle", 10, False),
+                ("circle", 20, False),
+            )
+        ],
+        Family(
+            "indoor",
+            None,
+            (0.0, 0.0, 0.0),
+            (0.0, 0.0),
+            "indoor",
+            (1, 3),
+            (0.25, 0.25),
+            (0.4, 1.0),
+            180.0,
+            "office floor plans: rooms, a 1.2-2.5 m corridor, 0.9-1.5 m doorways, up to 3 "
+            "people walking",
+        ),
+    ]
+}
 
 
 def generate(family: str, seed: int, planner: str = "ddm") -> Scenario:
@@ -123,7 +227,9 @@ def generate_case(family: str, seed: int, planner: str = "ddm") -> tuple[Scenari
     for k in range(MAX_DRAWS):
         key = [zlib.crc32(family.encode()), seed] + ([k] if k else [])
         sc = _draw(f, seed, planner, np.random.default_rng(key))
-        if solvable(sc, preset_planning_radius(f.robot) + (sc.route_margin if margin is None else margin)):
+        if solvable(
+            sc, preset_planning_radius(f.robot) + (sc.route_margin if margin is None else margin)
+        ):
             return sc, k
     raise RuntimeError(f"family {family!r}, seed {seed}: no solvable case in {MAX_DRAWS} draws")
 
@@ -181,11 +287,19 @@ def _dynabarn(f: Family, rng: np.random.Generator, n: int) -> list[ObstacleSpec]
             k = int(rng.integers(0, len(curve) - 1))
             if np.hypot(*(curve[k] - start)) > r + 2.5:
                 break
-        out.append(ObstacleSpec(name=f"o{i}", position=tuple(map(float, curve[k])), radius=r, height=1.0,
-                                motion="patrol", speed=float(speeds[0]),
-                                waypoints=tuple(map(tuple, curve[k + 1:].tolist())),
-                                speed_profile=tuple(float(v) for v in speeds),
-                                speed_interval=float(rng.uniform(1.0, 3.0))))
+        out.append(
+            ObstacleSpec(
+                name=f"o{i}",
+                position=tuple(map(float, curve[k])),
+                radius=r,
+                height=1.0,
+                motion="patrol",
+                speed=float(speeds[0]),
+                waypoints=tuple(map(tuple, curve[k + 1 :].tolist())),
+                speed_profile=tuple(float(v) for v in speeds),
+                speed_interval=float(rng.uniform(1.0, 3.0)),
+            )
+        )
     return out
 
 
@@ -206,43 +320,92 @@ def _crowdnav(f: Family, rng: np.random.Generator) -> tuple[ObstacleSpec, ...]:
                 g = -p
             else:
                 sign = -1.0 if rng.random() > 0.5 else 1.0
-                p = np.array([rng.random() * CROWDNAV_SQUARE * 0.5 * sign,
-                              (rng.random() - 0.5) * CROWDNAV_SQUARE])
-                g = np.array([rng.random() * CROWDNAV_SQUARE * 0.5 * -sign,
-                              (rng.random() - 0.5) * CROWDNAV_SQUARE])
+                p = np.array(
+                    [
+                        rng.random() * CROWDNAV_SQUARE * 0.5 * sign,
+                        (rng.random() - 0.5) * CROWDNAV_SQUARE,
+                    ]
+                )
+                g = np.array(
+                    [
+                        rng.random() * CROWDNAV_SQUARE * 0.5 * -sign,
+                        (rng.random() - 0.5) * CROWDNAV_SQUARE,
+                    ]
+                )
             need = np.array(radii) + r + CROWDNAV_DISCOMFORT
-            if (np.hypot(*(np.array(starts) - p).T) >= need).all() and \
-                    (np.hypot(*(np.array(goals) - g).T) >= need).all():
+            if (np.hypot(*(np.array(starts) - p).T) >= need).all() and (
+                np.hypot(*(np.array(goals) - g).T) >= need
+            ).all():
                 break
         else:
             raise RuntimeError(f"family {f.name}: no room for person {i} in {CROWDNAV_DRAWS} draws")
         starts.append(p)
         goals.append(g)
         radii.append(r)
-        out.append(ObstacleSpec(name=f"p{i}", position=(float(p[0]), float(p[1])), radius=r, height=1.7,
-                                motion="orca", goal=(float(g[0]), float(g[1])), v_pref=v))
+        out.append(
+            ObstacleSpec(
+                name=f"p{i}",
+                position=(float(p[0]), float(p[1])),
+                radius=r,
+                height=1.7,
+                motion="orca",
+                goal=(float(g[0]), float(g[1])),
+                v_pref=v,
+            )
+        )
     return tuple(out)
 
 
 def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scenario:
     if f.motion == "dynabarn":
         n = int(rng.integers(f.count[0], f.count[1] + 1))
-        return Scenario(name=f"{f.name}#{seed}", map=None, start=f.start, destination=f.destination,
-                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
-                        robot="jackal", lidar_beams=720, lidar_fov=270.0, goal_tolerance=1.0,
-                        stuck_time=20.0,
-                        obstacles=tuple(_dynabarn(f, rng, n)), source=f"family {f.name}")
+        return Scenario(
+            name=f"{f.name}#{seed}",
+            map=None,
+            start=f.start,
+            destination=f.destination,
+            description=f.description,
+            time_limit=f.time_limit,
+            seed=seed,
+            planner=planner,
+            robot="jackal",
+            lidar_beams=720,
+            lidar_fov=270.0,
+            goal_tolerance=1.0,
+            stuck_time=20.0,
+            obstacles=tuple(_dynabarn(f, rng, n)),
+            source=f"family {f.name}",
+        )
     if f.motion.startswith("crowd-"):
         people = _crowdnav(f, rng)
-        return Scenario(name=f"{f.name}#{seed}", map=None, start=f.start, destination=f.destination,
-                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
-                        goal_tolerance=0.3, obstacles=people, crowd=CrowdConfig(visible=f.visible),
-                        source=f"family {f.name}")
+        return Scenario(
+            name=f"{f.name}#{seed}",
+            map=None,
+            start=f.start,
+            destination=f.destination,
+            description=f.description,
+            time_limit=f.time_limit,
+            seed=seed,
+            planner=planner,
+            goal_tolerance=0.3,
+            obstacles=people,
+            crowd=CrowdConfig(visible=f.visible),
+            source=f"family {f.name}",
+        )
     if f.motion == "indoor":
         fp = floor_plan(rng, name=f"{f.name}#{seed}")
-        return Scenario(name=f"{f.name}#{seed}", map=fp.map, start=fp.start, destination=fp.destination,
-                        description=f.description, time_limit=f.time_limit, seed=seed, planner=planner,
-                        obstacles=fp.obstacles, source=f"family {f.name}")
+        return Scenario(
+            name=f"{f.name}#{seed}",
+            map=fp.map,
+            start=fp.start,
+            destination=fp.destination,
+            description=f.description,
+            time_limit=f.time_limit,
+            seed=seed,
+            planner=planner,
+            obstacles=fp.obstacles,
+            source=f"family {f.name}",
+        )
     family = f.name
     mp = load_map(C.map_path(f.map))
     n = int(rng.integers(f.count[0], f.count[1] + 1))
@@ -279,7 +442,9 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
                 kw.update(motion="patrol", waypoints=(tuple(s + u * along - perp * half),))
             clear = float(mp.clearance(p)[0]) >= r + 0.2
             far = min(np.hypot(*(p - s)), np.hypot(*(p - g))) > r + 2.0
-            wp_ok = all(float(mp.clearance(np.array(w))[0]) >= r + 0.2 for w in kw.get("waypoints", ()))
+            wp_ok = all(
+                float(mp.clearance(np.array(w))[0]) >= r + 0.2 for w in kw.get("waypoints", ())
+            )
             if clear and far and wp_ok:
                 break
         else:
@@ -287,8 +452,16 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
         if f.motion == "static":
             kw["speed"] = 0.0
         obstacles.append(ObstacleSpec(position=(float(p[0]), float(p[1])), **kw))
-    return Scenario(name=f"{family}#{seed}", map=mp, start=f.start, destination=f.destination,
-                    description=f.description, time_limit=f.time_limit, seed=seed,
-                    planner=planner, obstacles=tuple(obstacles), source=f"family {family}",
-                    mapping=f.mapping)
-
+    return Scenario(
+        name=f"{family}#{seed}",
+        map=mp,
+        start=f.start,
+        destination=f.destination,
+        description=f.description,
+        time_limit=f.time_limit,
+        seed=seed,
+        planner=planner,
+        obstacles=tuple(obstacles),
+        source=f"family {family}",
+        mapping=f.mapping,
+    )

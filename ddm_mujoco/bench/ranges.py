@@ -16,7 +16,9 @@ def parse_indices(text: str, option: str, example: str) -> list[int]:
             raise ValueError(f"{option}: cannot read {part!r} (integers >= 0, e.g. {example})")
         lo, hi = int(a), int(b) if sep else int(a)
         if hi < lo:
-            raise ValueError(f"{option}: the range {part!r} is empty (it must run upward, e.g. {example})")
+            raise ValueError(
+                f"{option}: the range {part!r} is empty (it must run upward, e.g. {example})"
+            )
         out += range(lo, hi + 1)
     if not out:
         raise ValueError(f"{option}: no indices in {text!r} (e.g. {example})")

@@ -114,12 +114,17 @@ def write_json(path: Path, obj) -> None:
 def _git_commit() -> str | None:
     here = Path(__file__).resolve().parent
     try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, timeout=5)
+        head = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        )
         if head.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         return head.stdout.strip() + ("-dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return None
@@ -145,8 +150,15 @@ class Sweep:
     settings: dict  # JSON-able: planners, families / worlds, seeds, --set, ...
     cases: list  # tuples of JSON-able arguments of the case function
 
-    def prepare(self, out: Path, *, resume: bool = False, force: bool = False,
-                retry_errors: bool = False, command: str = "") -> tuple[Journal, list]:
+    def prepare(
+        self,
+        out: Path,
+        *,
+        resume: bool = False,
+        force: bool = False,
+        retry_errors: bool = False,
+        command: str = "",
+    ) -> tuple[Journal, list]:
         """Check ``out`` and write the manifest; the journal and the cases still to run."""
         out = Path(out)
         journal = Journal(out / JOURNAL)
@@ -158,8 +170,10 @@ class Sweep:
             for n in existing:
                 (out / n).unlink()
         elif existing and not resume:
-            raise SweepError(f"{out} already holds a sweep ({', '.join(existing)}); use --resume to "
-                             "finish it or --force to start it over")
+            raise SweepError(
+                f"{out} already holds a sweep ({', '.join(existing)}); use --resume to "
+                "finish it or --force to start it over"
+            )
         elif resume:
             if not (out / MANIFEST).exists():
                 raise SweepError(f"--resume: {out / MANIFEST} does not exist (nothing to resume)")
@@ -169,20 +183,33 @@ class Sweep:
                 raise SweepError(f"--resume: {out / MANIFEST} is not valid JSON ({e})") from e
             diff = self.differences(manifest)
             if diff:
-                raise SweepError("--resume: the sweep differs from the one recorded in "
-                                 f"{out / MANIFEST}: " + "; ".join(diff))
+                raise SweepError(
+                    "--resume: the sweep differs from the one recorded in "
+                    f"{out / MANIFEST}: " + "; ".join(diff)
+                )
             journal.repair()
         out.mkdir(parents=True, exist_ok=True)
         done = journal.read()
-        todo = [c for c in self.cases if case_key(c) not in done
-                or (retry_errors and done[case_key(c)].get("outcome") == "error")]
+        todo = [
+            c
+            for c in self.cases
+            if case_key(c) not in done
+            or (retry_errors and done[case_key(c)].get("outcome") == "error")
+        ]
         now = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-        m = {"kind": self.kind, "command": command or " ".join(sys.argv), "git_commit": _git_commit(),
-             "versions": _versions(), "settings": self.settings,
-             "cases": [list(c) for c in self.cases],
-             "started": manifest["started"] if manifest else now,
-             "runs": (manifest.get("runs", []) if manifest else []) + [{"started": now, "cases": len(todo)}],
-             "finished": None, "complete": False}
+        m = {
+            "kind": self.kind,
+            "command": command or " ".join(sys.argv),
+            "git_commit": _git_commit(),
+            "versions": _versions(),
+            "settings": self.settings,
+            "cases": [list(c) for c in self.cases],
+            "started": manifest["started"] if manifest else now,
+            "runs": (manifest.get("runs", []) if manifest else [])
+            + [{"started": now, "cases": len(todo)}],
+            "finished": None,
+            "complete": False,
+        }
         write_json(out / MANIFEST, m)
         return journal, todo
 
@@ -196,7 +223,9 @@ class Sweep:
         for k in sorted(set(rec) | set(now)):
             if rec.get(k) != now.get(k):
                 diff.append(f"{k}: recorded {rec.get(k)!r}, now {now.get(k)!r}")
-        if not diff and manifest.get("cases") != [json.loads(json.dumps(list(c))) for c in self.cases]:
+        if not diff and manifest.get("cases") != [
+            json.loads(json.dumps(list(c))) for c in self.cases
+        ]:
             diff.append("the case list")
         return diff
 
@@ -217,10 +246,20 @@ class Sweep:
         return complete
 
 
-def run_cases(fn: Callable, cases: list, on_row: Callable[[int, dict], None],
-              error_row: Callable[[tuple, str], dict], *, executor: str = "local", jobs: int = 0,
-              timeout: float | None = DEFAULT_TIMEOUT, retries: int = RETRIES,
-              ray_address: str | None = None, progress: bool = True, stop=None) -> None:
+def run_cases(
+    fn: Callable,
+    cases: list,
+    on_row: Callable[[int, dict], None],
+    error_row: Callable[[tuple, str], dict],
+    *,
+    executor: str = "local",
+    jobs: int = 0,
+    timeout: float | None = DEFAULT_TIMEOUT,
+    retries: int = RETRIES,
+    ray_address: str | None = None,
+    progress: bool = True,
+    stop=None,
+) -> None:
     """``fn(*case)`` for every case; ``on_row(i, row)`` as each finishes (any order), with
     ``error_row(case, message)`` for a case that timed out or whose worker died. ``stop()``
     true: raise KeyboardInterrupt at the next chance (an interrupt that Python dropped)."""
@@ -234,8 +273,16 @@ def run_cases(fn: Callable, cases: list, on_row: Callable[[int, dict], None],
 
     try:
         if executor == "local":
-            _local(fn, cases, done, error_row, jobs or os.cpu_count() or 1, timeout, retries,
-                   stop or (lambda: False))
+            _local(
+                fn,
+                cases,
+                done,
+                error_row,
+                jobs or os.cpu_count() or 1,
+                timeout,
+                retries,
+                stop or (lambda: False),
+            )
         elif executor == "ray":
             _ray(fn, cases, done, error_row, timeout, retries, ray_address, stop or (lambda: False))
         else:
@@ -276,9 +323,13 @@ def _local(fn, cases, done, error_row, jobs, timeout, retries, stop) -> None:
                     raise KeyboardInterrupt
             wait_s = None
             if timeout:
-                wait_s = max(0.0, min(t0 + timeout for _, _, t0 in running.values()) - time.monotonic())
-            wait([r for _, r, _ in running.values()] + [p.sentinel for p, _, _ in running.values()],
-                 timeout=wait_s)
+                wait_s = max(
+                    0.0, min(t0 + timeout for _, _, t0 in running.values()) - time.monotonic()
+                )
+            wait(
+                [r for _, r, _ in running.values()] + [p.sentinel for p, _, _ in running.values()],
+                timeout=wait_s,
+            )
             for i, (p, r, t0) in list(running.items()):
                 msg = None
                 if r.poll():
@@ -298,14 +349,21 @@ def _local(fn, cases, done, error_row, jobs, timeout, retries, stop) -> None:
                     if tries[i] <= retries:
                         queue.insert(0, i)
                     else:
-                        done(i, error_row(cases[i], f"worker died (exit code {p.exitcode}) "
-                                                    f"{tries[i]} times"))
+                        done(
+                            i,
+                            error_row(
+                                cases[i], f"worker died (exit code {p.exitcode}) {tries[i]} times"
+                            ),
+                        )
                 elif timeout and time.monotonic() - t0 > timeout:
                     p.kill()
                     p.join()
                     r.close()
                     del running[i]
-                    done(i, error_row(cases[i], f"episode timeout: still running after {timeout:g} s"))
+                    done(
+                        i,
+                        error_row(cases[i], f"episode timeout: still running after {timeout:g} s"),
+                    )
     finally:
         for p, r, _ in running.values():
             p.kill()
@@ -346,32 +404,54 @@ def _ray(fn, cases, done, error_row, timeout, retries, address, stop) -> None:
                     if time.monotonic() - t0 > timeout:
                         ray.cancel(ref, force=True)
                         del pending[ref]
-                        done(i, error_row(cases[i], f"episode timeout: still running after {timeout:g} s"))
+                        done(
+                            i,
+                            error_row(
+                                cases[i], f"episode timeout: still running after {timeout:g} s"
+                            ),
+                        )
     finally:
-        if started:  # stops every task with the cluster (force-cancelling first can crash Ray's core)
+        # stops every task with the cluster (force-cancelling first can crash Ray's core)
+        if started:
             ray.shutdown()
         else:  # someone else's cluster: ask the tasks to stop
             for ref in pending:
                 ray.cancel(ref)
 
 
-def run_sweep_to(out: Path, sweep: Sweep, fn: Callable, error_row: Callable, write_outputs: Callable,
-                 *, resume: bool = False, force: bool = False, retry_errors: bool = False,
-                 command: str = "", **executor) -> tuple[list[dict], bool]:
+def run_sweep_to(
+    out: Path,
+    sweep: Sweep,
+    fn: Callable,
+    error_row: Callable,
+    write_outputs: Callable,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    retry_errors: bool = False,
+    command: str = "",
+    **executor,
+) -> tuple[list[dict], bool]:
     """The durable sweep: prepare ``out``, run what is left (rows journaled as they finish), and
     ``write_outputs(rows)`` from the journal at the end, also on Ctrl-C / SIGTERM (then
     re-raised as KeyboardInterrupt). Returns the rows and whether every case has one."""
-    journal, todo = sweep.prepare(out, resume=resume, force=force, retry_errors=retry_errors,
-                                  command=command)
+    journal, todo = sweep.prepare(
+        out, resume=resume, force=force, retry_errors=retry_errors, command=command
+    )
     # Ctrl-C and SIGTERM stop the sweep; the executors check the remembered flag too, for an
     # interrupt Python dropped (ddm_mujoco.interrupts).
     try:
         with interrupts.remembered((signal.SIGTERM, signal.SIGINT)) as stopped:
-            run_cases(fn, todo, lambda i, row: journal.append(todo[i], row), error_row, stop=stopped,
-                      **executor)
+            run_cases(
+                fn,
+                todo,
+                lambda i, row: journal.append(todo[i], row),
+                error_row,
+                stop=stopped,
+                **executor,
+            )
     finally:
         rows = sweep.rows(journal)
         write_outputs(rows)
         complete = sweep.finish(out, rows)
     return rows, complete
-

@@ -8,12 +8,12 @@ Two methods give the same distances:
 
 * ``"dense"``: the plain method, the paper to the letter: the full kernel, a full symmetric
   eigendecomposition of ``P'``, the ``r`` largest eigenvalues. O(n^3).
-* ``"fast"`` (the default): only eigenpairs whose ``lambda^t`` is not negligible (with t = n/2 most of
-  the paper's r = 0.1 n coordinates underflow), found by block Krylov iteration on the shift-inverted
-  operator ``(sigma_s I - P')^-1`` with ``sigma_s = 1 + 1/t`` just above the top eigenvalue (plain
-  Lanczos converges badly because the top eigenvalues crowd against 1). The shifted matrix is SPD, so
-  it is factored once: a dense Cholesky for small n, a sparse LU of the truncated kernel in a
-  geometric nested-dissection order for large n. Pairs are kept while
+* ``"fast"`` (the default): only eigenpairs whose ``lambda^t`` is not negligible (with t = n/2 most
+  of the paper's r = 0.1 n coordinates underflow), found by block Krylov iteration on the
+  shift-inverted operator ``(sigma_s I - P')^-1`` with ``sigma_s = 1 + 1/t`` just above the top
+  eigenvalue (plain Lanczos converges badly because the top eigenvalues crowd against 1). The
+  shifted matrix is SPD, so it is factored once: a dense Cholesky for small n, a sparse LU of the
+  truncated kernel in a geometric nested-dissection order for large n. Pairs are kept while
   ``|lambda_k|^t >= COORD_REL * lambda_2^t``; the dropped ones change squared distances by < 1e-10
   relative to the largest distance.
 """
@@ -27,7 +27,13 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ddm_mujoco.core.kernel import KERNEL_CUTOFF, check_points, check_sigma, dense_kernel, sparse_kernel
+from ddm_mujoco.core.kernel import (
+    KERNEL_CUTOFF,
+    check_points,
+    check_sigma,
+    dense_kernel,
+    sparse_kernel,
+)
 
 COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
 DENSE_LIMIT = 500  # up to this many points the fast method factors a dense matrix
@@ -83,15 +89,16 @@ def diffusion_coordinates(
 ) -> np.ndarray:
     """Diffusion coordinates ``H`` (shape ``(n, r_eff)``, ``r_eff <= r``) of 2-D grid points.
 
-    ``sigma`` is the kernel variance (m^2, eq. 1), ``t`` the number of diffusion steps (default n/2),
-    ``r`` the dimension (default 0.1 n). ``alpha`` in [0, 1]: the density normalisation of
+    ``sigma`` is the kernel variance (m^2, eq. 1), ``t`` the number of diffusion steps (default
+    n/2), ``r`` the dimension (default 0.1 n). ``alpha`` in [0, 1]: the density normalisation of
     Coifman & Lafon (2006), ``K_alpha = D^-alpha K D^-alpha`` before the Markov normalisation
     (0: the paper's kernel; 1: distances that do not depend on how densely the points sample the
     space). ``blas``: a ``threadpoolctl.ThreadpoolController`` to reuse across calls (see
     :func:`one_blas_thread`). Raises ``ValueError`` on bad input.
     """
-    return diffusion_map(points, sigma=sigma, t=t, r=r, method=method, max_points=max_points,
-                         alpha=alpha, blas=blas).H
+    return diffusion_map(
+        points, sigma=sigma, t=t, r=r, method=method, max_points=max_points, alpha=alpha, blas=blas
+    ).H
 
 
 def one_blas_thread(controller=None):
@@ -128,8 +135,11 @@ def diffusion_map(
     r = default_r(n) if r is None else min(n, _check_int("r", r, 1))
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.integer, np.floating)) \
-            or not 0.0 <= float(alpha) <= 1.0:
+    if (
+        isinstance(alpha, bool)
+        or not isinstance(alpha, (int, float, np.integer, np.floating))
+        or not 0.0 <= float(alpha) <= 1.0
+    ):
         raise ValueError(f"alpha must be a number in [0, 1], got {alpha!r}")
     alpha = float(alpha)
     if method == "dense":
@@ -146,7 +156,9 @@ def diffusion_map(
     return DiffusionMap(H=H, eigenvalues=lam, t=t, r=r, method=method)
 
 
-def _normalized_dense(pts: np.ndarray, sigma: float, alpha: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def _normalized_dense(
+    pts: np.ndarray, sigma: float, alpha: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """``P' = D^-1/2 K D^-1/2`` as a dense matrix and the degrees ``d`` (built in place: one n x n
     array, no temporaries)."""
     K = dense_kernel(pts, sigma)
@@ -311,8 +323,14 @@ def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) ->
     return m + b * max(1, int(np.ceil(need / b)))
 
 
-def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: float = 0.0,
-                       start: np.ndarray | None = None):
+def _krylov_eigenpairs(
+    pts: np.ndarray,
+    sigma: float,
+    t: int,
+    r: int,
+    alpha: float = 0.0,
+    start: np.ndarray | None = None,
+):
     """The kept eigenpairs (lambda, S, d). ``start``: the first block (n x BLOCK) instead of the
     polynomials of :func:`_start_block` (scripts/bench_eigensolvers.py measures warm starts)."""
     n = pts.shape[0]
@@ -366,8 +384,8 @@ def _krylov_eigenpairs(pts: np.ndarray, sigma: float, t: int, r: int, alpha: flo
             worst = float(res.max())
             check_at = min(max_dim, _next_check(m, worst, last, b))
             last = (m, worst)
-        block = _next_block(solve, W[:, m - b:m], W[:, :m], rng)[:, : max_dim - m]
+        block = _next_block(solve, W[:, m - b : m], W[:, :m], rng)[:, : max_dim - m]
         k_new = block.shape[1]
-        W[:, m:m + k_new] = block
-        PW[:, m:m + k_new] = Pp @ block
+        W[:, m : m + k_new] = block
+        PW[:, m : m + k_new] = Pp @ block
         m += k_new

@@ -1,10 +1,10 @@
 """Gaussian diffusion kernel of the paper's eq. (1): k(m_i, m_j) = exp(-||m_i - m_j||^2 / sigma).
 
 Two forms: a dense ``n x n`` matrix, and a sparse one that keeps only the entries that are not
-negligible (``||m_i - m_j||^2 <= KERNEL_CUTOFF * sigma``, found with a KD-tree). The cutoff is chosen
-so that truncation changes diffusion distances by less than ~1e-10 relative at any grid size: the
-dropped tail weights ``exp(-c) * c**1.5`` of the kernel's second moment, and with t = n/2 the
-distances depend on ``t * (1 - lambda)`` which does not grow with n.
+negligible (``||m_i - m_j||^2 <= KERNEL_CUTOFF * sigma``, found with a KD-tree). The cutoff is
+chosen so that truncation changes diffusion distances by less than ~1e-10 relative at any grid
+size: the dropped tail weights ``exp(-c) * c**1.5`` of the kernel's second moment, and with
+t = n/2 the distances depend on ``t * (1 - lambda)`` which does not grow with n.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ KERNEL_CUTOFF = 30.0  # entries with ||d||^2 > KERNEL_CUTOFF * sigma (k < 1e-13)
 
 
 def check_points(points: np.ndarray) -> np.ndarray:
-    """Return ``points`` as a float ``(n, 2)`` array, or raise ``ValueError`` saying what is wrong."""
+    """Return ``points`` as a float ``(n, 2)`` array, or raise ``ValueError`` saying what is
+    wrong."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
@@ -46,7 +47,8 @@ def dense_kernel(points: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def sparse_kernel(points: np.ndarray, sigma: float, cutoff: float = KERNEL_CUTOFF) -> sp.csr_matrix:
-    """K with entries below ``exp(-cutoff)`` dropped, as a symmetric CSR matrix (diagonal included)."""
+    """K with entries below ``exp(-cutoff)`` dropped, as a symmetric CSR matrix (diagonal
+    included)."""
     pts = check_points(points)
     s = check_sigma(sigma)
     n = pts.shape[0]

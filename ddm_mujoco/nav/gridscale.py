@@ -60,9 +60,19 @@ class GridLevel:
             raise ValueError(f"GridLevel.speed_share must be in (0, 1], got {self.speed_share!r}")
 
 
-def ladder(*, resolution: float, perception: float, neighbour_radius: float, margin: float,
-           min_margin: float, moving_margin: float, refine: int, finest: float,
-           min_perception: float, max_range: float) -> tuple[GridLevel, ...]:
+def ladder(
+    *,
+    resolution: float,
+    perception: float,
+    neighbour_radius: float,
+    margin: float,
+    min_margin: float,
+    moving_margin: float,
+    refine: int,
+    finest: float,
+    min_perception: float,
+    max_range: float,
+) -> tuple[GridLevel, ...]:
     """The levels from coarse (the configured ``resolution``) to fine: halved while at least
     ``finest``, and ``finest`` itself last when halving would skip it by more than a quarter.
     Everything in metres; ``max_range``: the lidar's range (no level reaches beyond it)."""
@@ -72,21 +82,31 @@ def ladder(*, resolution: float, perception: float, neighbour_radius: float, mar
     if cells[-1] > 1.25 * finest:
         cells.append(finest)
     last = len(cells) - 1
-    reach = [min(perception, max_range, max(perception * c / resolution, min_perception)) for c in cells]
+    reach = [
+        min(perception, max_range, max(perception * c / resolution, min_perception)) for c in cells
+    ]
     out = []
     for k, res in enumerate(cells):
         s = res / resolution
-        out.append(GridLevel(resolution=res, perception=max(reach[k], neighbour_radius * s),
-                             neighbour_radius=neighbour_radius * s, margin=margin * s,
-                             min_margin=min_margin * s, moving_margin=moving_margin * s,
-                             refine=refine if 0 < k < last else 0,
-                             speed_share=float(np.sqrt(reach[k] / reach[0]))))
+        out.append(
+            GridLevel(
+                resolution=res,
+                perception=max(reach[k], neighbour_radius * s),
+                neighbour_radius=neighbour_radius * s,
+                margin=margin * s,
+                min_margin=min_margin * s,
+                moving_margin=moving_margin * s,
+                refine=refine if 0 < k < last else 0,
+                speed_share=float(np.sqrt(reach[k] / reach[0])),
+            )
+        )
     return tuple(out)
 
 
 def lead(grid, s_robot: float, level: GridLevel) -> float:
     """m along the route the grid's goal leads beyond the robot (inf: the goal is the destination;
-    -inf: the grid has no goal, or no point but the robot and a destination out of a step's reach)."""
+    -inf: the grid has no goal, or no point but the robot and a destination out of a step's
+    reach)."""
     if grid.goal == 0:
         return float("-inf")
     if grid.goal_is_destination:

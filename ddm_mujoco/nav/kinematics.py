@@ -1,5 +1,6 @@
 """Differential-drive (unicycle) kinematics shared by the roll-outs of the guard, ``dwa`` and the
-speed choice against predicted obstacles, and the Move law that turns a heading into wheel commands."""
+speed choice against predicted obstacles, and the Move law that turns a heading into wheel
+commands."""
 
 from __future__ import annotations
 

@@ -125,12 +125,25 @@ class ScanHistory:
         return h[0] if scan.time - h[0].time >= self.window else None
 
 
-def build_grid(scan: Scan, pose, route: RouteTrack, s_robot: float, destination, *,
-               resolution: float, perception: float, inflation: float,
-               moving_margin: float = 0.0, before: Scan | None = None,
-               memory: np.ndarray | None = None, blocked=None,
-               walls: np.ndarray | None = None, refine: int = 0,
-               own: np.ndarray | None = None, own_inflation: float = 0.0) -> LocalGrid:
+def build_grid(
+    scan: Scan,
+    pose,
+    route: RouteTrack,
+    s_robot: float,
+    destination,
+    *,
+    resolution: float,
+    perception: float,
+    inflation: float,
+    moving_margin: float = 0.0,
+    before: Scan | None = None,
+    memory: np.ndarray | None = None,
+    blocked=None,
+    walls: np.ndarray | None = None,
+    refine: int = 0,
+    own: np.ndarray | None = None,
+    own_inflation: float = 0.0,
+) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
     ``memory`` (M, 2): obstacle points remembered from earlier scans, kept ``inflation`` away too
@@ -221,8 +234,9 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
     point (the best one when none does)."""
     order = np.argsort(-score, kind="stable")
     tree = cKDTree(obstacles)
-    proj = np.column_stack([np.interp(s, route.s, route.points[:, 0]),
-                            np.interp(s, route.s, route.points[:, 1])])
+    proj = np.column_stack(
+        [np.interp(s, route.s, route.points[:, 0]), np.interp(s, route.s, route.points[:, 1])]
+    )
 
     def clear(ks):
         n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
@@ -240,8 +254,9 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
     return int(order[0])
 
 
-def passage_points(blockers: np.ndarray, centre, radius: float, res: float, fine: float,
-                   inflation: float) -> np.ndarray:
+def passage_points(
+    blockers: np.ndarray, centre, radius: float, res: float, fine: float, inflation: float
+) -> np.ndarray:
     """Points of a ``fine`` lattice (world-aligned, within ``radius`` of ``centre``) on the middle
     line of the narrow passages among ``blockers``: where the distance to the nearest blocker is
     above ``inflation`` but below ``inflation + res`` (a passage the ``res`` lattice may miss) and
@@ -265,8 +280,8 @@ def passage_points(blockers: np.ndarray, centre, radius: float, res: float, fine
     c = Dp[1:-1, 1:-1]
     ridge = np.zeros_like(band)
     for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):  # a strict maximum across one direction
-        a = Dp[1 + dy:n + 1 + dy, 1 + dx:n + 1 + dx]
-        b = Dp[1 - dy:n + 1 - dy, 1 - dx:n + 1 - dx]
+        a = Dp[1 + dy : n + 1 + dy, 1 + dx : n + 1 + dx]
+        b = Dp[1 - dy : n + 1 - dy, 1 - dx : n + 1 - dx]
         ridge |= (c > a) & (c >= b) | (c >= a) & (c > b)
     keep = band & ridge
     X, Y = np.meshgrid(gx, gy)

@@ -70,7 +70,8 @@ class MappingRoute:
         w, h = hi - lo
         self.resolution = max(c.resolution, math.sqrt(w * h / c.max_cells))
         self.origin = lo  # world x, y of the grid's lower-left corner, m
-        self.shape = (math.ceil(h / self.resolution), math.ceil(w / self.resolution))  # rows y, cols x
+        # rows y, cols x
+        self.shape = (math.ceil(h / self.resolution), math.ceil(w / self.resolution))
         self.logodds = np.zeros(self.shape)
         self.keepout = np.zeros(self.shape, dtype=bool)  # cells the robot found it cannot pass
         self.destination = b
@@ -86,9 +87,9 @@ class MappingRoute:
         for dr, dc, length in _MOVES:
             r1, c0, c1 = ny - dr, max(0, -dc), nx - max(0, dc)
             a = idx[0:r1, c0:c1].ravel()
-            b = idx[dr:r1 + dr, c0 + dc:c1 + dc].ravel()
-            side1 = idx[0:r1, c0 + dc:c1 + dc].ravel() if dr and dc else a
-            side2 = idx[dr:r1 + dr, c0:c1].ravel() if dr and dc else a
+            b = idx[dr : r1 + dr, c0 + dc : c1 + dc].ravel()
+            side1 = idx[0:r1, c0 + dc : c1 + dc].ravel() if dr and dc else a
+            side2 = idx[dr : r1 + dr, c0:c1].ravel() if dr and dc else a
             parts.append((a, b, side1, side2, np.full(a.size, length * self.resolution)))
         return tuple(np.concatenate(col) for col in zip(*parts, strict=True))
 
@@ -99,13 +100,19 @@ class MappingRoute:
     def cell_of(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row, column and inside-the-grid flag of world points (N, 2)."""
         q = np.floor((np.atleast_2d(xy) - self.origin) / self.resolution).astype(int)
-        inside = (q[:, 0] >= 0) & (q[:, 0] < self.shape[1]) & (q[:, 1] >= 0) & (q[:, 1] < self.shape[0])
+        inside = (
+            (q[:, 0] >= 0) & (q[:, 0] < self.shape[1]) & (q[:, 1] >= 0) & (q[:, 1] < self.shape[0])
+        )
         return q[:, 1], q[:, 0], inside
 
     def cell_centres(self, rows, cols) -> np.ndarray:
         r = self.resolution
-        return np.column_stack([self.origin[0] + (np.asarray(cols) + 0.5) * r,
-                                self.origin[1] + (np.asarray(rows) + 0.5) * r])
+        return np.column_stack(
+            [
+                self.origin[0] + (np.asarray(cols) + 0.5) * r,
+                self.origin[1] + (np.asarray(rows) + 0.5) * r,
+            ]
+        )
 
     def _counts(self, xy: np.ndarray) -> np.ndarray:
         rows, cols, inside = self.cell_of(xy)

@@ -1,4 +1,5 @@
-"""Planning against predicted obstacle positions (the moving tracks of :mod:`ddm_mujoco.nav.tracking`).
+"""Planning against predicted obstacle positions (the moving tracks of
+:mod:`ddm_mujoco.nav.tracking`).
 
 Three uses, shared by the planners:
 
@@ -82,8 +83,9 @@ def _arrays(tracks):
     return p, v, r
 
 
-def blocked_in_time(points: np.ndarray, reach_time: np.ndarray, tracks, robot_radius: float,
-                    c: PredictionConfig) -> np.ndarray:
+def blocked_in_time(
+    points: np.ndarray, reach_time: np.ndarray, tracks, robot_radius: float, c: PredictionConfig
+) -> np.ndarray:
     """(n,) bool: points a moving track is predicted to cover (grown by robot radius, margin and
     ``sigmas`` stds) at some time in [t - window_before, t + window_after], t = ``reach_time``
     (only points reached within ``horizon``)."""
@@ -126,14 +128,18 @@ def predicted_discs(tracks, times: np.ndarray, turn: bool = True) -> tuple[np.nd
     return _centres(p, v, np.array([t.turn_rate for t in tracks]) if turn else None, times), r
 
 
-def dynamic_clearance(traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig) -> np.ndarray:
+def dynamic_clearance(
+    traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig
+) -> np.ndarray:
     """(K, T): distance from trajectory points (K, T, 2) at ``times`` (T,) to the nearest predicted
     obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
     if not tracks:
         return np.full(traj.shape[:2], np.inf)
     centres, r = predicted_discs(tracks, times, c.turn)
     sig = np.column_stack([tr.sigma(times, c.accel) for tr in tracks])  # (T, k)
-    d = np.hypot(traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1])
+    d = np.hypot(
+        traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1]
+    )
     return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)
 
 
@@ -170,7 +176,11 @@ def follow(path: np.ndarray, pose, speeds: np.ndarray, times: np.ndarray) -> np.
     x, y, th = np.full(K, float(pose[0])), np.full(K, float(pose[1])), np.full(K, float(pose[2]))
     s = np.zeros(K)
     end = path[-1]
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) if len(path) > 1 else None
+    arc = (
+        np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        if len(path) > 1
+        else None
+    )
     out = np.empty((K, len(times), 2))
     t_prev = 0.0
     px, py = np.ascontiguousarray(path[:, 0]), np.ascontiguousarray(path[:, 1])
@@ -224,7 +234,8 @@ SIDESTEP_STEP = np.pi / 12  # rad between sidestep directions (15 degrees)
 SIDESTEP_AHEAD = 1.0  # m: a sidestep turns from the direction to the path point this far along
 EVADE_HEADINGS = 16  # directions (evenly spaced) the robot may turn to and drive off in
 EVADE_SPEEDS = (1.0, 0.5)  # fractions of V for driving off (and the sprint, see choose_speed)
-ARC_SPEEDS = (-1.0, -0.5, 0.5, 1.0)  # fractions of V of held arcs (in reverse for <= ``backoff`` m) ...
+# fractions of V of held arcs (in reverse for <= ``backoff`` m) ...
+ARC_SPEEDS = (-1.0, -0.5, 0.5, 1.0)
 ARC_TURNS = (-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0)  # ... with these turn rates, rad/s
 CONTACT_WEIGHT = 10.0  # cost per metre of predicted overlap of the real discs (beyond the margin)
 CLEARANCE_CAP = 0.5  # m: among conflict-free evasions, more clearance than this buys nothing
@@ -235,7 +246,9 @@ HOLD_RATIO = 1.25
 HOLD_COST = 0.05
 
 
-def conflict_cost(clear: np.ndarray, times: np.ndarray, margin: float, tau: float = 1.0) -> np.ndarray:
+def conflict_cost(
+    clear: np.ndarray, times: np.ndarray, margin: float, tau: float = 1.0
+) -> np.ndarray:
     """(K,) cost of trajectories from their predicted clearance (K, T) beyond robot radius +
     margin: the margin's and the real discs' overlap (the latter ``CONTACT_WEIGHT`` times), each
     discounted by exp(-t / ``tau``) (a conflict sooner is worse than one later, which the next
@@ -245,7 +258,9 @@ def conflict_cost(clear: np.ndarray, times: np.ndarray, margin: float, tau: floa
     return (w * over).sum(axis=1)
 
 
-def _out_of_reach(xy, speed: float, tracks, need: float, horizon: float, c: PredictionConfig) -> bool:
+def _out_of_reach(
+    xy, speed: float, tracks, need: float, horizon: float, c: PredictionConfig
+) -> bool:
     """Whether no track can come within ``need`` of any point the robot reaches at ``speed`` in
     ``horizon`` s: then every path speed is safe (and the roll-outs would say so)."""
     p, v, r = _arrays(tracks)
@@ -256,8 +271,9 @@ def _out_of_reach(xy, speed: float, tracks, need: float, horizon: float, c: Pred
     return bool(np.all(gap > 0.0))
 
 
-def _off_static(trajs: np.ndarray, o: np.ndarray, static_hits: np.ndarray, robot_radius: float,
-                reach: float) -> np.ndarray:
+def _off_static(
+    trajs: np.ndarray, o: np.ndarray, static_hits: np.ndarray, robot_radius: float, reach: float
+) -> np.ndarray:
     """(K,) bool: which trajectories (K, T, 2) from ``o`` keep the robot's circle (+ 0.05 m) off
     every static hit within ``reach`` of ``o``."""
     if not len(static_hits):
@@ -265,12 +281,15 @@ def _off_static(trajs: np.ndarray, o: np.ndarray, static_hits: np.ndarray, robot
     near = static_hits[np.hypot(*(static_hits - o).T) < reach]
     if not len(near):
         return np.ones(len(trajs), dtype=bool)
-    d = np.hypot(trajs[..., None, 0] - near[:, 0], trajs[..., None, 1] - near[:, 1]).min(axis=(1, 2))
+    d = np.hypot(trajs[..., None, 0] - near[:, 0], trajs[..., None, 1] - near[:, 1]).min(
+        axis=(1, 2)
+    )
     return d >= robot_radius + 0.05
 
 
-def _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times,
-              c: PredictionConfig) -> SpeedChoice | None:
+def _sidestep(
+    path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times, c: PredictionConfig
+) -> SpeedChoice | None:
     """A heading ``c.sidesteps`` steps either side of the path's direction (or within two of the
     robot's own) driven at ``speed``, clear of every prediction and of the static hits, that ends
     closer to the path's end than any clear speed along the path (``trajs``, ``clear``: those
@@ -281,12 +300,14 @@ def _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits
     k = np.arange(1, c.sidesteps + 1)
     # Either side of the path's direction, and on as the robot heads (a path that flips sides
     # between cycles must not turn the robot back and forth)
-    H = np.concatenate([base + SIDESTEP_STEP * np.concatenate([k, -k]),
-                        pose[2] + SIDESTEP_STEP * np.arange(-2, 3)])
+    H = np.concatenate(
+        [base + SIDESTEP_STEP * np.concatenate([k, -k]), pose[2] + SIDESTEP_STEP * np.arange(-2, 3)]
+    )
     side = steer(pose, H, np.full(len(H), speed), times)
     side_clear = dynamic_clearance(side, times, tracks, c) - (robot_radius + c.margin)
     ok_side = (side_clear.min(axis=1) >= 0) & _off_static(
-        side, o, static_hits, robot_radius, speed * times[-1] + robot_radius + 0.5)
+        side, o, static_hits, robot_radius, speed * times[-1] + robot_radius + 0.5
+    )
     ok_path = clear.min(axis=1) >= 0
     goal = path[-1]
     gap_path = np.where(ok_path, np.hypot(*(trajs[:, -1] - goal).T), np.inf)
@@ -294,13 +315,22 @@ def _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits
     if not np.isfinite(gap_side).any() or gap_side.min() >= gap_path.min():
         return None
     j = int(np.argmin(gap_side))
-    return SpeedChoice(0.0, float(side_clear[j].min()), heading=float(H[j]), speed=float(speed),
-                       sidestep=True)
+    return SpeedChoice(
+        0.0, float(side_clear[j].min()), heading=float(H[j]), speed=float(speed), sidestep=True
+    )
 
 
-def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, static_hits: np.ndarray,
-                 c: PredictionConfig, yaw: float = 0.0, previous: SpeedChoice | None = None,
-                 sprint: float = 0.0) -> SpeedChoice:
+def choose_speed(
+    path: np.ndarray,
+    speed: float,
+    tracks,
+    robot_radius: float,
+    static_hits: np.ndarray,
+    c: PredictionConfig,
+    yaw: float = 0.0,
+    previous: SpeedChoice | None = None,
+    sprint: float = 0.0,
+) -> SpeedChoice:
     """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot, heading
     ``yaw``; rolled out with :func:`follow`, so a robot that must turn first is seen to). If none
     is safe over ``speed_horizon``, the evasion with the least :func:`conflict_cost` among the
@@ -320,7 +350,9 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     trajs = follow(path, pose, speed * np.asarray(c.speeds), times)
     clear = dynamic_clearance(trajs, times, tracks, c) - need
     if c.sidesteps and len(path) > 1 and clear[0].min() < 0:
-        side = _sidestep(path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times, c)
+        side = _sidestep(
+            path, pose, speed, trajs, clear, tracks, robot_radius, static_hits, times, c
+        )
         if side is not None:
             return side
     for f, cl in zip(c.speeds, clear.min(axis=1), strict=True):
@@ -333,16 +365,22 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
     H, F = H.ravel(), F.ravel()  # F: m/s
     RV, RW = np.meshgrid(speed * np.asarray(ARC_SPEEDS), ARC_TURNS)
     RV, RW = RV.ravel(), RW.ravel()
-    tt = np.where(RV[:, None] < 0, np.minimum(times[None, :], c.backoff / np.abs(RV)[:, None]),
-                  times[None, :])  # in reverse it stops after ``backoff`` m
+    tt = np.where(
+        RV[:, None] < 0, np.minimum(times[None, :], c.backoff / np.abs(RV)[:, None]), times[None, :]
+    )  # in reverse it stops after ``backoff`` m
     X, Y, _ = arcs(pose, RV, RW, tt)
     cand = np.concatenate([trajs, steer(pose, H, F, times), np.stack([X, Y], axis=2)])
-    cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs):], times, tracks, c) - need])
+    cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs) :], times, tracks, c) - need])
     cost = conflict_cost(cl_all, times, c.margin)
     # the robot's circle must stay off every static hit
-    off = _off_static(cand[len(trajs):], o, static_hits, robot_radius,
-                      speed * c.speed_horizon + robot_radius + 0.5)
-    cost[len(trajs):][~off] = np.inf
+    off = _off_static(
+        cand[len(trajs) :],
+        o,
+        static_hits,
+        robot_radius,
+        speed * c.speed_horizon + robot_radius + 0.5,
+    )
+    cost[len(trajs) :][~off] = np.inf
     lo = cl_all.min(axis=1)
     to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
     # The first predicted contact of the real discs: the later, the better (the next cycles can
@@ -356,15 +394,24 @@ def choose_speed(path: np.ndarray, speed: float, tracks, robot_radius: float, st
         # Hold the last cycle's evasion unless another is clearly better: switching every cycle
         # leaves the robot turning on the spot in front of the obstacle it evades.
         if previous.command is not None:
-            same = np.flatnonzero(np.isclose(RV, previous.command[0]) & np.isclose(RW, previous.command[1]))
+            same = np.flatnonzero(
+                np.isclose(RV, previous.command[0]) & np.isclose(RW, previous.command[1])
+            )
             same = same + n_path + n_steer
         else:
-            same = np.flatnonzero(np.isclose(np.cos(H - previous.heading), 1.0)
-                                  & np.isclose(F, previous.speed)) + n_path
+            same = (
+                np.flatnonzero(
+                    np.isclose(np.cos(H - previous.heading), 1.0) & np.isclose(F, previous.speed)
+                )
+                + n_path
+            )
         if same.size:
             j = int(same[0])
-            if (np.isfinite(cost[j]) and min(first[j], times[-1]) >= min(first[k], times[-1]) - HOLD_TIME
-                    and cost[j] <= HOLD_RATIO * cost[k] + HOLD_COST):
+            if (
+                np.isfinite(cost[j])
+                and min(first[j], times[-1]) >= min(first[k], times[-1]) - HOLD_TIME
+                and cost[j] <= HOLD_RATIO * cost[k] + HOLD_COST
+            ):
                 k = j
     if k < n_path:
         return SpeedChoice(c.speeds[k], float(lo[k]))

@@ -55,13 +55,23 @@ def astar_search(start, goal, neighbours, heuristic):
     return None
 
 
-def astar(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]]:
+def astar(
+    blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
+) -> list[tuple[int, int]]:
     """Cells (row, col) from start to goal on an 8-connected grid; octile heuristic; no corner
     cutting through blocked cells."""
     ny, nx = blocked.shape
     sq2 = math.sqrt(2.0)
-    moves = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
-             (-1, -1, sq2), (-1, 1, sq2), (1, -1, sq2), (1, 1, sq2)]
+    moves = [
+        (-1, 0, 1.0),
+        (1, 0, 1.0),
+        (0, -1, 1.0),
+        (0, 1, 1.0),
+        (-1, -1, sq2),
+        (-1, 1, sq2),
+        (1, -1, sq2),
+        (1, 1, sq2),
+    ]
 
     def h(c):
         dy, dx = abs(c[0] - goal[0]), abs(c[1] - goal[1])
@@ -93,8 +103,10 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
         if c is None:
             raise RouteError(f"{what} {tuple(p)} is outside the map")
         if blocked[c]:
-            raise RouteError(f"{what} {tuple(p)} is inside an obstacle (or within {clearance} m of one: "
-                             "robot radius + route.margin)")
+            raise RouteError(
+                f"{what} {tuple(p)} is inside an obstacle (or within {clearance} m of one: "
+                "robot radius + route.margin)"
+            )
         return c
 
     a, b = cell(start_xy, "start"), cell(goal_xy, "destination")
@@ -110,7 +122,10 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
 
 def map_cell(m: OccupancyMap, p) -> tuple[int, int] | None:
     """The (row, col) of the map cell holding point ``p`` (m), None outside the map."""
-    c = (math.floor((p[1] - m.origin[1]) / m.resolution), math.floor((p[0] - m.origin[0]) / m.resolution))
+    c = (
+        math.floor((p[1] - m.origin[1]) / m.resolution),
+        math.floor((p[0] - m.origin[0]) / m.resolution),
+    )
     return c if 0 <= c[0] < m.occupied.shape[0] and 0 <= c[1] < m.occupied.shape[1] else None
 
 
@@ -150,7 +165,8 @@ def widest_way(m: OccupancyMap, a: tuple[int, int], b: tuple[int, int]):
     part_b = (lab == lab[b]) if lab[b] else np.zeros_like(c, dtype=bool)
     part_a[a] = part_b[b] = True
     d, (ri, ci) = distance_transform_edt(~part_b, return_indices=True)
-    k = np.unravel_index(np.argmin(np.where(part_a, d, np.inf)), c.shape)  # where the parts come closest
+    # where the parts come closest
+    k = np.unravel_index(np.argmin(np.where(part_a, d, np.inf)), c.shape)
     return best, ((k[0] + ri[k]) // 2, (k[1] + ci[k]) // 2)
 
 
@@ -158,20 +174,26 @@ def _why_unreachable(m: OccupancyMap, a, b, clearance: float) -> str:
     best, at = widest_way(m, a, b)
     res, (ox, oy) = m.resolution, m.origin
     if best is None:
-        return (f"the destination is not reachable from the start on map {m.name!r} at all (no free "
-                "path joins them)")
+        return (
+            f"the destination is not reachable from the start on map {m.name!r} at all (no free "
+            "path joins them)"
+        )
     where = f" near ({ox + (at[1] + 0.5) * res:.2f}, {oy + (at[0] + 0.5) * res:.2f})"
-    return (f"the destination is not reachable with the route clearance {clearance:.2f} m (robot radius "
-            f"+ route.margin) on map {m.name!r}: the widest way there keeps {best:.2f} m from the "
-            f"walls (a passage about {2 * best + res:.2f} m wide{where}); lower route.margin by "
-            f"{clearance - best:.2f} m or more, or use a smaller robot")
+    return (
+        f"the destination is not reachable with the route clearance {clearance:.2f} m (robot "
+        "radius "
+        f"+ route.margin) on map {m.name!r}: the widest way there keeps {best:.2f} m from the "
+        f"walls (a passage about {2 * best + res:.2f} m wide{where}); lower route.margin by "
+        f"{clearance - best:.2f} m or more, or use a smaller robot"
+    )
 
 
 ROUTE_FLOOR = 0.05  # m beyond the robot radius: the least margin a route falls back to
 
 
-def plan_fitted_route(m: OccupancyMap, start_xy, goal_xy, radius: float, margin: float,
-                      floor: float = ROUTE_FLOOR) -> tuple[np.ndarray, float]:
+def plan_fitted_route(
+    m: OccupancyMap, start_xy, goal_xy, radius: float, margin: float, floor: float = ROUTE_FLOOR
+) -> tuple[np.ndarray, float]:
     """The route with ``margin`` (m beyond the robot ``radius``) where that margin joins start and
     destination, else with the largest margin that does, down to ``floor``: (points, margin used).
     Raises :class:`RouteError` (saying where the way is narrowest) when even ``radius + floor``
@@ -184,8 +206,10 @@ def plan_fitted_route(m: OccupancyMap, start_xy, goal_xy, radius: float, margin:
         if best is None or best - 1e-6 < radius + floor:
             msg = str(first)
             if best is not None:
-                msg += (f"; the robot's bare footprint ({radius:.2f} m + {floor:.2f} m) does not pass "
-                        "either")
+                msg += (
+                    f"; the robot's bare footprint ({radius:.2f} m + {floor:.2f} m) does not pass "
+                    "either"
+                )
             raise RouteError(msg) from None
         used = min(margin, best - 1e-6 - radius)
         return plan_route(m, start_xy, goal_xy, radius + used), used

@@ -56,27 +56,46 @@ class TrackerConfig:
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
     min_speed: float = 0.2  # m/s, slower tracks are not moving
     max_speed: float = 4.0  # m/s, faster is an association error: the track restarts
-    turn_smoothing: float = 0.3  # weight of each scan's turn of the velocity in the turn-rate estimate
+    # weight of each scan's turn of the velocity in the turn-rate estimate
+    turn_smoothing: float = 0.3
     max_turn_rate: float = 1.5  # rad/s, the turn-rate estimate is clipped to this
 
     def __post_init__(self):
-        for k in ("segment_gap", "split_prominence", "max_radius", "fit_residual", "gate", "process_noise",
-                  "measurement_noise", "max_unseen", "motion_window", "motion_tol", "max_speed",
-                  "max_turn_rate", "max_hidden"):
+        for k in (
+            "segment_gap",
+            "split_prominence",
+            "max_radius",
+            "fit_residual",
+            "gate",
+            "process_noise",
+            "measurement_noise",
+            "max_unseen",
+            "motion_window",
+            "motion_tol",
+            "max_speed",
+            "max_turn_rate",
+            "max_hidden",
+        ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"tracking.{k} must be > 0, got {getattr(self, k)!r}")
         if not 0 < self.turn_smoothing <= 1:
-            raise ValueError(f"tracking.turn_smoothing must be in (0, 1], got {self.turn_smoothing!r}")
+            raise ValueError(
+                f"tracking.turn_smoothing must be in (0, 1], got {self.turn_smoothing!r}"
+            )
         if not 0 < self.motion_fraction <= 1:
-            raise ValueError(f"tracking.motion_fraction must be in (0, 1], got {self.motion_fraction!r}")
+            raise ValueError(
+                f"tracking.motion_fraction must be in (0, 1], got {self.motion_fraction!r}"
+            )
         for k in ("min_points", "evidence_cycles"):
             if getattr(self, k) < 1:
                 raise ValueError(f"tracking.{k} must be >= 1, got {getattr(self, k)!r}")
         if self.min_speed < 0:
             raise ValueError(f"tracking.min_speed must be >= 0, got {self.min_speed!r}")
         if self.max_hidden < self.max_unseen:
-            raise ValueError(f"tracking.max_hidden must be >= tracking.max_unseen "
-                             f"({self.max_unseen!r}), got {self.max_hidden!r}")
+            raise ValueError(
+                f"tracking.max_hidden must be >= tracking.max_unseen "
+                f"({self.max_unseen!r}), got {self.max_hidden!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -148,7 +167,9 @@ def _segments(scan: Scan, config: TrackerConfig):
         return [], px, py
     out = np.split(idx, np.flatnonzero(~joined[idx[:-1]]) + 1)
     if scan.full_ring and len(out) > 1 and out[0][0] == 0 and out[-1][-1] == n - 1:
-        j = np.hypot(px[0] - px[-1], py[0] - py[-1]) <= config.segment_gap + 2.5 * step * min(r[0], r[-1])
+        j = np.hypot(px[0] - px[-1], py[0] - py[-1]) <= config.segment_gap + 2.5 * step * min(
+            r[0], r[-1]
+        )
         if j:
             out[0] = np.concatenate([out.pop(), out[0]])
     # Beams whose range is a local maximum (most segments have none: only those are examined).
@@ -251,7 +272,8 @@ class Tracker:
         self._seen = np.zeros(0)
         self._hits = np.zeros(0, dtype=int)
         self._evidence = np.zeros(0, dtype=int)
-        self._heading = np.zeros(0)  # rad, the filter velocity's direction at the last match (nan: none)
+        # rad, the filter velocity's direction at the last match (nan: none)
+        self._heading = np.zeros(0)
         self._omega = np.zeros(0)  # rad/s, turn-rate estimate
         self._matched = np.zeros(0)  # s, time of the last match (for the turn rate)
         self._blind = np.zeros(0)  # s since the last match that no scan could have seen the track
@@ -339,22 +361,40 @@ class Tracker:
         new = [i for i in range(m) if assigned[i] < 0]
         if new:
             self._x = np.vstack([self._x, [[*dets[i].centre, 0.0, 0.0] for i in new]])
-            self._P = np.concatenate([self._P, np.stack([self._initial_P(dets[i].radius) for i in new])])
+            self._P = np.concatenate(
+                [self._P, np.stack([self._initial_P(dets[i].radius) for i in new])]
+            )
             self._radius = np.concatenate([self._radius, [dets[i].radius for i in new]])
-            self._id = np.concatenate([self._id, np.arange(self._next_id, self._next_id + len(new))])
+            self._id = np.concatenate(
+                [self._id, np.arange(self._next_id, self._next_id + len(new))]
+            )
             self._next_id += len(new)
             self._born = np.concatenate([self._born, np.full(len(new), t)])
             self._seen = np.concatenate([self._seen, np.full(len(new), t)])
             self._hits = np.concatenate([self._hits, np.ones(len(new), dtype=int)])
-            self._evidence = np.concatenate([self._evidence, [int(dets[i].moving_evidence) for i in new]])
+            self._evidence = np.concatenate(
+                [self._evidence, [int(dets[i].moving_evidence) for i in new]]
+            )
             self._heading = np.concatenate([self._heading, np.full(len(new), np.nan)])
             self._omega = np.concatenate([self._omega, np.zeros(len(new))])
             self._matched = np.concatenate([self._matched, np.full(len(new), t)])
             self._blind = np.concatenate([self._blind, np.zeros(len(new))])
         unseen = t - self._seen
         alive = (unseen - self._blind <= c.max_unseen) & (unseen <= c.max_hidden)
-        for name in ("_x", "_P", "_radius", "_id", "_born", "_seen", "_hits", "_evidence", "_heading",
-                     "_omega", "_matched", "_blind"):
+        for name in (
+            "_x",
+            "_P",
+            "_radius",
+            "_id",
+            "_born",
+            "_seen",
+            "_hits",
+            "_evidence",
+            "_heading",
+            "_omega",
+            "_matched",
+            "_blind",
+        ):
             setattr(self, name, getattr(self, name)[alive])
         self.tracks = self._report(t)
         return self.tracks
@@ -373,8 +413,9 @@ class Tracker:
         turned = np.arctan2(np.sin(h - self._heading[j]), np.cos(h - self._heading[j]))
         raw = np.where(ok, turned / np.where(dt > 0, dt, 1.0), 0.0)
         w = (1 - c.turn_smoothing) * self._omega[j] + c.turn_smoothing * raw
-        self._omega[j] = np.where(ok, np.clip(w, -c.max_turn_rate, c.max_turn_rate),
-                                  np.where(fast, self._omega[j], 0.0))
+        self._omega[j] = np.where(
+            ok, np.clip(w, -c.max_turn_rate, c.max_turn_rate), np.where(fast, self._omega[j], 0.0)
+        )
         self._heading[j] = np.where(fast, h, np.nan)
         self._matched[j] = np.where(fast, t, self._matched[j])
 
@@ -392,9 +433,18 @@ class Tracker:
             sp = float(np.hypot(*v))
             sv = float(np.sqrt(max(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2))
             moving = bool(self._evidence[j] >= c.evidence_cycles and sp > max(c.min_speed, sv))
-            out.append(Track(id=int(self._id[j]), position=self._x[j, :2].copy(),
-                             velocity=v if moving else np.zeros(2), radius=float(self._radius[j]),
-                             covariance=self._P[j].copy(), age=float(t - self._born[j]), moving=moving,
-                             seen=float(self._seen[j]), filter_velocity=v,
-                             turn_rate=float(self._omega[j]) if moving else 0.0))
+            out.append(
+                Track(
+                    id=int(self._id[j]),
+                    position=self._x[j, :2].copy(),
+                    velocity=v if moving else np.zeros(2),
+                    radius=float(self._radius[j]),
+                    covariance=self._P[j].copy(),
+                    age=float(t - self._born[j]),
+                    moving=moving,
+                    seen=float(self._seen[j]),
+                    filter_velocity=v,
+                    turn_rate=float(self._omega[j]) if moving else 0.0,
+                )
+            )
         return tuple(out)

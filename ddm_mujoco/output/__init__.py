@@ -1,1 +1,2 @@
-"""What a run leaves: metrics.json, the trajectory CSV and plot, the mp4 with overlays, the report."""
+"""What a run leaves: metrics.json, the trajectory CSV and plot, the mp4 with overlays, the
+report."""

@@ -73,7 +73,11 @@ def point_cloud(xy: np.ndarray, z: float, t: float, frame: str) -> PointCloud:
     _pose(msg.pose, 0.0, 0.0, 0.0)
     for i, name in enumerate("xyz"):
         msg.fields.add(name=name, offset=4 * i, type=PackedElementField.FLOAT32)
-    pts = np.column_stack([xy, np.full(len(xy), z)]).astype("<f4") if len(xy) else np.zeros((0, 3), "<f4")
+    pts = (
+        np.column_stack([xy, np.full(len(xy), z)]).astype("<f4")
+        if len(xy)
+        else np.zeros((0, 3), "<f4")
+    )
     msg.data = pts.tobytes()
     return msg
 
@@ -124,8 +128,9 @@ def arrow(ent: SceneEntity, start, velocity, seconds: float = 1.0) -> None:
     length = seconds * float(np.hypot(vx, vy))
     if length <= 1e-6:
         return
-    ar = ent.arrows.add(shaft_length=0.8 * length, shaft_diameter=0.04, head_length=0.2 * length,
-                        head_diameter=0.12)
+    ar = ent.arrows.add(
+        shaft_length=0.8 * length, shaft_diameter=0.04, head_length=0.2 * length, head_diameter=0.12
+    )
     _pose(ar.pose, *start, yaw=float(np.arctan2(vy, vx)))
     _color(ar.color, (0.95, 0.1, 0.75, 1.0))
 
@@ -136,5 +141,17 @@ def text(ent: SceneEntity, at, label: str) -> None:
     _color(tx.color, (1.0, 1.0, 1.0, 1.0))
 
 
-__all__ = ["arrow", "cube", "cylinder", "entity", "frame_transform", "laser_scan", "line",
-           "point_cloud", "pose_in_frame", "scene_update", "sphere", "text"]
+__all__ = [
+    "arrow",
+    "cube",
+    "cylinder",
+    "entity",
+    "frame_transform",
+    "laser_scan",
+    "line",
+    "point_cloud",
+    "pose_in_frame",
+    "scene_update",
+    "sphere",
+    "text",
+]

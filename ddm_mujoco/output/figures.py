@@ -9,8 +9,14 @@ from pathlib import Path
 import numpy as np
 
 OUTCOMES = ("success", "collision", "timeout", "stuck", "error")  # bar segments, bottom up
-COLOURS = {"success": "#2e7d32", "collision": "#c62828", "timeout": "#f9a825", "stuck": "#6d4c41",
-           "error": "#616161", "other": "#bdbdbd"}
+COLOURS = {
+    "success": "#2e7d32",
+    "collision": "#c62828",
+    "timeout": "#f9a825",
+    "stuck": "#6d4c41",
+    "error": "#616161",
+    "other": "#bdbdbd",
+}
 FIGURE = "summary.png"
 
 
@@ -37,8 +43,14 @@ def _time(r: dict, key: str) -> float | None:
     return v if np.isfinite(v) else None
 
 
-def plot_sweep(rows: list[dict], path: Path, *, group: str = "family", time_key: str = "time_to_goal",
-               title: str = "") -> Path:
+def plot_sweep(
+    rows: list[dict],
+    path: Path,
+    *,
+    group: str = "family",
+    time_key: str = "time_to_goal",
+    title: str = "",
+) -> Path:
     """Write the sweep's figure to ``path`` (PNG) and return it. ``group``: the column the bars
     are grouped by (``family`` for bench, none for barn); ``time_key``: the time-to-goal column."""
     import matplotlib

@@ -5,21 +5,21 @@ written with the ``mcap`` library (``mcap_protobuf`` registers the schemas); the
 a JSON message with a JSON schema. Times are simulation time (0 at the start). Everything is in the
 ``world`` frame except what the transform ``world -> base_link`` places on the robot.
 
-==================  ==============================  ==================================================
+==================  ==============================  ================================================
 topic               schema                          what
-==================  ==============================  ==================================================
+==================  ==============================  ================================================
 ``/world``          ``foxglove.SceneUpdate``        walls and static obstacles, once
-``/tf``             ``foxglove.FrameTransform``     ``world -> base_link`` at every trajectory sample
-``/robot/pose``     ``foxglove.PoseInFrame``        the pose of ``trajectory.csv``, sample by sample
+``/tf``             ``foxglove.FrameTransform``     ``world -> base_link``, every trajectory sample
+``/robot/pose``     ``foxglove.PoseInFrame``        the pose of ``trajectory.csv``, every sample
 ``/scan``           ``foxglove.LaserScan``          the scan the planner was given, every cycle
-``/planner/route``  ``foxglove.SceneUpdate``        the global route (again when it is replanned)
+``/planner/route``  ``foxglove.SceneUpdate``        the global route (again when replanned)
 ``/planner/plan``   ``foxglove.SceneUpdate``        the local path (red) and local goal (green)
 ``/planner/grid``   ``foxglove.PointCloud``         the local grid's points
 ``/tracks``         ``foxglove.SceneUpdate``        tracked obstacles: disc, velocity, predictions
 ``/planner/status`` JSON                            time, plan_ms, command, grid points, mode, note
 ``/truth/movers``   ``foxglove.SceneUpdate``        the moving obstacles' true discs (an oracle:
                                                     ground truth for inspection, never perceived)
-==================  ==============================  ==================================================
+==================  ==============================  ================================================
 
 The file is closed (index and footer written) when the episode ends, is stopped or crashes; a
 killed process leaves the chunks written so far, which ``mcap recover`` reads back.
@@ -87,11 +87,20 @@ class McapLog(Watcher):
             self._file = open(self.path, "wb")  # closed in close()
         except OSError as e:
             raise WatcherError(f"--log {self.path}: cannot write it: {e}") from e
-        w = self._writer = McapWriter(self._file, chunk_size=CHUNK, compression=CompressionType.ZSTD)
+        w = self._writer = McapWriter(
+            self._file, chunk_size=CHUNK, compression=CompressionType.ZSTD
+        )
         w.start(profile="", library="ddm-mujoco")
         sc = sim.scenario
-        w.add_metadata("episode", {"scenario": sc.name, "planner": sim.planner_name,
-                                   "seed": str(sim.seed), "source": str(sc.source or "")})
+        w.add_metadata(
+            "episode",
+            {
+                "scenario": sc.name,
+                "planner": sim.planner_name,
+                "seed": str(sim.seed),
+                "source": str(sc.source or ""),
+            },
+        )
         self._put("/world", self._world(sim), 0.0)
         self._maybe_route(sim, 0.0)
         self._tf = pb.frame_transform(WORLD, BASE, 0.0, 0.0, 0.0, 0.0)
@@ -116,8 +125,9 @@ class McapLog(Watcher):
         if ch is None:
             w = self._writer
             if isinstance(message, dict):
-                schema = w.register_schema("ddm_mujoco.PlannerStatus", "jsonschema",
-                                           json.dumps(STATUS_SCHEMA).encode())
+                schema = w.register_schema(
+                    "ddm_mujoco.PlannerStatus", "jsonschema", json.dumps(STATUS_SCHEMA).encode()
+                )
                 ch = w.register_channel(topic, "json", schema)
             else:
                 from mcap_protobuf.schema import register_schema
@@ -127,11 +137,15 @@ class McapLog(Watcher):
         return ch
 
     def _put(self, topic: str, message, t: float) -> None:
-        data = (json.dumps(message).encode() if isinstance(message, dict)
-                else message.SerializeToString())
+        data = (
+            json.dumps(message).encode()
+            if isinstance(message, dict)
+            else message.SerializeToString()
+        )
         ns = _ns(t)
-        self._writer.add_message(self._channel(topic, message), log_time=ns, data=data,
-                                 publish_time=ns)
+        self._writer.add_message(
+            self._channel(topic, message), log_time=ns, data=data, publish_time=ns
+        )
         self.messages += 1
 
     # -- hooks ----------------------------------------------------------------------------------
@@ -143,11 +157,22 @@ class McapLog(Watcher):
         grid = np.asarray(plan.grid, dtype=float).reshape(-1, 2)
         self._put("/planner/grid", pb.point_cloud(grid, 0.05, t, WORLD), t)
         self._put("/tracks", self._tracks(obs.tracks, t), t)
-        self._put("/planner/status", {
-            "time": t, "plan_ms": float(plan_ms), "v": command[0], "omega": command[1],
-            "grid_points": len(grid), "tracks": len(obs.tracks),
-            "moving_tracks": sum(1 for tr in obs.tracks if tr.moving), "failed": bool(plan.failed),
-            "mode": plan.mode.value, "note": plan.note}, t)
+        self._put(
+            "/planner/status",
+            {
+                "time": t,
+                "plan_ms": float(plan_ms),
+                "v": command[0],
+                "omega": command[1],
+                "grid_points": len(grid),
+                "tracks": len(obs.tracks),
+                "moving_tracks": sum(1 for tr in obs.tracks if tr.moving),
+                "failed": bool(plan.failed),
+                "mode": plan.mode.value,
+                "note": plan.note,
+            },
+            t,
+        )
 
     def sample(self, sim, time, pose) -> None:
         # The messages of a sample are built in start() and refilled here (one every 0.05 s).

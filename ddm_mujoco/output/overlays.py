@@ -21,7 +21,8 @@ ORANGE = np.array([1.0, 0.55, 0.0, 1.0], dtype=np.float32)  # global path
 BLUE = np.array([0.1, 0.2, 1.0, 1.0], dtype=np.float32)  # robot trail
 YELLOW = np.array([1.0, 0.9, 0.1, 1.0], dtype=np.float32)  # lidar hits
 MAGENTA = np.array([0.95, 0.1, 0.75, 1.0], dtype=np.float32)  # tracks: velocity, predictions
-PREDICTION_STEPS = ((0.5, 0.35), (1.0, 0.22), (1.5, 0.12))  # (s ahead, opacity) of drawn predictions
+# (s ahead, opacity) of drawn predictions
+PREDICTION_STEPS = ((0.5, 0.35), (1.0, 0.22), (1.5, 0.12))
 TRAIL_POINTS = 300  # the trail is thinned to about this many points
 EYE = np.eye(3).ravel()
 
@@ -44,22 +45,40 @@ class Overlay:
     def sphere(self, xy, z: float, r: float, rgba) -> None:
         g = self._next()
         if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([r, r, r]),
-                                np.array([xy[0], xy[1], z]), EYE, rgba)
+            mujoco.mjv_initGeom(
+                g,
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([r, r, r]),
+                np.array([xy[0], xy[1], z]),
+                EYE,
+                rgba,
+            )
 
     def dot(self, xy, z: float, r: float, rgba) -> None:
         """A flat square (12 triangles: a sphere costs ~70x more in software GL)."""
         g = self._next()
         if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, np.array([r, r, 0.01]),
-                                np.array([xy[0], xy[1], z]), EYE, rgba)
+            mujoco.mjv_initGeom(
+                g,
+                mujoco.mjtGeom.mjGEOM_BOX,
+                np.array([r, r, 0.01]),
+                np.array([xy[0], xy[1], z]),
+                EYE,
+                rgba,
+            )
 
     def disc(self, xy, z: float, r: float, rgba) -> None:
         """A flat translucent cylinder (a predicted obstacle position)."""
         g = self._next()
         if g is not None:
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([r, r, 0.01]),
-                                np.array([xy[0], xy[1], z]), EYE, np.asarray(rgba, dtype=np.float32))
+            mujoco.mjv_initGeom(
+                g,
+                mujoco.mjtGeom.mjGEOM_CYLINDER,
+                np.array([r, r, 0.01]),
+                np.array([xy[0], xy[1], z]),
+                EYE,
+                np.asarray(rgba, dtype=np.float32),
+            )
 
     def polyline(self, pts, z: float, width_px: float, rgba) -> None:
         """Line segments (GL lines, ``width_px`` pixels wide)."""
@@ -69,8 +88,13 @@ class Overlay:
             if g is None:
                 return
             mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), EYE, rgba)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px,
-                                 np.array([a[0], a[1], z]), np.array([b[0], b[1], z]))
+            mujoco.mjv_connector(
+                g,
+                mujoco.mjtGeom.mjGEOM_LINE,
+                width_px,
+                np.array([a[0], a[1], z]),
+                np.array([b[0], b[1], z]),
+            )
 
 
 def simplify(pts: np.ndarray, tol: float = 1e-6) -> np.ndarray:
@@ -96,7 +120,8 @@ class OverlayStyle:
     z: float = 1.6  # m, height of the overlays (1.6: above the obstacles' 1.5 m, for a top view)
     line_px: float = 2.0  # px, width of the route, trail and path lines
     dot: float = 0.08  # m, half-size of a grid point's square
-    marker: float = 0.5  # scale of the local goal (radius 0.35 m x marker) and the robot's dot (0.3 m x)
+    # scale of the local goal (radius 0.35 m x marker) and the robot's dot (0.3 m x)
+    marker: float = 0.5
 
     def __post_init__(self):
         for k in ("line_px", "dot", "marker"):
@@ -109,8 +134,17 @@ def thin_trail(trail, pose) -> np.ndarray:
     return np.asarray([*trail[:: max(1, len(trail) // TRAIL_POINTS)], pose[:2]], dtype=float)
 
 
-def draw_planner(ov: Overlay, style: OverlayStyle, pose, *, route=None, trail=(), plan=None,
-                 tracks=(), robot: bool = True) -> None:
+def draw_planner(
+    ov: Overlay,
+    style: OverlayStyle,
+    pose,
+    *,
+    route=None,
+    trail=(),
+    plan=None,
+    tracks=(),
+    robot: bool = True,
+) -> None:
     """Draw the route (orange), the trail (blue), the plan's grid points (cyan squares, the
     robot's own point left out), local path (red) and local goal (green), every moving track's
     predicted discs ``PREDICTION_STEPS`` ahead (fading magenta) with its velocity (1 s of

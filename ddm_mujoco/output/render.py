@@ -39,9 +39,13 @@ class VideoConfig:
         if self.camera not in CAMERAS:
             raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
         if not (16 <= self.width <= 1920 and 16 <= self.height <= 1080):
-            raise ValueError(f"video size must be within 16x16 .. 1920x1080, got {self.width}x{self.height}")
+            raise ValueError(
+                f"video size must be within 16x16 .. 1920x1080, got {self.width}x{self.height}"
+            )
         if self.width % 2 or self.height % 2:
-            raise ValueError(f"video width and height must be even (yuv420p), got {self.width}x{self.height}")
+            raise ValueError(
+                f"video width and height must be even (yuv420p), got {self.width}x{self.height}"
+            )
         if not 0 <= self.crf <= 51:
             raise ValueError(f"crf must be in 0..51, got {self.crf}")
         if not self.fps > 0:
@@ -67,8 +71,16 @@ def _legend(img: np.ndarray, lines: list[str]) -> np.ndarray:
 class VideoRecorder:
     """Renders frames at ``fps`` of simulated time and streams them to an mp4 (H.264, yuv420p)."""
 
-    def __init__(self, model: mujoco.MjModel, path: str | Path, config: VideoConfig, *,
-                 route: np.ndarray | None = None, title: str = "", bounds=None):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        path: str | Path,
+        config: VideoConfig,
+        *,
+        route: np.ndarray | None = None,
+        title: str = "",
+        bounds=None,
+    ):
         import imageio.v2 as imageio
 
         self.config = config
@@ -80,10 +92,13 @@ class VideoRecorder:
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, config.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, config.height)
         try:
-            self.renderer = mujoco.Renderer(model, height=config.height, width=config.width,
-                                            max_geom=4000)
+            self.renderer = mujoco.Renderer(
+                model, height=config.height, width=config.width, max_geom=4000
+            )
         except Exception as e:  # no GL backend
-            raise RenderError(GL_HELP.format(gl=os.environ.get("MUJOCO_GL", "(unset)"), err=e)) from e
+            raise RenderError(
+                GL_HELP.format(gl=os.environ.get("MUJOCO_GL", "(unset)"), err=e)
+            ) from e
         self.opt = mujoco.MjvOption()
         self.opt.sitegroup[:] = 0  # hide the lidar sites
         self.opt.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False  # 360 rays would hide the floor
@@ -96,10 +111,16 @@ class VideoRecorder:
             self.cam.elevation = -90.0
             self.cam.azimuth = 90.0
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.writer = imageio.get_writer(str(self.path), fps=config.fps, codec="libx264",
-                                         pixelformat="yuv420p", macro_block_size=2, quality=None,
-                                         output_params=["-crf", str(config.crf), "-preset", "veryfast"],
-                                         ffmpeg_log_level="error")
+        self.writer = imageio.get_writer(
+            str(self.path),
+            fps=config.fps,
+            codec="libx264",
+            pixelformat="yuv420p",
+            macro_block_size=2,
+            quality=None,
+            output_params=["-crf", str(config.crf), "-preset", "veryfast"],
+            ffmpeg_log_level="error",
+        )
         self.frames = 0
         self.next_time = 1.0 / config.fps  # frame k shows simulated time k / fps, k = 1, 2, ...
         self.trail: list[tuple[float, float]] = []
@@ -108,8 +129,9 @@ class VideoRecorder:
         """A new global path (the ``mapping`` route mode replans it every cycle)."""
         self.route = simplify(np.asarray(route, dtype=float))
 
-    def maybe_frame(self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "",
-                    tracks=()) -> None:
+    def maybe_frame(
+        self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "", tracks=()
+    ) -> None:
         t = float(data.time)
         self.trail.append(pose[:2])
         if t + 1e-9 < self.next_time:
@@ -135,8 +157,15 @@ class VideoRecorder:
         k = min(1.0, self.cam.distance / 30.0) if c.camera != "chase" else 1.0  # marker scale
         dot = max(0.15 * k, 2.0 * m_per_px) if c.camera != "chase" else 0.15
         ov = Overlay(r.scene)
-        draw_planner(ov, OverlayStyle(line_px=px, dot=dot, marker=k), pose, route=self.route,
-                     trail=self.trail, plan=plan, tracks=tracks)
+        draw_planner(
+            ov,
+            OverlayStyle(line_px=px, dot=dot, marker=k),
+            pose,
+            route=self.route,
+            trail=self.trail,
+            plan=plan,
+            tracks=tracks,
+        )
         if c.lidar_hits and scan_hits is not None:
             for h in scan_hits:
                 ov.dot(h, 0.3, 0.06, YELLOW)

@@ -33,9 +33,11 @@ def check_display(env=None) -> None:
     """Raise :class:`ViewerError` unless there is a display to open a window on."""
     env = os.environ if env is None else env
     if not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY"):
-        raise ViewerError("no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
-                          "on a machine without a screen run it under Xvfb: "
-                          "xvfb-run -a ddm-mujoco view ...")
+        raise ViewerError(
+            "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
+            "on a machine without a screen run it under Xvfb: "
+            "xvfb-run -a ddm-mujoco view ..."
+        )
 
 
 class LiveViewer(Watcher):
@@ -68,8 +70,13 @@ class LiveViewer(Watcher):
 
         before = set(threading.enumerate())
         try:
-            h = mujoco.viewer.launch_passive(sim.model, sim.physics.data, key_callback=self._key,
-                                             show_left_ui=self.ui, show_right_ui=self.ui)
+            h = mujoco.viewer.launch_passive(
+                sim.model,
+                sim.physics.data,
+                key_callback=self._key,
+                show_left_ui=self.ui,
+                show_right_ui=self.ui,
+            )
         except Exception as e:  # GLFW without a usable display
             raise ViewerError(f"the viewer did not open: {type(e).__name__}: {e}") from e
         self.handle = h
@@ -85,8 +92,10 @@ class LiveViewer(Watcher):
 
     def cycle(self, sim, obs, plan, command, plan_ms) -> None:
         self._plan, self._tracks, self._route = plan, obs.tracks, sim.route.points
-        self._status = (f"{command[0]:.2f} m/s  {command[1]:+.2f} rad/s\n{plan_ms:.1f} ms\n"
-                        f"{plan.mode.value}" + (f"\n{plan.note}" if plan.note else ""))
+        self._status = (
+            f"{command[0]:.2f} m/s  {command[1]:+.2f} rad/s\n{plan_ms:.1f} ms\n"
+            f"{plan.mode.value}" + (f"\n{plan.note}" if plan.note else "")
+        )
 
     def sample(self, sim, time, pose) -> None:
         h = self.handle
@@ -95,8 +104,16 @@ class LiveViewer(Watcher):
         with h.lock():
             scn = h.user_scn
             scn.ngeom = 0
-            draw_planner(Overlay(scn), STYLE, pose, route=self._route, trail=self._trail,
-                         plan=self._plan, tracks=self._tracks or (), robot=False)
+            draw_planner(
+                Overlay(scn),
+                STYLE,
+                pose,
+                route=self._route,
+                trail=self._trail,
+                plan=self._plan,
+                tracks=self._tracks or (),
+                robot=False,
+            )
         self._legend(time)
         h.sync()
         self.frames += 1
@@ -106,10 +123,17 @@ class LiveViewer(Watcher):
     def _legend(self, time: float) -> None:
         import mujoco
 
-        self.handle.set_texts([(None, mujoco.mjtGridPos.mjGRID_TOPLEFT,  # locks the viewer itself
-                                f"{self._title}\ntime\ncommand\nplanning\nmode",
-                                f"\n{time:.1f} s{'  paused (Space resumes)' if self.paused else ''}"
-                                f"\n{self._status}")])
+        self.handle.set_texts(
+            [
+                (
+                    None,
+                    mujoco.mjtGridPos.mjGRID_TOPLEFT,  # locks the viewer itself
+                    f"{self._title}\ntime\ncommand\nplanning\nmode",
+                    f"\n{time:.1f} s{'  paused (Space resumes)' if self.paused else ''}"
+                    f"\n{self._status}",
+                )
+            ]
+        )
 
     def _pace(self, time: float) -> None:
         """Wait for real time (times ``speed``); hold while paused; stop if the window closed."""

@@ -87,7 +87,8 @@ class WorldInfo:
     track_width: float  # m, distance between the wheel contact points
     robot_radius: float  # m, footprint radius: the chassis cylinder's, or a box chassis's half
     # diagonal (the circle its corners sweep when it turns in place)
-    robot_box: tuple[float, float] | None  # m, a box chassis's half length and half width; None: a cylinder
+    # m, a box chassis's half length and half width; None: a cylinder
+    robot_box: tuple[float, float] | None
     left_motor: int
     right_motor: int
     max_wheel_speed: float  # rad/s, from the actuators' ctrlrange
@@ -121,7 +122,8 @@ def _yaw_quat(yaw: float) -> list[float]:
 
 
 def _configure_lidar(spec: mujoco.MjSpec, lidar: LidarConfig) -> list[str]:
-    """Rangefinder sites in beam order: the XML's replicated ring when it matches, else a new ring."""
+    """Rangefinder sites in beam order: the XML's replicated ring when it matches, else a new
+    ring."""
     robot = spec.body(C.ROBOT_BODY)
     ring = sorted(
         (s for s in spec.sites if s.name.startswith(C.LIDAR_SITE_PREFIX) and s.name[6:].isdigit()),
@@ -135,8 +137,13 @@ def _configure_lidar(spec: mujoco.MjSpec, lidar: LidarConfig) -> list[str]:
     names = []
     for k, a in enumerate(lidar.angles()):
         name = f"{C.LIDAR_SITE_PREFIX}{k:03d}"
-        robot.add_site(name=name, pos=[0, 0, z], zaxis=[math.cos(a), math.sin(a), 0.0],
-                       size=[0.005, 0, 0], group=5)
+        robot.add_site(
+            name=name,
+            pos=[0, 0, z],
+            zaxis=[math.cos(a), math.sin(a), 0.0],
+            size=[0.005, 0, 0],
+            group=5,
+        )
         names.append(name)
     return names
 
@@ -156,9 +163,15 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
     robot.pos = [x, y, float(robot.pos[2])]
     robot.quat = _yaw_quat(yaw)
 
-    tex = spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                           builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-                           rgb1=[0.93, 0.93, 0.93], rgb2=[0.85, 0.85, 0.85], width=64, height=64)
+    tex = spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.93, 0.93, 0.93],
+        rgb2=[0.85, 0.85, 0.85],
+        width=64,
+        height=64,
+    )
     mat = spec.add_material(name="floor_mat", texrepeat=[1, 1], texuniform=True)
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
 
@@ -169,46 +182,78 @@ def build_world(world: WorldSpec, seed: int = 0) -> tuple[mujoco.MjModel, WorldI
         xmin, ymin, xmax, ymax = x - hx, y - hy, x + hx, y + hy
     cx, cy = (xmin + xmax) / 2, (ymin + ymax) / 2
     fx, fy = (xmax - xmin) / 2 + 5, (ymax - ymin) / 2 + 5
-    spec.worldbody.add_geom(name=C.FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE,
-                            pos=[cx, cy, 0], size=[fx, fy, 0.1], material="floor_mat")
-    spec.worldbody.add_light(name="sun", pos=[cx, cy, 60], dir=[0, 0, -1],
-                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             diffuse=[0.7, 0.7, 0.7], castshadow=False)
+    spec.worldbody.add_geom(
+        name=C.FLOOR_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[cx, cy, 0],
+        size=[fx, fy, 0.1],
+        material="floor_mat",
+    )
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[cx, cy, 60],
+        dir=[0, 0, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.7, 0.7, 0.7],
+        castshadow=False,
+    )
 
     wall_boxes = np.zeros((0, 4))
     if world.map is not None:
         wall_boxes = world.map.box_array()
         h = world.map.wall_height
         for i, (bx, by, bhx, bhy) in enumerate(wall_boxes):
-            spec.worldbody.add_geom(name=f"{C.WALL_PREFIX}{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                    pos=[bx, by, h / 2], size=[bhx, bhy, h / 2], rgba=WALL_RGBA)
+            spec.worldbody.add_geom(
+                name=f"{C.WALL_PREFIX}{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[bx, by, h / 2],
+                size=[bhx, bhy, h / 2],
+                rgba=WALL_RGBA,
+            )
 
     static = tuple(o for o in world.obstacles if not o.moving)
     moving = tuple(o for o in world.obstacles if o.moving)
     for o in static:
-        spec.worldbody.add_geom(name=f"{C.STATIC_OBSTACLE_PREFIX}{o.name}",
-                                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                                pos=[o.position[0], o.position[1], o.height / 2],
-                                size=[o.radius, o.height / 2, 0], rgba=OBSTACLE_RGBA)
+        spec.worldbody.add_geom(
+            name=f"{C.STATIC_OBSTACLE_PREFIX}{o.name}",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[o.position[0], o.position[1], o.height / 2],
+            size=[o.radius, o.height / 2, 0],
+            rgba=OBSTACLE_RGBA,
+        )
     for o in moving:
-        b = spec.worldbody.add_body(name=f"{C.MOVING_OBSTACLE_PREFIX}{o.name}", mocap=True,
-                                    pos=[o.position[0], o.position[1], o.height / 2])
-        b.add_geom(name=f"{C.MOVING_OBSTACLE_PREFIX}{o.name}_geom",
-                   type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[o.radius, o.height / 2, 0],
-                   rgba=OBSTACLE_RGBA)
+        b = spec.worldbody.add_body(
+            name=f"{C.MOVING_OBSTACLE_PREFIX}{o.name}",
+            mocap=True,
+            pos=[o.position[0], o.position[1], o.height / 2],
+        )
+        b.add_geom(
+            name=f"{C.MOVING_OBSTACLE_PREFIX}{o.name}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[o.radius, o.height / 2, 0],
+            rgba=OBSTACLE_RGBA,
+        )
 
     sites = _configure_lidar(spec, world.lidar)
     for k, sname in enumerate(sites):
-        sen = spec.add_sensor(name=f"{C.LIDAR_SENSOR_PREFIX}{k:03d}",
-                              type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
-                              objtype=mujoco.mjtObj.mjOBJ_SITE, objname=sname,
-                              cutoff=world.lidar.range)
+        sen = spec.add_sensor(
+            name=f"{C.LIDAR_SENSOR_PREFIX}{k:03d}",
+            type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=sname,
+            cutoff=world.lidar.range,
+        )
         sen.intprm = [1, 0, 0]  # output: distance only
 
-    spec.worldbody.add_camera(name=C.TOP_CAMERA, pos=[cx, cy, 1.2 * max(fx, fy) + 10],
-                              quat=[1, 0, 0, 0], fovy=60)
-    robot.add_camera(name=C.CHASE_CAMERA, pos=[-4.0, 0, 3.0], xyaxes=[0, -1, 0, 0.55, 0, 0.83],
-                     mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
+    spec.worldbody.add_camera(
+        name=C.TOP_CAMERA, pos=[cx, cy, 1.2 * max(fx, fy) + 10], quat=[1, 0, 0, 0], fovy=60
+    )
+    robot.add_camera(
+        name=C.CHASE_CAMERA,
+        pos=[-4.0, 0, 3.0],
+        xyaxes=[0, -1, 0, 0.55, 0, 0.83],
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+    )
 
     model = spec.compile()
     return model, _world_info(model, world, static, moving, wall_boxes, (xmin, ymin, xmax, ymax))
@@ -232,18 +277,26 @@ def _world_info(model, world, static, moving, wall_boxes, bounds) -> WorldInfo:
         b for b in range(model.nbody) if model.body_rootid[b] == robot_body
     }
     robot_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_bodies])
-    wall_geoms = np.array([g for g in range(model.ngeom)
-                           if (mujoco.mj_id2name(model, G, g) or "").startswith(C.WALL_PREFIX)], dtype=int)
+    wall_geoms = np.array(
+        [
+            g
+            for g in range(model.ngeom)
+            if (mujoco.mj_id2name(model, G, g) or "").startswith(C.WALL_PREFIX)
+        ],
+        dtype=int,
+    )
     static_geoms = _ids(model, G, [f"{C.STATIC_OBSTACLE_PREFIX}{o.name}" for o in static])
     mover_geoms = _ids(model, G, [f"{C.MOVING_OBSTACLE_PREFIX}{o.name}_geom" for o in moving])
-    mover_bodies = _ids(model, mujoco.mjtObj.mjOBJ_BODY,
-                        [f"{C.MOVING_OBSTACLE_PREFIX}{o.name}" for o in moving])
+    mover_bodies = _ids(
+        model, mujoco.mjtObj.mjOBJ_BODY, [f"{C.MOVING_OBSTACLE_PREFIX}{o.name}" for o in moving]
+    )
     label = {int(g): "wall" for g in wall_geoms}
     label.update({int(g): f"static:{o.name}" for g, o in zip(static_geoms, static, strict=True)})
     label.update({int(g): f"mover:{o.name}" for g, o in zip(mover_geoms, moving, strict=True)})
     nbeam = world.lidar.beams
-    sensors = _ids(model, mujoco.mjtObj.mjOBJ_SENSOR,
-                   [f"{C.LIDAR_SENSOR_PREFIX}{k:03d}" for k in range(nbeam)])
+    sensors = _ids(
+        model, mujoco.mjtObj.mjOBJ_SENSOR, [f"{C.LIDAR_SENSOR_PREFIX}{k:03d}" for k in range(nbeam)]
+    )
     wl = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.WHEEL_LEFT_BODY)
     wr = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.WHEEL_RIGHT_BODY)
     wheel_geom = mujoco.mj_name2id(model, G, C.WHEEL_LEFT_GEOM)
@@ -270,13 +323,16 @@ def _world_info(model, world, static, moving, wall_boxes, bounds) -> WorldInfo:
         track_width=float(abs(model.body_pos[wl][1] - model.body_pos[wr][1])),
         robot_radius=_footprint_radius(model, chassis),
         robot_box=(float(model.geom_size[chassis][0]), float(model.geom_size[chassis][1]))
-        if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX else None,
+        if model.geom_type[chassis] == mujoco.mjtGeom.mjGEOM_BOX
+        else None,
         left_motor=lm,
         right_motor=rm,
-        max_wheel_speed=float(min(abs(model.actuator_ctrlrange[lm]).min(),
-                                  abs(model.actuator_ctrlrange[rm]).min())),
+        max_wheel_speed=float(
+            min(abs(model.actuator_ctrlrange[lm]).min(), abs(model.actuator_ctrlrange[rm]).min())
+        ),
         wall_boxes=wall_boxes,
         bounds=bounds,
-        static_discs=np.array([[o.position[0], o.position[1], o.radius] for o in static],
-                              dtype=float).reshape(-1, 3),
+        static_discs=np.array(
+            [[o.position[0], o.position[1], o.radius] for o in static], dtype=float
+        ).reshape(-1, 3),
     )

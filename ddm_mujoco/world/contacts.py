@@ -104,10 +104,17 @@ class ContactMonitor:
         obstacles."""
         info = self.info
         xy = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
-        d = clearance_to_boxes(xy, info.wall_boxes) if info.wall_boxes.size else np.full(len(xy), np.inf)
+        d = (
+            clearance_to_boxes(xy, info.wall_boxes)
+            if info.wall_boxes.size
+            else np.full(len(xy), np.inf)
+        )
         if info.static_discs.size:
             s = info.static_discs
-            dd = np.hypot(s[None, :, 0] - xy[:, None, 0], s[None, :, 1] - xy[:, None, 1]) - s[None, :, 2]
+            dd = (
+                np.hypot(s[None, :, 0] - xy[:, None, 0], s[None, :, 1] - xy[:, None, 1])
+                - s[None, :, 2]
+            )
             d = np.minimum(d, dd.min(axis=1))
         return d - info.robot_radius
 

@@ -45,7 +45,8 @@ class CrowdConfig:
     max_neighbors: int = 10  # orca: how many others a person avoids at once (CrowdNav's)
     time_horizon: float = 5.0  # s, orca: how far ahead a person avoids others (CrowdNav's)
     time_horizon_obst: float = 5.0  # s, orca: how far ahead a person avoids walls (CrowdNav's)
-    relaxation_time: float = 0.5  # s, social_force: tau, how fast a person takes its preferred velocity
+    # s, social_force: tau, how fast a person takes its preferred velocity
+    relaxation_time: float = 0.5
     # m/s^2, social_force: repulsion between two people at contact, decaying with the gap between
     # them (Helbing-Molnar's potential 2.1 m^2/s^2 over its range 0.3 m)
     people_strength: float = 7.0
@@ -58,8 +59,15 @@ class CrowdConfig:
     anisotropy: float = 0.35
 
     def __post_init__(self):
-        for k in ("period", "neighbor_dist", "time_horizon", "time_horizon_obst", "relaxation_time",
-                  "people_range", "wall_range"):
+        for k in (
+            "period",
+            "neighbor_dist",
+            "time_horizon",
+            "time_horizon_obst",
+            "relaxation_time",
+            "people_range",
+            "wall_range",
+        ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"crowd.{k} must be > 0, got {getattr(self, k)!r}")
         for k in ("people_strength", "wall_strength"):
@@ -67,9 +75,14 @@ class CrowdConfig:
                 raise ValueError(f"crowd.{k} must be >= 0, got {getattr(self, k)!r}")
         if not 0.0 <= self.anisotropy <= 1.0:
             raise ValueError(f"crowd.anisotropy must be in [0, 1], got {self.anisotropy!r}")
-        if isinstance(self.max_neighbors, bool) or int(self.max_neighbors) != self.max_neighbors \
-                or self.max_neighbors < 1:
-            raise ValueError(f"crowd.max_neighbors must be an integer >= 1, got {self.max_neighbors!r}")
+        if (
+            isinstance(self.max_neighbors, bool)
+            or int(self.max_neighbors) != self.max_neighbors
+            or self.max_neighbors < 1
+        ):
+            raise ValueError(
+                f"crowd.max_neighbors must be an integer >= 1, got {self.max_neighbors!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -81,8 +94,9 @@ class RobotState:
     radius: float  # m
 
 
-def box_normals(xy: np.ndarray, boxes: np.ndarray, discs: np.ndarray,
-                bounds: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+def box_normals(
+    xy: np.ndarray, boxes: np.ndarray, discs: np.ndarray, bounds: tuple[float, float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
     """For points ``xy`` (k, 2): the distance (k, W) to each wall box (centre, half sizes), static
     disc (x, y, r) and edge of ``bounds``, and the unit vectors (k, W, 2) pointing from each of them
     to the point."""
@@ -102,8 +116,9 @@ def box_normals(xy: np.ndarray, boxes: np.ndarray, discs: np.ndarray,
         n_parts.append(v / np.maximum(c, 1e-9)[..., None])
     x0, y0, x1, y1 = bounds
     d_parts.append(np.column_stack([xy[:, 0] - x0, x1 - xy[:, 0], xy[:, 1] - y0, y1 - xy[:, 1]]))
-    n_parts.append(np.broadcast_to(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]),
-                                   (k, 4, 2)))
+    n_parts.append(
+        np.broadcast_to(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), (k, 4, 2))
+    )
     return np.concatenate(d_parts, axis=1), np.concatenate(n_parts, axis=1)
 
 
@@ -111,8 +126,14 @@ class Crowd:
     """The people of a scenario (obstacle specs whose motion is one of ``PEOPLE``): their goals and
     the velocity each decides at every decision."""
 
-    def __init__(self, specs, config: CrowdConfig, wall_boxes: np.ndarray,
-                 bounds: tuple[float, float, float, float], static_discs: np.ndarray):
+    def __init__(
+        self,
+        specs,
+        config: CrowdConfig,
+        wall_boxes: np.ndarray,
+        bounds: tuple[float, float, float, float],
+        static_discs: np.ndarray,
+    ):
         self.specs = list(specs)
         self.config = config
         self.wall_boxes = np.asarray(wall_boxes, dtype=float).reshape(-1, 4)
@@ -121,12 +142,17 @@ class Crowd:
         k = len(self.specs)
         self.radius = np.array([s.radius for s in self.specs], dtype=float)
         self.v_pref = np.array([s.v_pref for s in self.specs], dtype=float)
-        self.top = np.where([s.motion == "social_force" for s in self.specs],
-                            SOCIAL_FORCE_TOP * self.v_pref, self.v_pref)
+        self.top = np.where(
+            [s.motion == "social_force" for s in self.specs],
+            SOCIAL_FORCE_TOP * self.v_pref,
+            self.v_pref,
+        )
         self._orca = np.array([s.motion == "orca" for s in self.specs], dtype=bool)
         # Each person's goals in order (with ``loop``, its start closes the loop).
-        self._goals = [np.array([*s.goal_list, *([s.position] if s.loop else [])], dtype=float)
-                       for s in self.specs]
+        self._goals = [
+            np.array([*s.goal_list, *([s.position] if s.loop else [])], dtype=float)
+            for s in self.specs
+        ]
         self._leg = np.zeros(k, dtype=int)
         self._agent: dict[int, int] = {}  # person index -> RVO2 agent id (orca people)
         self._robot_agent: int | None = None  # the visible robot's RVO2 agent
@@ -136,10 +162,19 @@ class Crowd:
         import pyrvo
 
         c = self.config
-        sim = pyrvo.RVOSimulator(c.period, c.neighbor_dist, int(c.max_neighbors), c.time_horizon,
-                                 c.time_horizon_obst, PERSON_RADIUS + ORCA_RADIUS_PAD, 1.0)
+        sim = pyrvo.RVOSimulator(
+            c.period,
+            c.neighbor_dist,
+            int(c.max_neighbors),
+            c.time_horizon,
+            c.time_horizon_obst,
+            PERSON_RADIUS + ORCA_RADIUS_PAD,
+            1.0,
+        )
         for bx, by, hx, hy in self.wall_boxes:  # counter-clockwise
-            sim.add_obstacle([(bx - hx, by - hy), (bx + hx, by - hy), (bx + hx, by + hy), (bx - hx, by + hy)])
+            sim.add_obstacle(
+                [(bx - hx, by - hy), (bx + hx, by - hy), (bx + hx, by + hy), (bx - hx, by + hy)]
+            )
         ang = np.arange(DISC_SIDES) * 2 * np.pi / DISC_SIDES
         for x, y, r in self.static_discs:
             rr = r / np.cos(np.pi / DISC_SIDES)
@@ -148,12 +183,27 @@ class Crowd:
         for i in np.flatnonzero(self._orca):
             s = self.specs[i]
             self._agent[int(i)] = sim.add_agent(
-                tuple(map(float, s.position)), c.neighbor_dist, int(c.max_neighbors), c.time_horizon,
-                c.time_horizon_obst, float(s.radius) + ORCA_RADIUS_PAD, float(s.v_pref), (0.0, 0.0))
-        if c.visible:  # the robot as one more agent (its own velocity; RVO2's answer for it is unused)
-            self._robot_agent = sim.add_agent((1e6, 1e6), c.neighbor_dist, int(c.max_neighbors),
-                                              c.time_horizon, c.time_horizon_obst, PERSON_RADIUS, 10.0,
-                                              (0.0, 0.0))
+                tuple(map(float, s.position)),
+                c.neighbor_dist,
+                int(c.max_neighbors),
+                c.time_horizon,
+                c.time_horizon_obst,
+                float(s.radius) + ORCA_RADIUS_PAD,
+                float(s.v_pref),
+                (0.0, 0.0),
+            )
+        # the robot as one more agent (its own velocity; RVO2's answer for it is unused)
+        if c.visible:
+            self._robot_agent = sim.add_agent(
+                (1e6, 1e6),
+                c.neighbor_dist,
+                int(c.max_neighbors),
+                c.time_horizon,
+                c.time_horizon_obst,
+                PERSON_RADIUS,
+                10.0,
+                (0.0, 0.0),
+            )
         return sim
 
     def preferred(self, pos: np.ndarray) -> np.ndarray:
@@ -166,7 +216,9 @@ class Crowd:
                 dist = float(np.hypot(*d))
                 last = self._leg[i] >= len(g) - 1 and not self.specs[i].loop
                 if dist < self.radius[i] and not last:
-                    self._leg[i] = (self._leg[i] + 1) % len(g) if self.specs[i].loop else self._leg[i] + 1
+                    self._leg[i] = (
+                        (self._leg[i] + 1) % len(g) if self.specs[i].loop else self._leg[i] + 1
+                    )
                     continue
                 break
             if dist > 1e-9:
@@ -218,7 +270,9 @@ class Crowd:
         rel = pos[:, None, :] - others[None, :, :]  # (k, m, 2) from each other to each person
         d = np.hypot(rel[..., 0], rel[..., 1])
         n = rel / np.maximum(d, 1e-9)[..., None]
-        push = c.people_strength * np.exp((self.radius[:, None] + o_radius[None, :] - d) / c.people_range)
+        push = c.people_strength * np.exp(
+            (self.radius[:, None] + o_radius[None, :] - d) / c.people_range
+        )
         k = len(pos)
         push[np.arange(k), np.arange(k)] = 0.0  # nobody pushes itself
         # Anisotropy: someone ahead (in the walking direction) counts fully, someone behind less.

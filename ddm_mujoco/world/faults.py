@@ -40,8 +40,16 @@ class FaultConfig:
 
     @property
     def active(self) -> bool:
-        return any((self.noise_std, self.dropout, self.nan_rate, self.inf_rate,
-                    self.freeze_every and self.freeze_cycles, self.delay_cycles))
+        return any(
+            (
+                self.noise_std,
+                self.dropout,
+                self.nan_rate,
+                self.inf_rate,
+                self.freeze_every and self.freeze_cycles,
+                self.delay_cycles,
+            )
+        )
 
 
 class SensorFaults:

@@ -58,7 +58,9 @@ class FloorPlanConfig:
         for k in ("furniture", "people"):
             lo, hi = getattr(self, k)
             if not 0 <= lo <= hi:
-                raise ValueError(f"floorplan.{k} must be a count range 0 <= low <= high, got {(lo, hi)!r}")
+                raise ValueError(
+                    f"floorplan.{k} must be a count range 0 <= low <= high, got {(lo, hi)!r}"
+                )
         if not 0 <= self.second_door <= 1:
             raise ValueError(f"floorplan.second_door must be in [0, 1], got {self.second_door!r}")
         if self.door[1] > self.room[0] - 2 * DOOR_INSET - WALL:
@@ -117,8 +119,9 @@ def _rooms(rng, width: float, c: FloorPlanConfig) -> list[tuple[float, float]]:
     return spans
 
 
-def floor_plan(rng: np.random.Generator, c: FloorPlanConfig | None = None,
-               name: str = "floorplan") -> FloorPlan:
+def floor_plan(
+    rng: np.random.Generator, c: FloorPlanConfig | None = None, name: str = "floorplan"
+) -> FloorPlan:
     """One floor plan drawn from ``rng`` (see the module's description)."""
     c = c or FloorPlanConfig()
     width = _snap(rng.uniform(*c.width))
@@ -132,7 +135,7 @@ def floor_plan(rng: np.random.Generator, c: FloorPlanConfig | None = None,
     occ = np.zeros((_cells(depth), _cells(width)), dtype=bool)
 
     def fill(x0, x1, y0, y1, value=True):
-        occ[_cells(y0):_cells(y1), _cells(x0):_cells(x1)] = value
+        occ[_cells(y0) : _cells(y1), _cells(x0) : _cells(x1)] = value
 
     fill(0, width, 0, WALL)
     fill(0, width, depth - WALL, depth)
@@ -145,7 +148,10 @@ def floor_plan(rng: np.random.Generator, c: FloorPlanConfig | None = None,
     door_at: list[tuple[float, float]] = []  # doorway centres, m
     furniture: list[ObstacleSpec] = []
     out: dict[str, list[Room]] = {}
-    for side, (y0, y1), wall_y in (("below", (yb0, yb1), (yb1, yc0)), ("above", (ya0, ya1), (yc1, ya0))):
+    for side, (y0, y1), wall_y in (
+        ("below", (yb0, yb1), (yb1, yc0)),
+        ("above", (ya0, ya1), (yc1, ya0)),
+    ):
         spans = _rooms(rng, width, c)
         rooms = []
         for k, (x0, x1) in enumerate(spans):
@@ -179,13 +185,23 @@ def floor_plan(rng: np.random.Generator, c: FloorPlanConfig | None = None,
             for j in range(int(rng.integers(c.furniture[0], c.furniture[1] + 1))):
                 rad = float(rng.uniform(*c.furniture_radius))
                 for _ in range(50):
-                    lo, hi = [r.x0 + rad + 0.6, r.y0 + rad + 0.6], [r.x1 - rad - 0.6, r.y1 - rad - 0.6]
+                    lo, hi = (
+                        [r.x0 + rad + 0.6, r.y0 + rad + 0.6],
+                        [r.x1 - rad - 0.6, r.y1 - rad - 0.6],
+                    )
                     p = rng.uniform(lo, hi)
                     near = np.array([start[:2], dest, *door_at])
                     gap = np.hypot(near[:, 0] - p[0], near[:, 1] - p[1]) - rad
                     if gap[:2].min() > 1.0 and gap[2:].min() > FURNITURE_DOOR_GAP:
-                        furniture.append(ObstacleSpec(f"{side}{k}f{j}", (float(p[0]), float(p[1])),
-                                                      radius=rad, motion="static", speed=0.0))
+                        furniture.append(
+                            ObstacleSpec(
+                                f"{side}{k}f{j}",
+                                (float(p[0]), float(p[1])),
+                                radius=rad,
+                                motion="static",
+                                speed=0.0,
+                            )
+                        )
                         break
     ycm = 0.5 * (yc0 + yc1)
     n_people = int(rng.integers(c.people[0], c.people[1] + 1))
@@ -198,8 +214,26 @@ def floor_plan(rng: np.random.Generator, c: FloorPlanConfig | None = None,
         x = float(rng.uniform(*ends))
         first = int(rng.integers(2))  # the end it walks to first
         way = tuple((float(ends[(first + k) % 2]), float(lane)) for k in range(PERSON_LEGS))
-        people.append(ObstacleSpec(f"person{j}", (x, float(lane)), radius=c.person_radius, motion="patrol",
-                                   speed=float(rng.uniform(*c.person_speed)), waypoints=way))
+        people.append(
+            ObstacleSpec(
+                f"person{j}",
+                (x, float(lane)),
+                radius=c.person_radius,
+                motion="patrol",
+                speed=float(rng.uniform(*c.person_speed)),
+                waypoints=way,
+            )
+        )
     m = OccupancyMap(occ, RESOLUTION, (0.0, 0.0), name=name)
-    return FloorPlan(m, tuple(out["below"]), tuple(out["above"]), (cx0, cx1, yc0, yc1), tuple(doors),
-                     start, dest, a, b, tuple(furniture) + tuple(people))
+    return FloorPlan(
+        m,
+        tuple(out["below"]),
+        tuple(out["above"]),
+        (cx0, cx1, yc0, yc1),
+        tuple(doors),
+        start,
+        dest,
+        a,
+        b,
+        tuple(furniture) + tuple(people),
+    )

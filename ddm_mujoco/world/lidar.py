@@ -43,8 +43,15 @@ def raw_to_scan(raw: np.ndarray, angles: np.ndarray, max_range: float, time: flo
     hit = finite & (raw >= 0) & (raw < max_range)
     ranges = np.where(no_hit | (finite & (raw >= max_range)), max_range, raw)
     ranges = np.where(finite, ranges, np.nan)
-    return Scan(angles=angles, ranges=ranges, hit=hit, valid=finite, max_range=max_range,
-                time=time, origin=origin)
+    return Scan(
+        angles=angles,
+        ranges=ranges,
+        hit=hit,
+        valid=finite,
+        max_range=max_range,
+        time=time,
+        origin=origin,
+    )
 
 
 def disable_sensors_between_scans(model: mujoco.MjModel) -> None:
@@ -67,5 +74,10 @@ def take_scan(model: mujoco.MjModel, data: mujoco.MjData, info: WorldInfo) -> Sc
     xy = data.site_xpos[info.lidar_site][:2]
     R = data.site_xmat[info.lidar_site].reshape(3, 3)
     yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-    return raw_to_scan(raw, info.lidar_angles, info.lidar_range, float(data.time),
-                       (float(xy[0]), float(xy[1]), yaw))
+    return raw_to_scan(
+        raw,
+        info.lidar_angles,
+        info.lidar_range,
+        float(data.time),
+        (float(xy[0]), float(xy[1]), yaw),
+    )

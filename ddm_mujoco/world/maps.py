@@ -80,8 +80,12 @@ class OccupancyMap:
             nx = max(1, int(np.ceil((x1 - x0) / spacing)))
             ny = max(1, int(np.ceil((y1 - y0) / spacing)))
             xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
-            out += [np.column_stack([xs, np.full_like(xs, y0)]), np.column_stack([xs, np.full_like(xs, y1)]),
-                    np.column_stack([np.full_like(ys, x0), ys]), np.column_stack([np.full_like(ys, x1), ys])]
+            out += [
+                np.column_stack([xs, np.full_like(xs, y0)]),
+                np.column_stack([xs, np.full_like(xs, y1)]),
+                np.column_stack([np.full_like(ys, x0), ys]),
+                np.column_stack([np.full_like(ys, x1), ys]),
+            ]
         return np.unique(np.vstack(out), axis=0) if out else np.zeros((0, 2))
 
     def clearance(self, xy: np.ndarray) -> np.ndarray:
@@ -114,8 +118,10 @@ def clearance_to_walls(xy: np.ndarray, boxes: np.ndarray, bounds, discs: np.ndar
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     d = clearance_to_boxes(xy, boxes, bounds)
     if len(discs):
-        dd = (np.hypot(xy[:, None, 0] - discs[None, :, 0], xy[:, None, 1] - discs[None, :, 1])
-              - discs[None, :, 2])
+        dd = (
+            np.hypot(xy[:, None, 0] - discs[None, :, 0], xy[:, None, 1] - discs[None, :, 1])
+            - discs[None, :, 2]
+        )
         d = np.minimum(d, np.maximum(dd.min(axis=1), 0.0))
     return d
 
@@ -171,7 +177,8 @@ def parse_map(text: str, source: str = "<string>") -> OccupancyMap:
             key, value = (s.strip() for s in line.split(":", 1))
             if key not in ("resolution", "origin", "wall_height"):
                 raise MapError(
-                    f"{source}:{lineno}: unknown key {key!r} (valid: resolution, origin, wall_height)"
+                    f"{source}:{lineno}: unknown key {key!r} (valid: resolution, origin, "
+                    "wall_height)"
                 )
             header[key] = value
             continue
@@ -182,7 +189,8 @@ def parse_map(text: str, source: str = "<string>") -> OccupancyMap:
             raise MapError(f"{source}:{lineno}: unexpected characters {sorted(bad)} in grid row")
         if rows and len(line) != len(rows[0]):
             raise MapError(
-                f"{source}:{lineno}: grid row has {len(line)} cells, the first row has {len(rows[0])}"
+                f"{source}:{lineno}: grid row has {len(line)} cells, the first row has "
+                f"{len(rows[0])}"
             )
         rows.append(line)
     if not in_grid or not rows:
@@ -199,8 +207,11 @@ def parse_map(text: str, source: str = "<string>") -> OccupancyMap:
             raise MapError(f"{source}: {key} must be finite numbers, got {header.get(key)!r}")
         return vals
 
-    res_vals, origin_vals, height_vals = numbers("resolution", ""), numbers("origin", "0 0"), \
-        numbers("wall_height", "1.5")
+    res_vals, origin_vals, height_vals = (
+        numbers("resolution", ""),
+        numbers("origin", "0 0"),
+        numbers("wall_height", "1.5"),
+    )
     for key, vals in (("resolution", res_vals), ("wall_height", height_vals)):
         if len(vals) != 1:
             raise MapError(f"{source}: {key} must be one number, got {header.get(key)!r}")
@@ -227,11 +238,16 @@ def load_map(path: str | Path) -> OccupancyMap:
     return parse_map(p.read_text(), source=str(p))
 
 
-def format_map(occupied: np.ndarray, resolution: float, origin=(0.0, 0.0), wall_height=1.5,
-               comment: str = "") -> str:
+def format_map(
+    occupied: np.ndarray, resolution: float, origin=(0.0, 0.0), wall_height=1.5, comment: str = ""
+) -> str:
     """The text form of an occupancy grid (row 0 = bottom)."""
     lines = [f"# {c}" for c in comment.splitlines()]
-    lines += [f"resolution: {resolution}", f"origin: {origin[0]} {origin[1]}",
-              f"wall_height: {wall_height}", "---"]
+    lines += [
+        f"resolution: {resolution}",
+        f"origin: {origin[0]} {origin[1]}",
+        f"wall_height: {wall_height}",
+        "---",
+    ]
     lines += ["".join("#" if v else "." for v in row) for row in occupied[::-1]]
     return "\n".join(lines) + "\n"

@@ -20,10 +20,13 @@ SCRIPTS = ("static", "random", "patrol", "linear")
 MOTIONS = (*SCRIPTS, *PEOPLE)
 # The keys each motion reads beyond name, position, radius, height and motion (a scenario that
 # gives an obstacle a key its motion ignores is refused: it would do nothing).
-MOTION_KEYS = {"static": (), "random": ("speed", "heading", "region", "turn_interval"),
-               "patrol": ("speed", "waypoints", "speed_profile", "speed_interval"),
-               "linear": ("speed", "heading"),
-               **{m: ("goal", "goals", "loop", "v_pref") for m in PEOPLE}}
+MOTION_KEYS = {
+    "static": (),
+    "random": ("speed", "heading", "region", "turn_interval"),
+    "patrol": ("speed", "waypoints", "speed_profile", "speed_interval"),
+    "linear": ("speed", "heading"),
+    **{m: ("goal", "goals", "loop", "v_pref") for m in PEOPLE},
+}
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,8 @@ class ObstacleSpec:
     waypoints: tuple[tuple[float, float], ...] = ()  # patrol: visited in order, then back
     region: tuple[float, float, float, float] | None = None  # random: (xmin, ymin, xmax, ymax)
     turn_interval: float = 5.0  # s, random: mean time between direction changes
-    # patrol: piecewise-constant speeds (m/s), each held ``speed_interval`` s, cycled; () = ``speed``
+    # patrol: piecewise-constant speeds (m/s), each held ``speed_interval`` s, cycled; () =
+    # ``speed``
     speed_profile: tuple[float, ...] = ()
     speed_interval: float = 1.0  # s
     # orca / social_force: the person walks to ``goal``, then to each of ``goals`` in turn, and
@@ -52,7 +56,9 @@ class ObstacleSpec:
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
-            raise ValueError(f"obstacle {self.name!r}: unknown motion {self.motion!r}; valid: {MOTIONS}")
+            raise ValueError(
+                f"obstacle {self.name!r}: unknown motion {self.motion!r}; valid: {MOTIONS}"
+            )
         if not self.radius > 0:
             raise ValueError(f"obstacle {self.name!r}: radius must be > 0, got {self.radius}")
         if not self.height > 0:
@@ -70,7 +76,9 @@ class ObstacleSpec:
         if not self.v_pref >= 0:
             raise ValueError(f"obstacle {self.name!r}: v_pref must be >= 0, got {self.v_pref}")
         if self.motion in PEOPLE and not self.goal_list:
-            raise ValueError(f"obstacle {self.name!r}: a {self.motion} person needs a goal (or goals)")
+            raise ValueError(
+                f"obstacle {self.name!r}: a {self.motion} person needs a goal (or goals)"
+            )
         if self.region is not None:
             x0, y0, x1, y1 = self.region
             if not (x1 > x0 and y1 > y0):
@@ -128,8 +136,17 @@ class MotionScripts:
         self._linear = np.array([s.motion == "linear" for s in self.specs], dtype=bool)
         people = np.array([s.person for s in self.specs], dtype=bool)
         self._people_idx = np.flatnonzero(people)
-        self.crowd = (Crowd([self.specs[i] for i in self._people_idx], self.crowd_config, self.wall_boxes,
-                            self.bounds, self.static_discs) if self._people_idx.size else None)
+        self.crowd = (
+            Crowd(
+                [self.specs[i] for i in self._people_idx],
+                self.crowd_config,
+                self.wall_boxes,
+                self.bounds,
+                self.static_discs,
+            )
+            if self._people_idx.size
+            else None
+        )
         self._steps = 0  # physics steps taken (the people decide every ``_every`` of them)
         self._every = 0  # set from the first step's dt
         patrols = [i for i, s in enumerate(self.specs) if s.motion == "patrol" and s.moving]
@@ -157,7 +174,8 @@ class MotionScripts:
         self._straight_sel = slice(None) if self._straight.size == k else self._straight
         self._has_straight = bool(self._straight_move.any())
         self._first_turn = float(self._next_turn.min()) if k else np.inf  # s, the next random turn
-        # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] + len[i].
+        # The patrol loops stacked, for the array step: loop i is rows start[i] .. start[i] +
+        # len[i].
         self._patrol_idx = np.array(patrols, dtype=int)
         loops = [self._patrol_pts[i] for i in patrols]
         self._patrol_len = np.array([len(p) for p in loops], dtype=int)
@@ -184,9 +202,18 @@ class MotionScripts:
         r = self.radius[idx]
         x, y = xy[:, 0], xy[:, 1]
         clear = self.clearance(xy)
-        inside = (x - r >= reg[:, 0]) & (x + r <= reg[:, 2]) & (y - r >= reg[:, 1]) & (y + r <= reg[:, 3])
-        edge = np.minimum(np.minimum(x - reg[:, 0], reg[:, 2] - x),
-                          np.minimum(y - reg[:, 1], reg[:, 3] - y)) - r
+        inside = (
+            (x - r >= reg[:, 0])
+            & (x + r <= reg[:, 2])
+            & (y - r >= reg[:, 1])
+            & (y + r <= reg[:, 3])
+        )
+        edge = (
+            np.minimum(
+                np.minimum(x - reg[:, 0], reg[:, 2] - x), np.minimum(y - reg[:, 1], reg[:, 3] - y)
+            )
+            - r
+        )
         return inside & (clear >= r), np.maximum(np.minimum(edge, clear - r), 0.0)
 
     def step(self, dt: float, robot: RobotState | None = None) -> None:

@@ -19,8 +19,15 @@ CONTACT_SLACK = 0.01  # m added to the robot's reach before the contact monitor 
 
 
 class Physics:
-    def __init__(self, model: mujoco.MjModel, info: WorldInfo, rng: np.random.Generator,
-                 *, lidar_every_step: bool = False, crowd: CrowdConfig | None = None):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        info: WorldInfo,
+        rng: np.random.Generator,
+        *,
+        lidar_every_step: bool = False,
+        crowd: CrowdConfig | None = None,
+    ):
         """``crowd``: how the people among the moving obstacles react (default: CrowdNav's)."""
         self.model = model
         self.info = info
@@ -28,18 +35,24 @@ class Physics:
         if not lidar_every_step:
             disable_sensors_between_scans(model)
         self.scripts = MotionScripts(
-            list(info.moving), info.wall_boxes, info.bounds, rng, static_discs=info.static_discs,
-            crowd_config=crowd or CrowdConfig())
+            list(info.moving),
+            info.wall_boxes,
+            info.bounds,
+            rng,
+            static_discs=info.static_discs,
+            crowd_config=crowd or CrowdConfig(),
+        )
         # A visible robot is seen by the people as a disc of its planning radius.
         self._seen = self.scripts.crowd is not None and self.scripts.crowd_config.visible
         self.monitor = ContactMonitor(model, info)
         self._mocap = info.mover_mocap
         # Views into MjData written/read every step (a slice when the movers' mocap ids are
-        # consecutive, as the builder makes them: basic indexing costs a fraction of fancy indexing).
+        # consecutive, as the builder makes them: basic indexing costs a fraction of fancy
+        # indexing).
         k = self._mocap.size
         m0 = int(self._mocap[0]) if k else 0
         consecutive = k and np.array_equal(self._mocap, np.arange(m0, m0 + k))
-        self._mocap_xy = self.data.mocap_pos[m0:m0 + k, :2] if consecutive else None
+        self._mocap_xy = self.data.mocap_pos[m0 : m0 + k, :2] if consecutive else None
         self._qadr = model.jnt_qposadr[model.body_jntadr[info.robot_body]]
         self._dadr = model.jnt_dofadr[model.body_jntadr[info.robot_body]]
         # Clearance is exact but need not be recomputed while nothing can have come closer than
@@ -56,8 +69,17 @@ class Physics:
         g = info.robot_geoms
         d = self.data
         base = d.xpos[info.robot_body, :2]
-        reach = float(np.max(np.hypot(*(d.geom_xpos[g, :2] - base).T) + model.geom_rbound[g]
-                             + model.geom_margin[g])) + float(model.geom_margin.max()) + CONTACT_SLACK
+        reach = (
+            float(
+                np.max(
+                    np.hypot(*(d.geom_xpos[g, :2] - base).T)
+                    + model.geom_rbound[g]
+                    + model.geom_margin[g]
+                )
+            )
+            + float(model.geom_margin.max())
+            + CONTACT_SLACK
+        )
         self._contact_clearance = reach - info.robot_radius  # m of clearance below which to look
         # The same for moving obstacles alone: their least clearance and the time spent near them.
         self._mover_last = -np.inf
@@ -121,15 +143,18 @@ class Physics:
         t0, closing, reach = d.time, self._closing, self._contact_clearance
         c0 = self._clear_last - closing * (t0 - self._clear_at)
         if c0 - closing * n * dt <= reach:
-            c0 = self.monitor.clearance(d.qpos[q:q + 2], self.scripts.pos if movers else ())
+            c0 = self.monitor.clearance(d.qpos[q : q + 2], self.scripts.pos if movers else ())
         robot = None
         if self._seen:
-            robot = RobotState(d.qpos[q:q + 2].copy(), d.qvel[self._dadr:self._dadr + 2].copy(),
-                               self.info.planning_radius)
+            robot = RobotState(
+                d.qpos[q : q + 2].copy(),
+                d.qvel[self._dadr : self._dadr + 2].copy(),
+                self.info.planning_radius,
+            )
         P = self.scripts.advance(dt, n, robot) if movers else None
         xy, ts = np.empty((n, 2)), np.empty(n)
         mon, mocap, view, step = self.monitor, self._mocap, self._mocap_xy, mujoco.mj_step
-        robot_xy = d.qpos[q:q + 2]
+        robot_xy = d.qpos[q : q + 2]
         active = mon.active  # changes only inside mon.update
         for j in range(n):
             if movers:
@@ -146,7 +171,9 @@ class Physics:
                 active = mon.active
         self._keep_clearance(xy, ts, P, dt)
 
-    def _keep_clearance(self, xy: np.ndarray, ts: np.ndarray, P: np.ndarray | None, dt: float) -> None:
+    def _keep_clearance(
+        self, xy: np.ndarray, ts: np.ndarray, P: np.ndarray | None, dt: float
+    ) -> None:
         """The minimum clearance and the time near movers over steps at ``ts`` (robot at ``xy``,
         movers at ``P``): each step's clearance is the exact one wherever it could be below the
         least so far (within CLEARANCE_TOL) or below NEAR_MOVER (the only values the metrics keep),
@@ -156,10 +183,15 @@ class Physics:
         # The bounds only fall within the batch until a value is computed: when neither could
         # call for one at the last step, no step needs one.
         t_end = float(ts[-1]) if len(ts) else 0.0
-        need = self._clear_last - closing * (t_end - self._clear_at) < mon.min_clearance - CLEARANCE_TOL
+        need = (
+            self._clear_last - closing * (t_end - self._clear_at)
+            < mon.min_clearance - CLEARANCE_TOL
+        )
         near = movers = None
-        if P is not None and (self._mover_last - closing * (t_end - self._mover_at)
-                              < max(self.min_mover_clearance, NEAR_MOVER)):
+        if P is not None and (
+            self._mover_last - closing * (t_end - self._mover_at)
+            < max(self.min_mover_clearance, NEAR_MOVER)
+        ):
             movers = mon.mover_clearances(xy, P)
             near = movers.tolist()
         if not need and near is None:
@@ -172,12 +204,18 @@ class Physics:
         else:
             clear = [np.inf] * len(ts)
         for j, (t, c) in enumerate(zip(ts.tolist(), clear, strict=True)):
-            if need and self._clear_last - closing * (t - self._clear_at) < mon.min_clearance - CLEARANCE_TOL:
+            if (
+                need
+                and self._clear_last - closing * (t - self._clear_at)
+                < mon.min_clearance - CLEARANCE_TOL
+            ):
                 if c < mon.min_clearance:
                     mon.min_clearance, mon.min_clearance_time = c, t
                 self._clear_last, self._clear_at = c, t
-            if near is not None and (self._mover_last - closing * (t - self._mover_at)
-                                     < max(self.min_mover_clearance, NEAR_MOVER)):
+            if near is not None and (
+                self._mover_last - closing * (t - self._mover_at)
+                < max(self.min_mover_clearance, NEAR_MOVER)
+            ):
                 dm = near[j]
                 self._mover_last, self._mover_at = dm, t
                 self.min_mover_clearance = min(self.min_mover_clearance, dm)

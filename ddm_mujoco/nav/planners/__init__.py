@@ -35,11 +35,26 @@ from ddm_mujoco.nav.planners.plugins import (
 from ddm_mujoco.nav.planners.straight import StraightConfig, StraightPlanner
 
 # What `ddm` changes relative to the paper (keys of DDMConfig).
-DDM_PRODUCT = {"margin": 0.6, "min_margin": 0.25, "moving_margin": 1.5, "escape": True, "backtrack": True,
-               "lookahead": 1.0, "guard": True, "predict": True, "speed_control": True, "backup_after": 1.0,
-               "adapt": True, "refine": 2, "alpha": 1.0, "movers_in_time": True, "sidesteps": 6}
+DDM_PRODUCT = {
+    "margin": 0.6,
+    "min_margin": 0.25,
+    "moving_margin": 1.5,
+    "escape": True,
+    "backtrack": True,
+    "lookahead": 1.0,
+    "guard": True,
+    "predict": True,
+    "speed_control": True,
+    "backup_after": 1.0,
+    "adapt": True,
+    "refine": 2,
+    "alpha": 1.0,
+    "movers_in_time": True,
+    "sidesteps": 6,
+}
 # The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its one uniform lattice and
-# alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm and astar).
+# alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm
+# and astar).
 PAPER_FIXED = ("refine", "alpha", "adapt")
 
 
@@ -69,6 +84,7 @@ class PlannerEntry:
 def _diffusion(cls):
     def build(context: PlannerContext, config: DDMConfig):
         return cls(config, context.robot_radius, name=context.name, footprint=context.footprint)
+
     return build
 
 
@@ -85,27 +101,38 @@ def _straight(context: PlannerContext, config: StraightConfig):
     return StraightPlanner(config)
 
 
-BUILT_IN = {e.name: e for e in (
-    PlannerEntry("ddm", DDMConfig, _diffusion(DDMPlanner), 0.25, DDM_PRODUCT, evades=True),
-    PlannerEntry("ddm-paper", DDMConfig, _diffusion(DDMPlanner), 1.0, fixed=PAPER_FIXED),
-    # astar sees exactly what ddm sees: the same grid, margins, goal and fallbacks.
-    PlannerEntry("astar", DDMConfig, _diffusion(AStarPlanner), 0.25, DDM_PRODUCT, evades=True),
-    PlannerEntry("dwa", DWAConfig, _dwa, 0.25, {"period": 0.25}),
-    PlannerEntry("mppi", MPPIConfig, _mppi, 0.25, {"period": 0.25}),
-    PlannerEntry("straight", StraightConfig, _straight, 0.25),
-)}
+BUILT_IN = {
+    e.name: e
+    for e in (
+        PlannerEntry("ddm", DDMConfig, _diffusion(DDMPlanner), 0.25, DDM_PRODUCT, evades=True),
+        PlannerEntry("ddm-paper", DDMConfig, _diffusion(DDMPlanner), 1.0, fixed=PAPER_FIXED),
+        # astar sees exactly what ddm sees: the same grid, margins, goal and fallbacks.
+        PlannerEntry("astar", DDMConfig, _diffusion(AStarPlanner), 0.25, DDM_PRODUCT, evades=True),
+        PlannerEntry("dwa", DWAConfig, _dwa, 0.25, {"period": 0.25}),
+        PlannerEntry("mppi", MPPIConfig, _mppi, 0.25, {"period": 0.25}),
+        PlannerEntry("straight", StraightConfig, _straight, 0.25),
+    )
+}
 PLANNERS = tuple(BUILT_IN)
 DEFAULT_PERIOD = {name: e.period for name, e in BUILT_IN.items()}  # s
 
 
-def make_planner(name: str, params: dict, robot_radius: float, speed: float,
-                 footprint: Footprint | None = None, top_speed: float | None = None,
-                 rng: np.random.Generator | None = None):
+def make_planner(
+    name: str,
+    params: dict,
+    robot_radius: float,
+    speed: float,
+    footprint: Footprint | None = None,
+    top_speed: float | None = None,
+    rng: np.random.Generator | None = None,
+):
     """The planner ``name`` (built-in or a plug-in) for a robot: ``robot_radius`` the circle the
     planner keeps free; ``footprint`` the robot's outline for the footprint guard (without it the
     guard uses that circle); ``top_speed`` m/s the robot's wheels can drive (``ddm`` and ``astar``
     evade up to it); ``rng`` the generator of a sampling planner (``mppi``; default: seeded 0)."""
-    return build_planner(PlannerContext(name, robot_radius, speed, footprint, dict(params), top_speed, rng))
+    return build_planner(
+        PlannerContext(name, robot_radius, speed, footprint, dict(params), top_speed, rng)
+    )
 
 
 def build_planner(context: PlannerContext):
@@ -136,10 +163,26 @@ def check_planner(name: str) -> None:
 
 def planner_names() -> list[tuple[str, str]]:
     """(name, where it comes from) of the built-in planners and the installed plug-ins."""
-    return [(n, "built-in") for n in BUILT_IN] + [(n, ep.value) for n, ep in sorted(installed().items())]
+    return [(n, "built-in") for n in BUILT_IN] + [
+        (n, ep.value) for n, ep in sorted(installed().items())
+    ]
 
 
-__all__ = ["BUILT_IN", "DEFAULT_PERIOD", "PLANNERS", "LocalPlanner", "Observation", "Plan",
-           "PlanMode", "PlannerContext", "PlannerEntry", "PluginError", "build_planner",
-           "check_planner", "heading_to_unicycle", "make_planner", "planner_names",
-           "planning_period"]
+__all__ = [
+    "BUILT_IN",
+    "DEFAULT_PERIOD",
+    "PLANNERS",
+    "LocalPlanner",
+    "Observation",
+    "Plan",
+    "PlanMode",
+    "PlannerContext",
+    "PlannerEntry",
+    "PluginError",
+    "build_planner",
+    "check_planner",
+    "heading_to_unicycle",
+    "make_planner",
+    "planner_names",
+    "planning_period",
+]

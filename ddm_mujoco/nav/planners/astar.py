@@ -25,15 +25,18 @@ def grid_astar(points: np.ndarray, start: int, goal: int, radius: float) -> list
             if j != i:
                 yield j, math.hypot(points[j, 0] - xi, points[j, 1] - yi)
 
-    return astar_search(start, goal, neighbours,
-                        lambda i: math.hypot(points[i, 0] - gx, points[i, 1] - gy))
+    return astar_search(
+        start, goal, neighbours, lambda i: math.hypot(points[i, 0] - gx, points[i, 1] - gy)
+    )
 
 
 class AStarPlanner(DDMPlanner):
     """Grid & Goal and fallbacks exactly as the DDM planner configured the same way; only the
     path search differs."""
 
-    def search(self, pts: np.ndarray, goal: int, mixed: bool = False) -> tuple[list[int], bool, str]:
+    def search(
+        self, pts: np.ndarray, goal: int, mixed: bool = False
+    ) -> tuple[list[int], bool, str]:
         path = grid_astar(pts, 0, goal, self.level.neighbour_radius)
         if path is None:
             return [0], False, "goal not reachable on the local grid"

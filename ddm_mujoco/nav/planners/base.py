@@ -103,8 +103,15 @@ class Plan:
     mode: PlanMode = PlanMode.FOLLOWING
 
 
-def heading_to_unicycle(heading: float | None, yaw: float, speed: float, *, k_turn: float = K_TURN,
-                        max_omega: float = MAX_OMEGA, fallback_heading: float | None = None):
+def heading_to_unicycle(
+    heading: float | None,
+    yaw: float,
+    speed: float,
+    *,
+    k_turn: float = K_TURN,
+    max_omega: float = MAX_OMEGA,
+    fallback_heading: float | None = None,
+):
     """Move (III.C, :func:`~ddm_mujoco.nav.kinematics.move_law`): turn toward the heading while
     driving at ``speed`` scaled by how well the robot is aligned (cos^2 of the error, never
     backwards). With no heading, rotate in place toward ``fallback_heading`` (or stop)."""

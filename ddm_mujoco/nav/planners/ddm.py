@@ -12,8 +12,21 @@ from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
 from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
-from ddm_mujoco.nav.planners.base import Observation, Plan, PlanMode, heading_to_unicycle, route_heading
-from ddm_mujoco.nav.planners.guard import BACKUP_SPEED, BACKUP_TIME, Footprint, back_up, guard, spot_ahead
+from ddm_mujoco.nav.planners.base import (
+    Observation,
+    Plan,
+    PlanMode,
+    heading_to_unicycle,
+    route_heading,
+)
+from ddm_mujoco.nav.planners.guard import (
+    BACKUP_SPEED,
+    BACKUP_TIME,
+    Footprint,
+    back_up,
+    guard,
+    spot_ahead,
+)
 from ddm_mujoco.nav.prediction import (
     PredictionConfig,
     blocked_in_time,
@@ -80,16 +93,36 @@ class DDMConfig:
     # that halves down to ``finest``; each cycle takes the coarsest that leads along the route
     # (paper: one fixed lattice)
     adapt: bool = False
-    finest: float = 0.0  # m, the finest lattice of the ladder (0: 0.6 x the robot's planning radius)
-    min_perception: float = 3.0  # m, the least reach of a finer level (never beyond the lidar's range)
+    # m, the finest lattice of the ladder (0: 0.6 x the robot's planning radius)
+    finest: float = 0.0
+    # m, the least reach of a finer level (never beyond the lidar's range)
+    min_perception: float = 3.0
 
     def __post_init__(self):
-        for k in ("resolution", "perception", "neighbour_radius", "speed", "t_factor", "r_factor",
-                  "predict_horizon"):
+        for k in (
+            "resolution",
+            "perception",
+            "neighbour_radius",
+            "speed",
+            "t_factor",
+            "r_factor",
+            "predict_horizon",
+        ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("margin", "min_margin", "moving_margin", "motion_window", "footprint", "lookahead",
-                  "backup_after", "predict_margin", "evade_speed", "finest", "min_perception"):
+        for k in (
+            "margin",
+            "min_margin",
+            "moving_margin",
+            "motion_window",
+            "footprint",
+            "lookahead",
+            "backup_after",
+            "predict_margin",
+            "evade_speed",
+            "finest",
+            "min_perception",
+        ):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if float(self.refine) != int(self.refine) or not 0 <= self.refine <= 4:
@@ -104,30 +137,44 @@ class DDMConfig:
             raise ValueError("planner.perception must be at least planner.neighbour_radius")
         n = np.pi * (self.perception / self.resolution) ** 2  # lattice points within perception
         if n > DEFAULT_MAX_POINTS:
-            raise ValueError(f"planner.resolution {self.resolution:g} m within planner.perception "
-                             f"{self.perception:g} m makes ~{n:,.0f} grid points; the diffusion maps take "
-                             f"at most {DEFAULT_MAX_POINTS:,}: coarsen the resolution or shrink the "
-                             "perception")
+            raise ValueError(
+                f"planner.resolution {self.resolution:g} m within planner.perception "
+                f"{self.perception:g} m makes ~{n:,.0f} grid points; the diffusion maps take "
+                f"at most {DEFAULT_MAX_POINTS:,}: coarsen the resolution or shrink the "
+                "perception"
+            )
 
 
-_FROM_HISTORY = object()  # local_grid's default ``before``: this cycle's earlier scan from the history
+# local_grid's default ``before``: this cycle's earlier scan from the history
+_FROM_HISTORY = object()
 PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
 STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
 
 
 class DDMPlanner:
-    def __init__(self, config: DDMConfig, robot_radius: float, name: str = "ddm",
-                 footprint: Footprint | None = None):
+    def __init__(
+        self,
+        config: DDMConfig,
+        robot_radius: float,
+        name: str = "ddm",
+        footprint: Footprint | None = None,
+    ):
         self.config = config
         self.robot_radius = config.footprint or robot_radius
         self.name = name
         self.footprint = footprint or Footprint(self.robot_radius)
         self._history = ScanHistory(config.motion_window)
-        self.prediction = PredictionConfig(horizon=config.predict_horizon, margin=config.predict_margin,
-                                           turn=config.predict_turn, sidesteps=config.sidesteps)
-        self._evasion = None  # the last cycle's evasion (prediction.SpeedChoice), held while it is good
-        self._refused_since = None  # s: time the guard started refusing every command (None: it is not)
+        self.prediction = PredictionConfig(
+            horizon=config.predict_horizon,
+            margin=config.predict_margin,
+            turn=config.predict_turn,
+            sidesteps=config.sidesteps,
+        )
+        # the last cycle's evasion (prediction.SpeedChoice), held while it is good
+        self._evasion = None
+        # s: time the guard started refusing every command (None: it is not)
+        self._refused_since = None
         self._backing_until = -np.inf  # s: backing up until then
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
         self._ladders: dict[float, tuple[GridLevel, ...]] = {}  # by the lidar's range
@@ -140,15 +187,30 @@ class DDMPlanner:
         if max_range not in self._ladders:
             if c.adapt:
                 finest = c.finest or FINEST_PER_RADIUS * self.robot_radius
-                lv = ladder(resolution=c.resolution, perception=c.perception,
-                            neighbour_radius=c.neighbour_radius, margin=c.margin,
-                            min_margin=c.min_margin, moving_margin=c.moving_margin, refine=c.refine,
-                            finest=finest, min_perception=c.min_perception, max_range=max_range)
+                lv = ladder(
+                    resolution=c.resolution,
+                    perception=c.perception,
+                    neighbour_radius=c.neighbour_radius,
+                    margin=c.margin,
+                    min_margin=c.min_margin,
+                    moving_margin=c.moving_margin,
+                    refine=c.refine,
+                    finest=finest,
+                    min_perception=c.min_perception,
+                    max_range=max_range,
+                )
             else:
-                lv = (GridLevel(resolution=c.resolution, perception=c.perception,
-                                neighbour_radius=c.neighbour_radius, margin=c.margin,
-                                min_margin=c.min_margin, moving_margin=c.moving_margin,
-                                refine=c.refine),)
+                lv = (
+                    GridLevel(
+                        resolution=c.resolution,
+                        perception=c.perception,
+                        neighbour_radius=c.neighbour_radius,
+                        margin=c.margin,
+                        min_margin=c.min_margin,
+                        moving_margin=c.moving_margin,
+                        refine=c.refine,
+                    ),
+                )
             self._ladders[max_range] = lv
         return self._ladders[max_range]
 
@@ -167,10 +229,15 @@ class DDMPlanner:
         """The lattices this cycle may take: the ladder from one level coarser than the last
         cycle's on (coarsening goes one level a cycle: no flapping between far levels)."""
         levels = self.levels(obs.scan.max_range)
-        return levels[max(0, levels.index(self.level) - 1):] if self.level in levels else levels
+        return levels[max(0, levels.index(self.level) - 1) :] if self.level in levels else levels
 
-    def local_grid(self, obs: Observation, levels: tuple[GridLevel, ...] | None = None,
-                   before: Scan | object | None = _FROM_HISTORY, built: dict | None = None):
+    def local_grid(
+        self,
+        obs: Observation,
+        levels: tuple[GridLevel, ...] | None = None,
+        before: Scan | object | None = _FROM_HISTORY,
+        built: dict | None = None,
+    ):
         """Grid & Goal on the lattice of ``levels`` (default: :meth:`candidate_levels`) fitted to
         this scan (``self.level`` says which). ``before``: the earlier scan that tells moving hits
         apart (default: this cycle's from the scan history). ``built``: grids already built this
@@ -184,15 +251,31 @@ class DDMPlanner:
         if movers and c.movers_in_time:
             own = mover_hits(scan_points(obs.scan), movers)
         if movers:
+
             def blocked(pts, length):
-                return blocked_in_time(pts, length / c.speed, movers, self.robot_radius, self.prediction)
+                return blocked_in_time(
+                    pts, length / c.speed, movers, self.robot_radius, self.prediction
+                )
 
         def grid_at(lv: GridLevel, inflation: float):
-            return build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
-                              resolution=lv.resolution, perception=lv.perception,
-                              inflation=inflation, moving_margin=lv.moving_margin, before=before,
-                              memory=obs.memory, blocked=blocked, walls=obs.sight_walls, refine=lv.refine,
-                              own=own, own_inflation=self.robot_radius + lv.min_margin)
+            return build_grid(
+                obs.scan,
+                obs.pose,
+                obs.route,
+                obs.s_robot,
+                obs.destination,
+                resolution=lv.resolution,
+                perception=lv.perception,
+                inflation=inflation,
+                moving_margin=lv.moving_margin,
+                before=before,
+                memory=obs.memory,
+                blocked=blocked,
+                walls=obs.sight_walls,
+                refine=lv.refine,
+                own=own,
+                own_inflation=self.robot_radius + lv.min_margin,
+            )
 
         def grid_on(lv: GridLevel):
             if lv not in built:
@@ -208,16 +291,26 @@ class DDMPlanner:
         self.level, grid = choose(levels, grid_on, obs.s_robot, obs.route.length - obs.s_robot)
         return grid
 
-    def search(self, pts: np.ndarray, goal: int, mixed: bool = False) -> tuple[list[int], bool, str]:
+    def search(
+        self, pts: np.ndarray, goal: int, mixed: bool = False
+    ) -> tuple[list[int], bool, str]:
         """Diffusion Maps + Path Finder from point 0 to ``goal`` on the lattice of ``self.level``:
         (path, reached, reason). ``mixed``: the grid holds passage points of a finer lattice (with
         ``adapt``, the density-normalised kernel is used only then)."""
         c, lv = self.config, self.level
         n = len(pts)
         alpha = c.alpha if mixed or not c.adapt else 0.0
-        H = diffusion_coordinates(pts, sigma=lv.resolution**2, t=max(1, int(c.t_factor * n)),
-                                  r=min(n, max(2, int(c.r_factor * n))), alpha=alpha, blas=self._blas)
-        res = find_path(pts, H, 0, goal, lv.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack)
+        H = diffusion_coordinates(
+            pts,
+            sigma=lv.resolution**2,
+            t=max(1, int(c.t_factor * n)),
+            r=min(n, max(2, int(c.r_factor * n))),
+            alpha=alpha,
+            blas=self._blas,
+        )
+        res = find_path(
+            pts, H, 0, goal, lv.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack
+        )
         return res.path, res.success, res.reason
 
     def plan(self, obs: Observation) -> Plan:
@@ -227,7 +320,9 @@ class DDMPlanner:
         if p.command is not None:
             v, w = p.command
         else:
-            v, w = heading_to_unicycle(p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs))
+            v, w = heading_to_unicycle(
+                p.heading, obs.pose[2], p.speed, fallback_heading=route_heading(obs)
+            )
         # An evasion was chosen against the movers' predictions: only the static hits bind it.
         pts = obs.standing if p.mode is PlanMode.EVADING else obs.blockers
         v, w, changed = guard(self.footprint, obs.pose, v, w, pts)
@@ -235,8 +330,13 @@ class DDMPlanner:
         stopped = changed and abs(v) < STILL_SPEED and abs(w) < STILL_TURN
         rev, started = self._back_up(obs, stopped)
         if rev is not None:  # the spot it could not pass is kept out of the mapping route
-            return replace(p, command=rev, note=p.note + "; backing up", mode=PlanMode.BACKING_UP,
-                           keepout=spot_ahead(self.footprint, obs.pose) if started else None)
+            return replace(
+                p,
+                command=rev,
+                note=p.note + "; backing up",
+                mode=PlanMode.BACKING_UP,
+                keepout=spot_ahead(self.footprint, obs.pose) if started else None,
+            )
         if not changed:
             return replace(p, command=(v, w))
         return replace(p, command=(v, w), note=p.note + "; guard", mode=PlanMode.GUARDED)
@@ -257,7 +357,8 @@ class DDMPlanner:
         due = self._refused_since is not None and t - self._refused_since >= c.backup_after - 1e-9
         if t >= self._backing_until and not due:
             return None, False
-        if not obs.scan.full_ring and obs.memory is None:  # the rear is unknown: never reverse blind
+        # the rear is unknown: never reverse blind
+        if not obs.scan.full_ring and obs.memory is None:
             return None, False
         started = t >= self._backing_until
         if started:
@@ -282,18 +383,32 @@ class DDMPlanner:
             # two free lattice points can pass a thin obstacle between them (a post, a corner).
             k = levels.index(self.level)
             lv = self.level
-            if k + 1 == len(levels) or len(path_idx) < 2 or path_clear(
-                    pts[path_idx], self._standing(obs), self.robot_radius + lv.min_margin,
-                    PATH_CHECK_STEPS * lv.neighbour_radius):
+            if (
+                k + 1 == len(levels)
+                or len(path_idx) < 2
+                or path_clear(
+                    pts[path_idx],
+                    self._standing(obs),
+                    self.robot_radius + lv.min_margin,
+                    PATH_CHECK_STEPS * lv.neighbour_radius,
+                )
+            ):
                 break
-            levels = levels[k + 1:]
+            levels = levels[k + 1 :]
         if len(path_idx) < 2:
             return self._fallback(obs, pts, f"{self.name}: {reason}")
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         d = path[self._carrot(path, obs)] - path[0]
-        plan = Plan(heading=float(np.arctan2(d[1], d[0])), speed=self.cruise, grid=pts, goal=goal, path=path,
-                    failed=not reached, note=reason)
+        plan = Plan(
+            heading=float(np.arctan2(d[1], d[0])),
+            speed=self.cruise,
+            grid=pts,
+            goal=goal,
+            path=path,
+            failed=not reached,
+            note=reason,
+        )
         if self.config.speed_control and obs.movers:
             return self._yield(obs, plan)
         self._evasion = None
@@ -311,21 +426,44 @@ class DDMPlanner:
         """Speed control against the moving tracks: ``plan`` slowed down along its path, or
         replaced by an evasion (when ``plan`` has no path: from where the robot stands)."""
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
-        ch = choose_speed(path, self.cruise, obs.movers, self.robot_radius,
-                          obs.standing, self.prediction, yaw=obs.pose[2],
-                          previous=self._evasion, sprint=self.config.evade_speed)
+        ch = choose_speed(
+            path,
+            self.cruise,
+            obs.movers,
+            self.robot_radius,
+            obs.standing,
+            self.prediction,
+            yaw=obs.pose[2],
+            previous=self._evasion,
+            sprint=self.config.evade_speed,
+        )
         self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""
         if ch.sidestep:
-            return replace(plan, heading=ch.heading, speed=ch.speed, mode=PlanMode.SIDESTEPPING,
-                           note=plan.note + sep + PlanMode.SIDESTEPPING.value)
+            return replace(
+                plan,
+                heading=ch.heading,
+                speed=ch.speed,
+                mode=PlanMode.SIDESTEPPING,
+                note=plan.note + sep + PlanMode.SIDESTEPPING.value,
+            )
         if ch.evading:
             speed = ch.speed if ch.command is None else abs(ch.command[0])
-            return replace(plan, heading=ch.heading, speed=speed, command=ch.command,
-                           mode=PlanMode.EVADING, note=plan.note + sep + PlanMode.EVADING.value)
+            return replace(
+                plan,
+                heading=ch.heading,
+                speed=speed,
+                command=ch.command,
+                mode=PlanMode.EVADING,
+                note=plan.note + sep + PlanMode.EVADING.value,
+            )
         if ch.factor < 1.0:
-            return replace(plan, speed=ch.factor * self.cruise, mode=PlanMode.YIELDING,
-                           note=plan.note + sep + f"yielding at {ch.factor:.2f} V")
+            return replace(
+                plan,
+                speed=ch.factor * self.cruise,
+                mode=PlanMode.YIELDING,
+                note=plan.note + sep + f"yielding at {ch.factor:.2f} V",
+            )
         return plan
 
     def _carrot(self, path: np.ndarray, obs: Observation) -> int:
@@ -339,7 +477,11 @@ class DDMPlanner:
             return 1
         blockers = obs.blockers
         p0 = path[0]
-        near = blockers[np.hypot(*(blockers - p0).T) < L + self.robot_radius] if len(blockers) else blockers
+        near = (
+            blockers[np.hypot(*(blockers - p0).T) < L + self.robot_radius]
+            if len(blockers)
+            else blockers
+        )
         if not len(near):
             return far - 1
         for k in range(far - 1, 1, -1):
@@ -355,8 +497,12 @@ class DDMPlanner:
         hits within ``escape_radius``, weighted by 1/d^2, when the beam that way is clear."""
         c = self.config
         if c.speed_control and obs.movers:  # threatened by a mover: evade if that is safer
-            p = self._yield(obs, Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why,
-                                      mode=PlanMode.STOPPED))
+            p = self._yield(
+                obs,
+                Plan(
+                    heading=None, speed=0.0, grid=pts, failed=True, note=why, mode=PlanMode.STOPPED
+                ),
+            )
             if p.mode is PlanMode.EVADING:
                 return p
         if c.escape:
@@ -368,11 +514,20 @@ class DDMPlanner:
                 push = ((xy - hits[near]) / d[near, None] ** 3).sum(axis=0)
                 if np.hypot(*push) > 1e-9:
                     heading = float(np.arctan2(push[1], push[0]))
-                    rel = np.mod(heading - obs.scan.origin[2] - obs.scan.angles + np.pi, 2 * np.pi) - np.pi
+                    rel = (
+                        np.mod(heading - obs.scan.origin[2] - obs.scan.angles + np.pi, 2 * np.pi)
+                        - np.pi
+                    )
                     k = int(np.argmin(np.abs(rel)))
                     step = abs(float(obs.scan.angles[1] - obs.scan.angles[0]))
                     seen = abs(float(rel[k])) <= step  # never escape into a blind sector
                     if seen and obs.scan.valid[k] and obs.scan.ranges[k] > self.robot_radius + 0.5:
-                        return Plan(heading=heading, speed=c.speed, grid=pts, failed=True,
-                                    note=why + "; escaping", mode=PlanMode.ESCAPING)
+                        return Plan(
+                            heading=heading,
+                            speed=c.speed,
+                            grid=pts,
+                            failed=True,
+                            note=why + "; escaping",
+                            mode=PlanMode.ESCAPING,
+                        )
         return Plan(heading=None, speed=0.0, grid=pts, failed=True, note=why, mode=PlanMode.STOPPED)

@@ -91,13 +91,36 @@ class DWAConfig:
     recovery: bool = True  # rotate in place and back up when stuck (move_base's recoveries)
 
     def __post_init__(self):
-        for k in ("speed", "max_omega", "acc_v", "acc_omega", "period", "horizon", "sim_dt",
-                  "perception", "patience", "progress_time", "mover_horizon"):
+        for k in (
+            "speed",
+            "max_omega",
+            "acc_v",
+            "acc_omega",
+            "period",
+            "horizon",
+            "sim_dt",
+            "perception",
+            "patience",
+            "progress_time",
+            "mover_horizon",
+        ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("path_bias", "goal_bias", "occdist_scale", "forward_point", "padding", "margin",
-                  "mover_margin", "mover_scale", "mover_inflation", "mover_scaling", "inflation_radius",
-                  "cost_scaling", "progress_distance"):
+        for k in (
+            "path_bias",
+            "goal_bias",
+            "occdist_scale",
+            "forward_point",
+            "padding",
+            "margin",
+            "mover_margin",
+            "mover_scale",
+            "mover_inflation",
+            "mover_scaling",
+            "inflation_radius",
+            "cost_scaling",
+            "progress_distance",
+        ):
             if not getattr(self, k) >= 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         for k in ("n_v", "n_omega"):
@@ -147,11 +170,16 @@ class DWAPlanner:
         # their noses (ROS's planner does the same near the goal: a nose point ahead of the robot
         # is content with the robot standing forward_point short of the goal).
         dest = np.asarray(obs.destination, dtype=float)
-        final = bool(np.hypot(*(goal - dest)) < 1e-6
-                     and np.hypot(*(dest - np.asarray(obs.pose[:2]))) < c.speed * c.horizon + c.forward_point)
-        cmd, path, ok = self.choose(obs.pose, obs.velocity, hits, goal, movers, obs.route, obs.s_robot,
-                                    final=final)
-        note, mode = ("", PlanMode.FOLLOWING) if ok else ("no admissible velocity", PlanMode.STOPPED)
+        final = bool(
+            np.hypot(*(goal - dest)) < 1e-6
+            and np.hypot(*(dest - np.asarray(obs.pose[:2]))) < c.speed * c.horizon + c.forward_point
+        )
+        cmd, path, ok = self.choose(
+            obs.pose, obs.velocity, hits, goal, movers, obs.route, obs.s_robot, final=final
+        )
+        note, mode = (
+            ("", PlanMode.FOLLOWING) if ok else ("no admissible velocity", PlanMode.STOPPED)
+        )
         rec = self._recover(obs, hits, moving=ok and cmd[0] > 0.05)
         keepout = None
         if rec is not None:
@@ -160,8 +188,17 @@ class DWAPlanner:
             path = np.zeros((0, 2))
             # The spot it could not pass is kept out of the mapping route.
             keepout = spot_ahead(self.footprint, obs.pose) if started else None
-        return Plan(heading=None, speed=cmd[0], goal=(float(goal[0]), float(goal[1])),
-                    path=path, failed=not ok, command=cmd, note=note, keepout=keepout, mode=mode)
+        return Plan(
+            heading=None,
+            speed=cmd[0],
+            goal=(float(goal[0]), float(goal[1])),
+            path=path,
+            failed=not ok,
+            command=cmd,
+            note=note,
+            keepout=keepout,
+            mode=mode,
+        )
 
     def _recover(self, obs: Observation, hits: np.ndarray, moving: bool):
         """((v, omega), note, whether the recoveries start now) while one runs, else None."""
@@ -177,9 +214,14 @@ class DWAPlanner:
         if not c.recovery:
             return None
         t0, x0, y0 = self._way[0]
-        no_way = t - t0 >= c.progress_time - c.period and np.hypot(x - x0, y - y0) < c.progress_distance
-        started = self._rotate_left <= 0 and t >= self._backing_until and (
-            t - self._moving_at >= c.patience or no_way)
+        no_way = (
+            t - t0 >= c.progress_time - c.period and np.hypot(x - x0, y - y0) < c.progress_distance
+        )
+        started = (
+            self._rotate_left <= 0
+            and t >= self._backing_until
+            and (t - self._moving_at >= c.patience or no_way)
+        )
         if started:
             self._rotate_left = 2 * np.pi  # start the recoveries: a full turn, then a back-up
             self._rotate_dir = 0.0
@@ -187,7 +229,9 @@ class DWAPlanner:
             pose = np.asarray(obs.pose, dtype=float)
             sides = (self._rotate_dir,) if self._rotate_dir else (ROTATE_SPEED, -ROTATE_SPEED)
             for w in sides:  # once turning, only on the same side (else it wiggles in a wedge)
-                if not self._collisions(pose, rollout(pose, 0.0, w, 0.5, 10)[None], hits, 0.5)[0][0]:
+                if not self._collisions(pose, rollout(pose, 0.0, w, 0.5, 10)[None], hits, 0.5)[0][
+                    0
+                ]:
                     self._rotate_dir = w
                     self._rotate_left -= ROTATE_SPEED * c.period
                     if self._rotate_left <= 0:
@@ -213,8 +257,17 @@ class DWAPlanner:
         self._moving_at = t
         self._way.clear()
 
-    def choose(self, pose, velocity, hits: np.ndarray, goal, movers=(), route=None, s_robot: float = 0.0,
-               final: bool = False):
+    def choose(
+        self,
+        pose,
+        velocity,
+        hits: np.ndarray,
+        goal,
+        movers=(),
+        route=None,
+        s_robot: float = 0.0,
+        final: bool = False,
+    ):
         """Best (v, omega), its predicted path, and whether any sample was admissible. ``hits``:
         the static obstacle points; ``movers``: moving tracks, checked at their predicted
         positions along the arcs; ``route`` (a ``RouteTrack``): the path the arcs keep near;
@@ -223,10 +276,16 @@ class DWAPlanner:
         c = self.config
         x, y, _ = pose
         v0, w0 = velocity
-        vs = np.linspace(max(0.0, v0 - c.acc_v * c.period), min(c.speed, max(v0, 0.0) + c.acc_v * c.period),
-                         c.n_v)
-        ws = np.linspace(max(-c.max_omega, w0 - c.acc_omega * c.period),
-                         min(c.max_omega, w0 + c.acc_omega * c.period), c.n_omega)
+        vs = np.linspace(
+            max(0.0, v0 - c.acc_v * c.period),
+            min(c.speed, max(v0, 0.0) + c.acc_v * c.period),
+            c.n_v,
+        )
+        ws = np.linspace(
+            max(-c.max_omega, w0 - c.acc_omega * c.period),
+            min(c.max_omega, w0 + c.acc_omega * c.period),
+            c.n_omega,
+        )
         V, W = (a.ravel() for a in np.meshgrid(vs, ws))
         V = np.append(V, 0.0)  # standing still is always a sample
         W = np.append(W, 0.0)
@@ -236,8 +295,9 @@ class DWAPlanner:
         X, Y, TH = X_all[:, :T], Y_all[:, :T], TH_all[:, :T]
         K = X.shape[0]
         pose_arr = np.asarray(pose, dtype=float)
-        bad, dist, tree = self._collisions(pose_arr, np.stack([X, Y, TH], axis=2), hits,
-                                           c.speed * c.horizon + c.inflation_radius)
+        bad, dist, tree = self._collisions(
+            pose_arr, np.stack([X, Y, TH], axis=2), hits, c.speed * c.horizon + c.inflation_radius
+        )
         ok = ~bad
         if not ok.any():
             return (0.0, 0.0), np.zeros((0, 2)), False
@@ -255,13 +315,16 @@ class DWAPlanner:
                 k = np.flatnonzero(ok)[np.lexsort((-dm[ok].min(axis=1), -first[ok]))[0]]
                 ok = np.zeros(K, dtype=bool)
                 ok[k] = True
-            cost += c.mover_scale * inflation_cost(dm, self.inscribed, c.mover_inflation,
-                                                   c.mover_scaling).max(axis=1)
+            cost += c.mover_scale * inflation_cost(
+                dm, self.inscribed, c.mover_inflation, c.mover_scaling
+            ).max(axis=1)
         ends = np.column_stack([X[:, -1], Y[:, -1]])
         front = ends + c.forward_point * np.column_stack([np.cos(TH[:, -1]), np.sin(TH[:, -1])])
         gx, gy = goal
         nose = ends if final else front
-        d_goal = np.hypot(ends[:, 0] - gx, ends[:, 1] - gy) + np.hypot(nose[:, 0] - gx, nose[:, 1] - gy)
+        d_goal = np.hypot(ends[:, 0] - gx, ends[:, 1] - gy) + np.hypot(
+            nose[:, 0] - gx, nose[:, 1] - gy
+        )
         cost += c.goal_bias * 0.5 * d_goal
         free = self._free_route(route, s_robot, tree)
         if len(free):
@@ -292,15 +355,23 @@ class DWAPlanner:
             tree = cKDTree(near)
             bound = max(fp.radius, c.inflation_radius) + c.padding + 1e-6
             dist, _ = tree.query(poses[:, :2], distance_upper_bound=bound)
-            # Poses whose nearest point is within the footprint's reach get the exact footprint test.
+            # Poses whose nearest point is within the footprint's reach get the exact footprint
+            # test.
             close = np.flatnonzero(dist < fp.radius + c.padding)
             if len(close):
                 lists = tree.query_ball_point(poses[close, :2], fp.radius + c.padding)
                 counts = np.fromiter((len(p) for p in lists), dtype=int, count=len(lists))
-                flat = np.fromiter((i for p in lists for i in p), dtype=int, count=int(counts.sum()))
+                flat = np.fromiter(
+                    (i for p in lists for i in p), dtype=int, count=int(counts.sum())
+                )
                 which = np.repeat(close, counts)
-                hit = in_footprint(fp, near[flat, 0] - poses[which, 0], near[flat, 1] - poses[which, 1],
-                                   poses[which, 2], c.padding)
+                hit = in_footprint(
+                    fp,
+                    near[flat, 0] - poses[which, 0],
+                    near[flat, 1] - poses[which, 1],
+                    poses[which, 2],
+                    c.padding,
+                )
                 bad[np.unique(which[hit]) // T] = True
         if len(touching):
             bad |= inside(fp, poses, touching, 0.0).any(axis=1).reshape(K, T).any(axis=1)
@@ -319,4 +390,3 @@ class DWAPlanner:
         if tree is not None:
             pts = pts[tree.query(pts)[0] >= self.inscribed + c.padding]
         return pts
-

@@ -39,8 +39,13 @@ def in_footprint(fp: Footprint, dx, dy, yaw, margin: float) -> np.ndarray:
 
 def inside(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
     """(K, M): whether point m lies in the footprint grown by ``margin`` at pose k."""
-    return in_footprint(fp, pts[None, :, 0] - poses[:, None, 0], pts[None, :, 1] - poses[:, None, 1],
-                        poses[:, None, 2], margin)
+    return in_footprint(
+        fp,
+        pts[None, :, 0] - poses[:, None, 0],
+        pts[None, :, 1] - poses[:, None, 1],
+        poses[:, None, 2],
+        margin,
+    )
 
 
 def touches(fp: Footprint, poses: np.ndarray, pts: np.ndarray, margin: float) -> np.ndarray:
@@ -69,8 +74,17 @@ def in_reach(fp: Footprint, pose: np.ndarray, pts, margin: float, travel: float)
     return pts
 
 
-def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: float = 0.5,
-          margin: float = 0.02, steps: int = 10) -> tuple[float, float, bool]:
+def guard(
+    fp: Footprint,
+    pose,
+    v: float,
+    w: float,
+    pts: np.ndarray,
+    *,
+    horizon: float = 0.5,
+    margin: float = 0.02,
+    steps: int = 10,
+) -> tuple[float, float, bool]:
     """(v, omega) to send and whether it was changed. Points already inside the grown footprint
     at the start (a touch in progress) are left out, so the guard never freezes the robot
     against them; the planner's own margins deal with those."""
@@ -79,8 +93,9 @@ def guard(fp: Footprint, pose, v: float, w: float, pts: np.ndarray, *, horizon: 
     if not len(pts):
         return v, w, False
     back = -w if abs(w) > 1e-6 else 1.0  # turning in place the other way round
-    for k, (cv, cw) in enumerate(((v, w), (0.5 * v, w), (0.0, w), (0.0, back), (v, 0.0),
-                                  (0.5 * v, 0.0))):
+    for k, (cv, cw) in enumerate(
+        ((v, w), (0.5 * v, w), (0.0, w), (0.0, back), (v, 0.0), (0.5 * v, 0.0))
+    ):
         if not touches(fp, rollout(pose, cv, cw, horizon, steps), pts, margin).any():
             return cv, cw, k > 0
     return 0.0, 0.0, True
@@ -97,18 +112,32 @@ def spot_ahead(fp: Footprint, pose) -> tuple[float, float, float]:
     """(x, y, radius): the spot just ahead of the footprint, which the robot found it cannot pass
     when it has to back up (``Plan.keepout``: the mapping route keeps out of it from then on)."""
     ahead = (fp.box[0] if fp.box is not None else fp.radius) + KEEPOUT_AHEAD
-    return (float(pose[0] + ahead * np.cos(pose[2])), float(pose[1] + ahead * np.sin(pose[2])),
-            KEEPOUT_RADIUS)
+    return (
+        float(pose[0] + ahead * np.cos(pose[2])),
+        float(pose[1] + ahead * np.sin(pose[2])),
+        KEEPOUT_RADIUS,
+    )
 
 
-def back_up(fp: Footprint, pose, pts: np.ndarray, speed: float, *, horizon: float = 1.0,
-            margin: float = 0.02, steps: int = 10) -> tuple[float, float] | None:
+def back_up(
+    fp: Footprint,
+    pose,
+    pts: np.ndarray,
+    speed: float,
+    *,
+    horizon: float = 1.0,
+    margin: float = 0.02,
+    steps: int = 10,
+) -> tuple[float, float] | None:
     """(v < 0, omega): the first reverse command of ``BACKUP_TURNS`` at ``speed`` m/s whose
     footprint, rolled out over ``horizon`` s, touches none of ``pts`` (those already inside it
     left out, as in :func:`guard`); None when every one would."""
     pose = np.asarray(pose, dtype=float)
     pts = in_reach(fp, pose, pts, margin, speed * horizon)
     for w in BACKUP_TURNS:
-        if not len(pts) or not touches(fp, rollout(pose, -speed, w, horizon, steps), pts, margin).any():
+        if (
+            not len(pts)
+            or not touches(fp, rollout(pose, -speed, w, horizon, steps), pts, margin).any()
+        ):
             return -speed, w
     return None

@@ -72,12 +72,34 @@ class MPPIConfig:
     guard: bool = True  # the footprint guard checks the command (as for ``ddm``)
 
     def __post_init__(self):
-        for k in ("speed", "max_omega", "acc_v", "acc_omega", "period", "horizon", "dt", "noise_v",
-                  "noise_omega", "temperature", "resolution", "perception"):
+        for k in (
+            "speed",
+            "max_omega",
+            "acc_v",
+            "acc_omega",
+            "period",
+            "horizon",
+            "dt",
+            "noise_v",
+            "noise_omega",
+            "temperature",
+            "resolution",
+            "perception",
+        ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("gamma", "margin", "inflation", "mover_inflation", "w_obstacle", "w_mover", "w_path",
-                  "w_goal", "w_angle", "w_forward"):
+        for k in (
+            "gamma",
+            "margin",
+            "inflation",
+            "mover_inflation",
+            "w_obstacle",
+            "w_mover",
+            "w_path",
+            "w_goal",
+            "w_angle",
+            "w_forward",
+        ):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
         if not self.min_speed <= 0:
@@ -92,8 +114,13 @@ class MPPIConfig:
 class MPPIPlanner:
     name = "mppi"
 
-    def __init__(self, config: MPPIConfig, robot_radius: float, rng: np.random.Generator,
-                 footprint: Footprint | None = None):
+    def __init__(
+        self,
+        config: MPPIConfig,
+        robot_radius: float,
+        rng: np.random.Generator,
+        footprint: Footprint | None = None,
+    ):
         self.config = config
         self.robot_radius = robot_radius
         self.footprint = footprint or Footprint(robot_radius)
@@ -114,8 +141,9 @@ class MPPIPlanner:
         self.U = np.vstack([self.U[shift:], np.repeat(self.U[-1:], min(shift, T), axis=0)])[:T]
         eps = self.rng.standard_normal((K, T, 2)) * np.array([c.noise_v, c.noise_omega])
         eps[0] = 0.0  # the mean itself is one of the samples
-        V, W = self._limited(self.U[None, :, 0] + eps[..., 0], self.U[None, :, 1] + eps[..., 1],
-                             obs.velocity)
+        V, W = self._limited(
+            self.U[None, :, 0] + eps[..., 0], self.U[None, :, 1] + eps[..., 1], obs.velocity
+        )
         eps = np.stack([V - self.U[None, :, 0], W - self.U[None, :, 1]], axis=2)
         X, Y, TH = self._rollout(obs.pose, V, W)
         movers = obs.movers if c.predict else ()
@@ -133,14 +161,25 @@ class MPPIPlanner:
         Vb, Wb = self._limited(self.U[None, :, 0], self.U[None, :, 1], obs.velocity)
         Xb, Yb, _ = self._rollout(obs.pose, Vb, Wb)
         v, om = float(Vb[0, 0]), float(Wb[0, 0])
-        note, mode = ("", PlanMode.FOLLOWING) if ok.any() else ("every sample collides", PlanMode.STOPPED)
+        note, mode = (
+            ("", PlanMode.FOLLOWING) if ok.any() else ("every sample collides", PlanMode.STOPPED)
+        )
         if c.guard:
             v, om, changed = guard(self.footprint, obs.pose, v, om, hits)
             if changed:
                 note, mode = note + "; guard", PlanMode.GUARDED
         path = np.column_stack([np.r_[obs.pose[0], Xb[0]], np.r_[obs.pose[1], Yb[0]]])
-        return Plan(heading=None, speed=v, grid=self._grid.points, goal=(float(goal[0]), float(goal[1])),
-                    path=path, failed=not ok.any(), note=note.lstrip("; "), command=(v, om), mode=mode)
+        return Plan(
+            heading=None,
+            speed=v,
+            grid=self._grid.points,
+            goal=(float(goal[0]), float(goal[1])),
+            path=path,
+            failed=not ok.any(),
+            note=note.lstrip("; "),
+            command=(v, om),
+            mode=mode,
+        )
 
     def _limited(self, V, W, velocity):
         """Controls (K, T) within the speed limits and reachable step by step from ``velocity``
@@ -172,9 +211,18 @@ class MPPIPlanner:
     def _goal(self, obs: Observation) -> np.ndarray:
         """The local goal of Grid & Goal (as ``ddm``'s); 3 m along the route when it has none."""
         c = self.config
-        self._grid = build_grid(obs.scan, obs.pose, obs.route, obs.s_robot, obs.destination,
-                                resolution=c.resolution, perception=c.perception,
-                                inflation=self.clearance, memory=obs.memory, walls=obs.sight_walls)
+        self._grid = build_grid(
+            obs.scan,
+            obs.pose,
+            obs.route,
+            obs.s_robot,
+            obs.destination,
+            resolution=c.resolution,
+            perception=c.perception,
+            inflation=self.clearance,
+            memory=obs.memory,
+            walls=obs.sight_walls,
+        )
         if self._grid.goal:
             return self._grid.points[self._grid.goal]
         return along(obs.route.points, np.array([obs.s_robot + 3.0]), obs.route.s)[0]
@@ -206,16 +254,26 @@ class MPPIPlanner:
         c = self.config
         K, T = X.shape
         reach = abs(c.speed) * c.horizon + self.robot_radius + c.inflation + 0.5
-        d = self._distance_field(obs.pose, hits, np.column_stack([X.ravel(), Y.ravel()]), reach).reshape(K, T)
+        d = self._distance_field(
+            obs.pose, hits, np.column_stack([X.ravel(), Y.ravel()]), reach
+        ).reshape(K, T)
         d = d - self.clearance
         hit = (d < 0).any(axis=1)
         cost = c.w_obstacle * (np.clip(1.0 - d / c.inflation, 0.0, 1.0) ** 2).sum(axis=1) * c.dt
         if movers:
             centres, r = predicted_discs(movers, np.arange(1, T + 1) * c.dt)  # (T, k, 2), (k,)
-            dm = (np.hypot(X[..., None] - centres[None, :, :, 0], Y[..., None] - centres[None, :, :, 1])
-                  - r[None, None, :]).min(axis=2) - self.robot_radius
+            dm = (
+                np.hypot(
+                    X[..., None] - centres[None, :, :, 0], Y[..., None] - centres[None, :, :, 1]
+                )
+                - r[None, None, :]
+            ).min(axis=2) - self.robot_radius
             hit |= (dm < 0).any(axis=1)
-            cost += c.w_mover * (np.clip(1.0 - dm / c.mover_inflation, 0.0, 1.0) ** 2).sum(axis=1) * c.dt
+            cost += (
+                c.w_mover
+                * (np.clip(1.0 - dm / c.mover_inflation, 0.0, 1.0) ** 2).sum(axis=1)
+                * c.dt
+            )
         route = obs.route
         s0, s1 = obs.s_robot - 1.0, obs.s_robot + reach
         rp = along(route.points, np.arange(max(s0, 0.0), min(s1, route.length) + 0.1, 0.1), route.s)

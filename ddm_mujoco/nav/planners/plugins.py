@@ -68,7 +68,9 @@ def load_factory(name: str):
             try:
                 module = importlib.import_module(target)
             except ImportError as e:
-                raise PluginError(f"planner {name!r}: cannot import module {target!r} ({e})") from None
+                raise PluginError(
+                    f"planner {name!r}: cannot import module {target!r} ({e})"
+                ) from None
         try:
             return getattr(module, attr)
         except AttributeError:
@@ -78,19 +80,25 @@ def load_factory(name: str):
         from ddm_mujoco.nav.planners import PLANNERS
 
         plugins = f"; installed plug-ins: {', '.join(sorted(eps))}" if eps else ""
-        raise PluginError(f"unknown planner {name!r}; built-in: {', '.join(PLANNERS)}{plugins}; "
-                          "or give module:Class or path/to/file.py:Class")
+        raise PluginError(
+            f"unknown planner {name!r}; built-in: {', '.join(PLANNERS)}{plugins}; "
+            "or give module:Class or path/to/file.py:Class"
+        )
     try:
         return eps[name].load()
     except Exception as e:  # a broken installed package: say which
-        raise PluginError(f"planner {name!r}: loading entry point {eps[name].value!r} failed: "
-                          f"{type(e).__name__}: {e}") from None
+        raise PluginError(
+            f"planner {name!r}: loading entry point {eps[name].value!r} failed: "
+            f"{type(e).__name__}: {e}"
+        ) from None
 
 
 def _load_file(path: Path, name: str):
     if not path.is_file():
         raise PluginError(f"planner {name!r}: file {str(path)!r} not found")
-    mod_name = "ddm_mujoco_plugin_" + "".join(c if c.isalnum() else "_" for c in str(path.resolve()))
+    mod_name = "ddm_mujoco_plugin_" + "".join(
+        c if c.isalnum() else "_" for c in str(path.resolve())
+    )
     if mod_name in sys.modules:
         return sys.modules[mod_name]
     spec = importlib.util.spec_from_file_location(mod_name, path)
@@ -100,7 +108,9 @@ def _load_file(path: Path, name: str):
         spec.loader.exec_module(module)
     except Exception as e:
         del sys.modules[mod_name]
-        raise PluginError(f"planner {name!r}: {path} failed to load: {type(e).__name__}: {e}") from None
+        raise PluginError(
+            f"planner {name!r}: {path} failed to load: {type(e).__name__}: {e}"
+        ) from None
     return module
 
 
@@ -111,8 +121,11 @@ def make_plugin(name: str, context: PlannerContext):
     try:
         planner = factory(context)
     except Exception as e:
-        raise PluginError(f"planner {name!r}: building it from a PlannerContext failed: "
-                          f"{type(e).__name__}: {e}") from e
+        raise PluginError(
+            f"planner {name!r}: building it from a PlannerContext failed: {type(e).__name__}: {e}"
+        ) from e
     if not isinstance(planner, LocalPlanner):
-        raise PluginError(f"planner {name!r}: {type(planner).__name__} has no plan(observation) method")
+        raise PluginError(
+            f"planner {name!r}: {type(planner).__name__} has no plan(observation) method"
+        )
     return planner

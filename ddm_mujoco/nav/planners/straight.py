@@ -34,5 +34,8 @@ class StraightPlanner:
         u = (s - r.s[k - 1]) / max(r.s[k] - r.s[k - 1], 1e-9)
         target = r.points[k - 1] + u * (r.points[k] - r.points[k - 1])
         x, y, _ = obs.pose
-        return Plan(heading=float(np.arctan2(target[1] - y, target[0] - x)),
-                    speed=self.config.speed, goal=(float(target[0]), float(target[1])))
+        return Plan(
+            heading=float(np.arctan2(target[1] - y, target[0] - x)),
+            speed=self.config.speed,
+            goal=(float(target[0]), float(target[1])),
+        )
