@@ -178,21 +178,12 @@ def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
     return families + files, planners, seeds, params
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ddm_mujoco.bench.cases import (
-        SCENARIO_FILE,
-        error_row,
-        run_case,
-        summarize,
-        write_results,
-        write_summary,
-    )
+def _bench_sweep(args: argparse.Namespace):
+    """``bench``'s sweep: every (family or scenario file, planner, seed) case."""
+    from ddm_mujoco.bench.cases import SCENARIO_FILE
     from ddm_mujoco.bench.sweep import Sweep
 
     sources, planners, seeds, params = _bench_inputs(args)
-    out, cmd = Path(args.out), _command_line(args)
     cases = [
         (f, p, s, params) if params else (f, p, s) for f in sources for p in planners for s in seeds
     ]
@@ -203,6 +194,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         "seeds": seeds,
         "set": params,
     }
+    return Sweep("bench", spec, cases)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ddm_mujoco.bench.cases import error_row, run_case, summarize, write_results, write_summary
+
+    sweep = _bench_sweep(args)
+    out, cmd = Path(args.out), _command_line(args)
 
     def write_outputs(rows):
         write_results(rows, out / "results.csv")
@@ -215,7 +216,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             caption="outcomes per family and planner, times to goal",
         )
 
-    rc = _durable(args, out, Sweep("bench", spec, cases), run_case, error_row, write_outputs)
+    rc = _durable(args, out, sweep, run_case, error_row, write_outputs)
     if rc in (0, 1):
         print((out / "summary.md").read_text())
     return rc
@@ -238,43 +239,47 @@ def _barn_inputs(args: argparse.Namespace) -> tuple[list, list, dict]:
     return planners, files, _planner_set(args.set)
 
 
-def _cmd_barn(args: argparse.Namespace) -> int:
+def _barn_sweep(args: argparse.Namespace):
+    """``barn``'s sweep: every (world, planner, run) case."""
     from pathlib import Path
 
-    from ddm_mujoco.bench.cases import barn_error_row, run_barn_case, write_barn
     from ddm_mujoco.bench.sweep import Sweep
 
     planners, files, params = _barn_inputs(args)
-    out, cmd = Path(args.out), _command_line(args)
-    vdir = str(out / "videos") if args.video else None
+    vdir = str(Path(args.out) / "videos") if args.video else None
     cases = [
         (str(f), p, k, args.route, args.robot, vdir, params)
         for p in planners
         for f in files
         for k in range(args.runs)
     ]
-    sweep = Sweep(
-        "barn",
-        {
-            "planners": planners,
-            "worlds": [Path(f).name for f in files],
-            "runs": args.runs,
-            "route": args.route,
-            "robot": args.robot,
-            "video": bool(args.video),
-            "set": params,
-        },
-        cases,
-    )
+    spec = {
+        "planners": planners,
+        "worlds": [Path(f).name for f in files],
+        "runs": args.runs,
+        "route": args.route,
+        "robot": args.robot,
+        "video": bool(args.video),
+        "set": params,
+    }
+    return Sweep("barn", spec, cases)
+
+
+def _cmd_barn(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ddm_mujoco.bench.cases import barn_error_row, run_barn_case, write_barn
+
+    sweep = _barn_sweep(args)
+    out, cmd = Path(args.out), _command_line(args)
     text = []
 
     def write_outputs(rows):
-        text[:] = [
-            write_barn(rows, out, cmd)
-            + _sweep_figure(
-                rows, out, group="", time_key="time", caption="outcomes per planner, times to goal"
-            )
-        ]
+        summary = write_barn(rows, out, cmd)  # the figure's link goes at the end of summary.md
+        figure = _sweep_figure(
+            rows, out, group="", time_key="time", caption="outcomes per planner, times to goal"
+        )
+        text[:] = [summary + figure]
 
     rc = _durable(args, out, sweep, run_barn_case, barn_error_row, write_outputs)
     if rc in (0, 1) and text:
@@ -312,17 +317,17 @@ def _run_scenario(args: argparse.Namespace):
 
     try:
         path = Path(args.scenario_file) if args.scenario_file else builtin_path(args.scenario)
-        sc = load_scenario(path, parse_overrides(args.set))
-        check_planner(args.planner or sc.planner)
+        scenario = load_scenario(path, parse_overrides(args.set))
+        check_planner(args.planner or scenario.planner)
     except (ScenarioError, PluginError) as e:
         raise _usage(e) from e
-    out = Path(args.out or f"videos/{sc.name}")
+    out = Path(args.out or f"videos/{scenario.name}")
     if args.out and (out / "metrics.json").exists() and not args.force:
         raise UsageError(
             f"{out} already holds a run (metrics.json); "
             "use --force to overwrite it or choose another --out"
         )
-    return sc, out
+    return scenario, out
 
 
 def _log_watchers(args: argparse.Namespace) -> list:
@@ -359,33 +364,35 @@ def _video(args: argparse.Namespace, out):
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    sc, out = _run_scenario(args)
+    scenario, out = _run_scenario(args)
     video, video_path = _video(args, out)
-    return _episode(args, sc, out, video=video, video_path=video_path, watchers=_log_watchers(args))
+    return _episode(
+        args, scenario, out, video=video, video_path=video_path, watchers=_log_watchers(args)
+    )
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from ddm_mujoco.output.viewer import LiveViewer, ViewerError, check_display
 
-    sc, out = _run_scenario(args)
+    scenario, out = _run_scenario(args)
     try:
         check_display()
         viewer = LiveViewer(speed=args.speed, fps=args.fps, screenshot=args.screenshot, ui=args.ui)
     except (ViewerError, ValueError) as e:
         raise _usage(e) from e
-    return _episode(args, sc, out, watchers=[viewer, *_log_watchers(args)])
+    return _episode(args, scenario, out, watchers=[viewer, *_log_watchers(args)])
 
 
-def _progress_bar(args: argparse.Namespace, sc):
+def _progress_bar(args: argparse.Namespace, scenario):
     """``progress(t)`` for the episode and the bar's ``close`` (nothing with ``--quiet``)."""
     if args.quiet:
         return None, lambda: None
     from tqdm import tqdm
 
     bar = tqdm(
-        total=sc.time_limit,
+        total=scenario.time_limit,
         unit="sim s",
-        desc=sc.name,
+        desc=scenario.name,
         file=sys.stderr,
         bar_format="{desc}: {n:.0f}/{total:.0f} sim s [{elapsed}, {rate_fmt}]",
     )
@@ -398,17 +405,17 @@ def _progress_bar(args: argparse.Namespace, sc):
     return progress, bar.close
 
 
-def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
+def _simulate(args: argparse.Namespace, scenario, *, video, video_path, watchers):
     """The episode (a UsageError for what is refused before the first physics step: the route,
     the speed, the grid; a viewer or log that cannot start; a video that cannot render)."""
     from ddm_mujoco.nav.route import RouteError
     from ddm_mujoco.output.watcher import WatcherError
     from ddm_mujoco.simulation import run_episode
 
-    progress, close_bar = _progress_bar(args, sc)
+    progress, close_bar = _progress_bar(args, scenario)
     try:
         return run_episode(
-            sc,
+            scenario,
             seed=args.seed,
             planner=args.planner,
             progress=progress,
@@ -417,7 +424,7 @@ def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
             watchers=watchers,
         )
     except (RouteError, ValueError) as e:
-        raise _usage(e, f"{sc.source}: ") from e
+        raise _usage(e, f"{scenario.source}: ") from e
     except WatcherError as e:
         raise _usage(e) from e
     except Exception as e:
@@ -428,23 +435,25 @@ def _simulate(args: argparse.Namespace, sc, *, video, video_path, watchers):
         close_bar()
 
 
-def _episode(args: argparse.Namespace, sc, out, *, video=None, video_path=None, watchers=()) -> int:
+def _episode(
+    args: argparse.Namespace, scenario, out, *, video=None, video_path=None, watchers=()
+) -> int:
     """Run the episode, write ``metrics.json``, ``trajectory.csv`` and ``trajectory.png`` (and
     ``report.html`` with ``--report``) into ``out`` and print its line."""
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     try:
-        ep = _simulate(args, sc, video=video, video_path=video_path, watchers=watchers)
+        ep = _simulate(args, scenario, video=video, video_path=video_path, watchers=watchers)
     except UsageError:  # refused before the first step: leave no empty folder behind
         if created and not any(out.iterdir()):
             out.rmdir()
         raise
-    if not _write_run(args, sc, ep, out):
+    if not _write_run(args, scenario, ep, out):
         return 130
     return _episode_status(ep.metrics, out)
 
 
-def _write_run(args: argparse.Namespace, sc, ep, out) -> bool:
+def _write_run(args: argparse.Namespace, scenario, ep, out) -> bool:
     """Write the run's files; False when a Ctrl-C came while they were written (the metrics and
     the trajectory are then written whole again)."""
     from ddm_mujoco.output.outputs import plot_trajectory, write_json_atomic, write_trajectory
@@ -455,7 +464,7 @@ def _write_run(args: argparse.Namespace, sc, ep, out) -> bool:
 
     try:
         write_record()
-        plot_trajectory(out / "trajectory.png", sc, ep)
+        plot_trajectory(out / "trajectory.png", scenario, ep)
         if getattr(args, "report", False):
             from ddm_mujoco.output.report import write_report
 
@@ -516,6 +525,7 @@ def _version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every ``ddm-mujoco`` subcommand."""
     p = argparse.ArgumentParser(
         prog="ddm-mujoco",
         description="Dynamic Diffusion Maps local planning for a mobile robot in MuJoCo",
@@ -724,6 +734,7 @@ def _choose_gl(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``); the exit status (2: bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     args.argv = argv

@@ -22,6 +22,8 @@ def disc_grid(radius: float, resolution: float, obstacles) -> np.ndarray:
 
 
 def run_demo(resolution: float = 1.0, radius: float = 10.0, out=print) -> bool:
+    """Plan across a disc lattice with two obstacles and print the path; whether it reached the
+    goal."""
     obstacles = [((4.0, 0.0), 2.5), ((-2.0, 5.0), 1.5)]
     pts = disc_grid(radius, resolution, obstacles)
     start = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))

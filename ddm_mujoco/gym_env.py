@@ -65,17 +65,17 @@ class NavigationEnv(gym.Env):
             from ddm_mujoco.bench.families import generate
 
             self._scenario = generate(family, 0)
-        sc = self._scenario
-        beams = sc.lidar_beams
+        scenario = self._scenario
+        beams = scenario.lidar_beams
         big = np.float32(1e3)
         low = np.concatenate([np.zeros(beams), [-big, -big, -10.0, -10.0]]).astype(np.float32)
-        high = np.concatenate([np.full(beams, sc.lidar_range), [big, big, 10.0, 10.0]]).astype(
-            np.float32
-        )
+        high = np.concatenate(
+            [np.full(beams, scenario.lidar_range), [big, big, 10.0, 10.0]]
+        ).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(
-            np.array([-sc.speed, -MAX_OMEGA], dtype=np.float32),
-            np.array([sc.speed, MAX_OMEGA], dtype=np.float32),
+            np.array([-scenario.speed, -MAX_OMEGA], dtype=np.float32),
+            np.array([scenario.speed, MAX_OMEGA], dtype=np.float32),
             dtype=np.float32,
         )
         self.sim: Simulation | None = None
@@ -93,6 +93,8 @@ class NavigationEnv(gym.Env):
         return np.clip(vec, self.observation_space.low, self.observation_space.high)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode (``seed`` makes it reproducible; for a family it also draws the
+        case)."""
         super().reset(seed=seed)
         if seed is None:  # draw one from the environment's generator (seeded by an earlier reset)
             seed = int(self.np_random.integers(0, 2**31 - 1))
@@ -110,6 +112,7 @@ class NavigationEnv(gym.Env):
         return self._last, {"time": obs.time, "seed": seed}
 
     def step(self, action):
+        """Drive ``action`` = (v, omega) for one planning period; Gymnasium's five-tuple."""
         if self.sim is None:
             raise RuntimeError("step() before reset()")
         v, w = np.clip(
@@ -138,6 +141,7 @@ class NavigationEnv(gym.Env):
         )
 
     def render(self):
+        """An RGB frame from above the robot (``render_mode='rgb_array'``), else None."""
         if self.render_mode != "rgb_array" or self.sim is None:
             return None
         import mujoco
@@ -158,6 +162,7 @@ class NavigationEnv(gym.Env):
         return self._renderer.render()
 
     def close(self):
+        """Release the renderer and the simulation."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

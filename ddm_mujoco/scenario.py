@@ -53,6 +53,8 @@ ROBOT_CLEARANCE = 0.3  # m: start and destination must be this far from walls an
 
 
 class ScenarioError(ValueError):
+    """A scenario that cannot be loaded: the message names the file, the key and the problem."""
+
     pass
 
 
@@ -229,17 +231,20 @@ def _build(cls, src: str, where: str = "", **kw):
 
 
 def builtin_names() -> list[str]:
+    """The built-in scenarios' names (``ddm_mujoco/scenarios/*.toml``)."""
     d = resources.files("ddm_mujoco.scenarios")
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
 
 
 def builtin_path(name: str) -> Path:
+    """The file of built-in scenario ``name``."""
     if name not in builtin_names():
         raise ScenarioError(f"unknown scenario {name!r}; valid: {', '.join(builtin_names())}")
     return Path(str(resources.files("ddm_mujoco.scenarios") / f"{name}.toml"))
 
 
 def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    """The scenario in the TOML file ``path``, with ``overrides`` (dotted keys, as ``--set``)."""
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(f"scenario file not found: {p}")

@@ -47,6 +47,7 @@ class Table:
 
     @property
     def names(self) -> set[str]:
+        """The table's key names."""
         return {k.name for k in self.keys}
 
 

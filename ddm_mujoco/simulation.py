@@ -47,14 +47,17 @@ WALL_SPACING = 0.1
 MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
 
 
-def world_of(sc: Scenario) -> WorldSpec:
+def world_of(scenario: Scenario) -> WorldSpec:
+    """The MuJoCo world a scenario describes (map, start, obstacles, timestep, lidar, robot)."""
     return WorldSpec(
-        map=sc.map,
-        start=sc.start,
-        obstacles=sc.obstacles,
-        timestep=sc.timestep,
-        lidar=LidarConfig(beams=sc.lidar_beams, fov=sc.lidar_fov, range=sc.lidar_range),
-        robot=sc.robot,
+        map=scenario.map,
+        start=scenario.start,
+        obstacles=scenario.obstacles,
+        timestep=scenario.timestep,
+        lidar=LidarConfig(
+            beams=scenario.lidar_beams, fov=scenario.lidar_fov, range=scenario.lidar_range
+        ),
+        robot=scenario.robot,
     )
 
 
@@ -102,7 +105,11 @@ class Simulation:
         self._video, self._video_path, self._progress = video, video_path, progress
         self.watchers = tuple(watchers)
         self._started = self._closed = False
-        # The episode's state: made by reset(), in the order of its phases.
+        self._declare_state()
+
+    def _declare_state(self) -> None:
+        """The episode's state, every attribute of it, empty: :meth:`reset` fills it in the order
+        of its phases."""
         self.model = self.info = None  # MjModel, WorldInfo
         self.destination: np.ndarray | None = None  # m
         self.straight_time = 0.0  # s, the straight line from start to destination at V
@@ -157,30 +164,34 @@ class Simulation:
         return self.observation
 
     def _build_world(self) -> None:
-        sc = self.scenario
-        self.model, self.info = build_world(world_of(sc), self.seed)
-        self.destination = np.array(sc.destination, dtype=float)
-        start_xy = np.array(sc.start[:2])
-        self.straight_time = float(np.hypot(*(self.destination - start_xy))) / sc.speed
+        scenario = self.scenario
+        self.model, self.info = build_world(world_of(scenario), self.seed)
+        self.destination = np.array(scenario.destination, dtype=float)
+        start_xy = np.array(scenario.start[:2])
+        self.straight_time = float(np.hypot(*(self.destination - start_xy))) / scenario.speed
 
     def _plan_route(self) -> None:
         """The scenario's own route, else A* on the prior map (the widest way where the margin
         closes it), else the straight line."""
-        sc, start_xy = self.scenario, np.array(self.scenario.start[:2])
+        scenario, start_xy = self.scenario, np.array(self.scenario.start[:2])
         self.route_margin_used = (
-            sc.route_margin if sc.map is not None and sc.route is None else None
+            scenario.route_margin if scenario.map is not None and scenario.route is None else None
         )
-        if sc.route is not None:
-            route_pts = np.array(sc.route, dtype=float)
-        elif sc.map is not None:
+        if scenario.route is not None:
+            route_pts = np.array(scenario.route, dtype=float)
+        elif scenario.map is not None:
             route_pts, self.route_margin_used = plan_fitted_route(
-                sc.map, start_xy, self.destination, self.info.robot_radius, sc.route_margin
+                scenario.map,
+                start_xy,
+                self.destination,
+                self.info.robot_radius,
+                scenario.route_margin,
             )
-            if self.route_margin_used < sc.route_margin:
+            if self.route_margin_used < scenario.route_margin:
                 print(
-                    f"ddm-mujoco: {sc.name}: route.margin {sc.route_margin:g} m closes the way "
-                    "to the "
-                    f"destination; the route keeps {self.route_margin_used:.2f} m (the widest way)",
+                    f"ddm-mujoco: {scenario.name}: route.margin {scenario.route_margin:g} m "
+                    "closes the way to the destination; the route keeps "
+                    f"{self.route_margin_used:.2f} m (the widest way)",
                     file=sys.stderr,
                 )
         else:
@@ -191,52 +202,54 @@ class Simulation:
     def _build_planner(self) -> None:
         """The planner (built for this robot unless one was handed in) and its period; a speed
         the wheels cannot drive is refused."""
-        sc, info, arg = self.scenario, self.info, self._planner_arg
+        scenario, info, arg = self.scenario, self.info, self._planner_arg
         self.footprint = Footprint(info.robot_radius, info.robot_box)
         top = info.max_wheel_speed * info.wheel_radius
-        if sc.speed > top + 1e-9:
+        if scenario.speed > top + 1e-9:
             raise ValueError(
-                f"robot.speed {sc.speed:g} m/s is more than the {sc.robot} "
+                f"robot.speed {scenario.speed:g} m/s is more than the {scenario.robot} "
                 f"robot's wheels can drive ({top:.2f} m/s: wheel speed limit "
                 f"{info.max_wheel_speed:g} rad/s x wheel radius {info.wheel_radius:g} m)"
             )
         self.planner = (
             build_planner(self.planner_context()) if arg is None or isinstance(arg, str) else arg
         )
-        self.period = planning_period(self.planner_name, self.planner, sc.planner_params)
+        self.period = planning_period(self.planner_name, self.planner, scenario.planner_params)
 
     def _build_perception(self) -> None:
         """The mapping route (its own occupancy grid), the prior map's walls, the tracker and the
         sensor faults."""
-        sc, info = self.scenario, self.info
+        scenario, info = self.scenario, self.info
         self.mapper = self._route_first = None
-        if sc.mapping:
+        if scenario.mapping:
             from ddm_mujoco.nav.mapping import MappingConfig, MappingRoute
 
             # a planner's own, if any
             lethal = getattr(self.planner, "clearance", info.robot_inscribed)
             self.mapper = MappingRoute(
                 MappingConfig(lethal=lethal),
-                np.array(sc.start[:2]),
+                np.array(scenario.start[:2]),
                 self.destination,
-                bounds=sc.map.bounds if sc.map is not None else None,
+                bounds=scenario.map.bounds if scenario.map is not None else None,
             )
         # Without the mapping route the prior map's walls are known (the route was planned on them):
         # the local goal is never chosen across them either.
         self._walls = (
-            sc.map.outline_points(WALL_SPACING) if sc.map is not None and not sc.mapping else None
+            scenario.map.outline_points(WALL_SPACING)
+            if scenario.map is not None and not scenario.mapping
+            else None
         )
-        self.tracker = Tracker(sc.tracking)
+        self.tracker = Tracker(scenario.tracking)
         self.faults = (
-            SensorFaults(sc.faults, np.random.default_rng([self.seed, 1]))
-            if sc.faults.active
+            SensorFaults(scenario.faults, np.random.default_rng([self.seed, 1]))
+            if scenario.faults.active
             else None
         )
 
     def _build_recording(self) -> None:
         """Physics steps per period and per trajectory sample (finer for a video or a watcher
         that asks), and the video recorder."""
-        sc, dt, video = self.scenario, self.model.opt.timestep, self._video
+        scenario, dt, video = self.scenario, self.model.opt.timestep, self._video
         self._steps = max(1, round(self.period / dt))
         sample = SAMPLE if video is None else min(SAMPLE, 1.0 / video.fps)
         sample = min([sample, *(w.sample_period for w in self.watchers if w.sample_period)])
@@ -250,8 +263,8 @@ class Simulation:
                 self._video_path,
                 video,
                 route=self._route_pts,
-                bounds=sc.map.bounds if sc.map is not None else None,
-                title=f"{sc.name} / {self.planner_name} / seed {self.seed}",
+                bounds=scenario.map.bounds if scenario.map is not None else None,
+                title=f"{scenario.name} / {self.planner_name} / seed {self.seed}",
             )
 
     def _start_clock(self) -> None:
@@ -278,13 +291,13 @@ class Simulation:
         """What a planner for this robot is built from (after :meth:`reset` has built the world):
         the scenario's planner keys, the robot's planning radius, footprint and top speed, and a
         generator seeded by the episode."""
-        sc, info = self.scenario, self.info
+        scenario, info = self.scenario, self.info
         return PlannerContext(
             self.planner_name,
             info.planning_radius,
-            sc.speed,
+            scenario.speed,
             self.footprint,
-            dict(sc.planner_params),
+            dict(scenario.planner_params),
             top_speed=info.max_wheel_speed * info.wheel_radius,
             rng=np.random.default_rng([self.seed, 2]),
         )
@@ -326,7 +339,7 @@ class Simulation:
         """(memory, mapped, walls) of the observation: in ``mapping`` mode the route replanned
         with this scan on the robot's own map and the mapped cells near it; else the prior map's
         wall points within twice the lidar's range."""
-        sc = self.scenario
+        scenario = self.scenario
         if self.mapper is None:
             if self._walls is None:
                 return None, None, None
@@ -334,13 +347,13 @@ class Simulation:
             return (
                 None,
                 None,
-                w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * sc.lidar_range],
+                w[np.hypot(w[:, 0] - pose[0], w[:, 1] - pose[1]) <= 2 * scenario.lidar_range],
             )
         self.route = route = self.mapper.update(scan, pose)
         self._route_first = route if self._route_first is None else self._route_first
         self._s_next = 0.0
         memory = self.mapper.occupied_points(pose, MEMORY_RADIUS, scan)
-        mapped = self.mapper.occupied_points(pose, 2 * sc.lidar_range)
+        mapped = self.mapper.occupied_points(pose, 2 * scenario.lidar_range)
         if self.recorder is not None:
             self.recorder.set_route(route.points)
         if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: a new count
@@ -396,12 +409,12 @@ class Simulation:
     def _advance(self, plan: Plan) -> None:
         """The physics for one period in sample-sized batches: a trajectory row, the watchers,
         the video and the goal and time limit at each sample."""
-        physics, sc, info, rec = self.physics, self.scenario, self.info, self.recorder
+        physics, scenario, info, recorder = self.physics, self.scenario, self.info, self.recorder
         goal = plan.goal if plan.goal is not None else (np.nan, np.nan)
         wheels = physics.data.ctrl[info.left_motor], physics.data.ctrl[info.right_motor]
         hits = (
             scan_points(self.observation.scan)
-            if rec is not None and rec.config.lidar_hits
+            if recorder is not None and recorder.config.lidar_hits
             else None
         )
         for k in range(0, self._steps, self._sub):
@@ -413,17 +426,20 @@ class Simulation:
             self._tracks.append(physics.mover_positions().copy())
             for watcher in self.watchers:
                 watcher.sample(self, physics.time, (x, y, yaw))
-            if rec is not None:
+            if recorder is not None:
                 status = f"{self.planner_name}: {physics.monitor.count} collisions"
-                rec.maybe_frame(
+                recorder.maybe_frame(
                     physics.data, (x, y, yaw), plan, hits, status, tracks=self.observation.tracks
                 )
             if self._progress is not None:
                 self._progress(physics.time)
-            if np.hypot(x - self.destination[0], y - self.destination[1]) <= sc.goal_tolerance:
+            if (
+                np.hypot(x - self.destination[0], y - self.destination[1])
+                <= scenario.goal_tolerance
+            ):
                 self.outcome = "success"
                 return
-            if physics.time >= sc.time_limit - 1e-9:
+            if physics.time >= scenario.time_limit - 1e-9:
                 self.outcome = "timeout"
                 return
 
@@ -489,19 +505,24 @@ class Simulation:
             if reached and self.straight_time > 0
             else None,
             **self._cycle_metrics(wall),
-            "video_frames": self.recorder.frames if self.recorder is not None else 0,
-            "sensor_faults": {
-                "corrupted_readings": self.faults.corrupted,
-                "frozen_cycles": self.faults.frozen_cycles,
-            }
-            if self.faults is not None
-            else None,
-            "nan_in_state": bool(
-                not np.all(np.isfinite(physics.data.qpos)) or not np.all(np.isfinite(traj[:, :6]))
-            ),
+            **self._health_metrics(traj),
             "complete": not interrupted,
             "error": error,
             "stopped": stopped,  # why the user ended it early (the viewer's window closed), or None
+        }
+
+    def _health_metrics(self, traj: np.ndarray) -> dict:
+        """Video frames written, the sensor faults injected, and whether the state went NaN."""
+        faults = self.faults
+        return {
+            "video_frames": self.recorder.frames if self.recorder is not None else 0,
+            "sensor_faults": None
+            if faults is None
+            else {"corrupted_readings": faults.corrupted, "frozen_cycles": faults.frozen_cycles},
+            "nan_in_state": bool(
+                not np.all(np.isfinite(self.physics.data.qpos))
+                or not np.all(np.isfinite(traj[:, :6]))
+            ),
         }
 
     def _path_metrics(self, traj: np.ndarray) -> dict:
@@ -581,6 +602,8 @@ class Simulation:
 # -- an episode to its end ---------------------------------------------------------------------
 @dataclass
 class Episode:
+    """What :func:`run_episode` returns: the metrics, the trajectory, the route and the movers."""
+
     metrics: dict
     trajectory: np.ndarray  # (N, 9): t, x, y, yaw, wheel_l, wheel_r, goal_x, goal_y, plan_ms
     route: np.ndarray
@@ -590,7 +613,7 @@ class Episode:
 
 
 def run_episode(
-    sc: Scenario,
+    scenario: Scenario,
     *,
     seed: int | None = None,
     planner: str | None = None,
@@ -609,7 +632,7 @@ def run_episode(
     reason in the metrics' ``stopped``. ``on_cycle(physics, plan)`` is called after every plan,
     before the robot moves; ``watchers`` go to the :class:`Simulation`."""
     sim = Simulation(
-        sc,
+        scenario,
         seed=seed,
         planner=planner,
         video=video,
@@ -618,29 +641,31 @@ def run_episode(
         watchers=watchers,
     )
     plans, track_log = [], []
-    interrupted, crash, stopped = False, None, None
     try:
-        with interrupts.remembered() as ctrl_c:
-            _drive(sim, keep_plans, on_cycle, plans, track_log, ctrl_c)
-    except EpisodeStopped as e:  # the user ended it (closed the viewer)
-        if sim.physics is None:
-            raise
-        interrupted, stopped = True, str(e) or "stopped"
-    except WatcherError:  # a viewer or log that could not start: nothing ran
-        raise
-    except KeyboardInterrupt:  # Ctrl-C: stop here and report what was simulated, marked incomplete
-        if sim.physics is None:
-            raise
-        interrupted = True
-    except Exception as e:  # a crash: the same, with the error on record
-        if sim.physics is None:  # before the world existed (a bad route): nothing to report
-            raise
-        interrupted = True
-        crash = f"{type(e).__name__}: {e}"
+        interrupted, crash, stopped = _run_to_end(sim, keep_plans, on_cycle, plans, track_log)
     finally:
         sim.close()
     metrics = sim.metrics(interrupted=interrupted, error=crash, stopped=stopped)
     return Episode(metrics, sim.trajectory, sim.route_points, sim.obstacle_tracks, plans, track_log)
+
+
+def _run_to_end(sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: list):
+    """Drive ``sim`` to its end; (interrupted, the crash's message, why the user stopped it).
+    What stops it before the world exists (a bad route, a viewer that cannot start) is raised."""
+    try:
+        with interrupts.remembered() as ctrl_c:
+            _drive(sim, keep_plans, on_cycle, plans, track_log, ctrl_c)
+    except WatcherError:  # a viewer or log that could not start: nothing ran
+        raise
+    except (EpisodeStopped, KeyboardInterrupt, Exception) as e:
+        if sim.physics is None:  # before the world existed: nothing to report
+            raise
+        if isinstance(e, EpisodeStopped):  # the user ended it (closed the viewer)
+            return True, None, str(e) or "stopped"
+        if isinstance(e, KeyboardInterrupt):  # Ctrl-C: what was simulated, marked incomplete
+            return True, None, None
+        return True, f"{type(e).__name__}: {e}", None  # a crash: the same, with the error
+    return False, None, None
 
 
 def _drive(
@@ -649,13 +674,13 @@ def _drive(
     """Reset ``sim`` and step it with its planner's timed plans to the episode's end; a Ctrl-C
     that a library swallowed (``ctrl_c()`` true) is raised again at the next cycle."""
     obs = sim.reset()
-    pl = sim.planner
+    planner = sim.planner
     while obs is not None:
         if ctrl_c():
             raise KeyboardInterrupt
         t0 = time.perf_counter()
         try:
-            p = pl.plan(obs)
+            plan = planner.plan(obs)
         except Exception as e:
             raise PlannerCrashed(
                 f"planner {sim.planner_name!r} raised in plan() at t = {obs.time:.2f} s: "
@@ -663,8 +688,8 @@ def _drive(
             ) from e
         ms = 1e3 * (time.perf_counter() - t0)
         if keep_plans:
-            plans.append((obs.time, p))
+            plans.append((obs.time, plan))
             track_log.append((obs.time, obs.tracks))
         if on_cycle is not None:
-            on_cycle(sim.physics, p)
-        obs, _ = sim.step(p, plan_ms=ms)
+            on_cycle(sim.physics, plan)
+        obs, _ = sim.step(plan, plan_ms=ms)

@@ -46,6 +46,8 @@ class BarnError(ValueError):
 
 @dataclass(frozen=True)
 class BarnWorld:
+    """One BARN world as read from its file (positions in the dataset's frame, m)."""
+
     index: int
     obstacles: np.ndarray  # (N, 2) cylinder centres, m
     radius: float  # m
@@ -118,6 +120,8 @@ def _index(v, src: str) -> int:
 
 
 def load_barn_world(path: str | Path) -> BarnWorld:
+    """The world in ``path`` (``world_NNN.json``); a BarnError naming the file and the key for a
+    missing or malformed one."""
     p = Path(path)
     src = str(p)
     if not p.is_file():

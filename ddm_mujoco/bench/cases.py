@@ -86,15 +86,17 @@ def run_case(
     row = {"family": case_family(family), "planner": planner, "seed": seed}
     try:
         if family.startswith(SCENARIO_FILE):
-            sc = replace(load_scenario(family[len(SCENARIO_FILE) :]), planner=planner, seed=seed)
+            scenario = replace(
+                load_scenario(family[len(SCENARIO_FILE) :]), planner=planner, seed=seed
+            )
             rejected = 0
         else:
-            sc, rejected = generate_case(family, seed, planner)
+            scenario, rejected = generate_case(family, seed, planner)
         if params:
-            sc = replace(sc, planner_params={**sc.planner_params, **params})
+            scenario = replace(scenario, planner_params={**scenario.planner_params, **params})
         row["rejected_draws"] = rejected
         m = run_episode(
-            sc, watchers=log_watchers(log_dir, case_family(family), planner, f"seed{seed}")
+            scenario, watchers=log_watchers(log_dir, case_family(family), planner, f"seed{seed}")
         ).metrics
     except Exception as e:  # recorded, never dropped
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
@@ -204,6 +206,7 @@ def parallel_map(
 
 
 def write_results(rows: Iterable[dict], path: Path) -> None:
+    """Write ``rows`` as ``results.csv`` (the COLUMNS, in order; a missing value is empty)."""
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
@@ -217,6 +220,8 @@ def _mean(vals) -> float | None:
 
 
 def summarize(rows: list[dict]) -> list[dict]:
+    """One summary row per (family, planner): rates of each outcome, times, clearances, plan
+    times."""
     out = []
     for fam in dict.fromkeys(r["family"] for r in rows):
         for pl in dict.fromkeys(r["planner"] for r in rows):
@@ -250,6 +255,8 @@ def summarize(rows: list[dict]) -> list[dict]:
 
 
 def write_summary(summary: list[dict], path: Path, command: str = "") -> None:
+    """Write the summary rows as ``summary.md``'s Markdown table, under the command that made it."""
+
     def f(v, fmt):
         return "-" if v is None else fmt.format(v)
 
@@ -329,9 +336,9 @@ def run_barn_case(
 
             video = VideoConfig(follow_distance=10.0)
             video_path = Path(video_dir) / f"world_{w.index:03d}_{planner}_run{run}.mp4"
-        sc = barn_scenario(w, planner, route, seed=run, robot=robot, params=params)
+        scenario = barn_scenario(w, planner, route, seed=run, robot=robot, params=params)
         m = run_episode(
-            sc,
+            scenario,
             video=video,
             video_path=video_path,
             watchers=log_watchers(log_dir, f"world_{w.index:03d}", planner, f"run{run}"),
@@ -385,6 +392,7 @@ def barn_error_row(case: tuple, message: str) -> dict:
 
 
 def barn_summary(rows: list[dict]) -> list[dict]:
+    """One summary row per planner of a BARN sweep: outcome rates, mean BARN metric, plan times."""
     out = []
     for pl in dict.fromkeys(r["planner"] for r in rows):
         rs = [r for r in rows if r["planner"] == pl]
@@ -404,6 +412,7 @@ def barn_summary(rows: list[dict]) -> list[dict]:
 
 
 def write_barn(rows: list[dict], out: Path, command: str = "") -> str:
+    """Write a BARN sweep's ``results.csv`` and ``summary.md`` into ``out``; the summary's text."""
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=BARN_COLUMNS, extrasaction="ignore")
         w.writeheader()

@@ -56,6 +56,8 @@ INDOOR_SOLVABLE_MARGIN = 0.1  # m
 
 @dataclass(frozen=True)
 class Family:
+    """A seeded scenario generator: where the robot goes, the obstacles' kind, count and speeds."""
+
     name: str
     map: str | None  # built-in map name (None: an open floor)
     start: tuple[float, float, float]
@@ -215,6 +217,7 @@ FAMILIES = {
 
 
 def generate(family: str, seed: int, planner: str = "ddm") -> Scenario:
+    """The scenario of ``family`` for ``seed`` (the first solvable draw)."""
     return generate_case(family, seed, planner)[0]
 
 

@@ -53,6 +53,7 @@ class SweepError(Exception):
 
 
 def case_key(case) -> str:
+    """A case's identity in the journal (its JSON, keys sorted)."""
     return json.dumps(list(case), sort_keys=True)
 
 
@@ -86,6 +87,7 @@ class Journal:
                 f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, case, row: dict) -> None:
+        """Append one case's row and flush it to disk (a kill loses no finished row)."""
         line = json.dumps({"case": list(case), "row": row}, default=_json_default) + "\n"
         with open(self.path, "a", encoding="utf-8") as f:
             f.write(line)

@@ -32,6 +32,7 @@ def check_points(points: np.ndarray) -> np.ndarray:
 
 
 def check_sigma(sigma: float) -> float:
+    """``sigma`` as a float, or a ValueError unless it is finite and > 0."""
     s = float(sigma)
     if not np.isfinite(s) or s <= 0.0:
         raise ValueError(f"sigma must be a finite number > 0, got {sigma!r}")

@@ -34,6 +34,8 @@ class PathNotFoundError(RuntimeError):
 
 @dataclass(frozen=True)
 class PathResult:
+    """What the Path Finder found: the path's point indices and whether it reached the goal."""
+
     path: list[int]  # indices into the points, start first
     success: bool
     reason: str  # "" on success

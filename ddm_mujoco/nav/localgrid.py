@@ -24,6 +24,9 @@ GOAL_ROUTE_WEIGHT = 1.0  # m of progress along the route worth 1 m of distance f
 
 @dataclass(frozen=True)
 class LocalGrid:
+    """Grid & Goal's result: the free lattice points around the robot and the local goal among
+    them."""
+
     points: np.ndarray  # (n, 2) world coordinates, m; row 0 is the robot
     goal: int  # index of the local goal (0 when the grid has only the robot)
     goal_is_destination: bool
@@ -42,12 +45,14 @@ class RouteTrack:
 
     @staticmethod
     def of(points: np.ndarray) -> RouteTrack:
+        """The route through ``points`` (m) with its arc lengths."""
         p = np.asarray(points, dtype=float)
         seg = np.hypot(*np.diff(p, axis=0).T) if len(p) > 1 else np.zeros(0)
         return RouteTrack(p, np.concatenate([[0.0], np.cumsum(seg)]))
 
     @property
     def length(self) -> float:
+        """m, the route's length."""
         return float(self.s[-1])
 
     def project(self, xy: np.ndarray, s_min: float = -np.inf, s_max: float = np.inf):
@@ -118,6 +123,7 @@ class ScanHistory:
         self._scans: deque[Scan] = deque()  # oldest first
 
     def push(self, scan: Scan) -> Scan | None:
+        """Keep ``scan``; the scan of about one motion window earlier (None before there is one)."""
         h = self._scans
         h.append(scan)
         while len(h) > 1 and scan.time - h[1].time >= self.window:

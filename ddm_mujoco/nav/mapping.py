@@ -26,6 +26,8 @@ from ddm_mujoco.world.lidar import Scan
 
 @dataclass(frozen=True)
 class MappingConfig:
+    """The occupancy grid of route mode ``mapping`` and the clearance its route keeps."""
+
     lethal: float  # m, clearance the route needs (the robot's inscribed radius)
     resolution: float = 0.1  # m, finest cell size (coarser where the area would need more cells)
     max_cells: int = 40_000  # cells at most (one Dijkstra on 40k cells takes about 10 ms)
@@ -95,6 +97,7 @@ class MappingRoute:
 
     @property
     def occupied(self) -> np.ndarray:
+        """(ny, nx) bool: the cells believed occupied (positive log-odds)."""
         return self.logodds > 0
 
     def cell_of(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -106,6 +109,7 @@ class MappingRoute:
         return q[:, 1], q[:, 0], inside
 
     def cell_centres(self, rows, cols) -> np.ndarray:
+        """(k, 2) world centres (m) of the cells at ``rows``, ``cols``."""
         r = self.resolution
         return np.column_stack(
             [
@@ -120,6 +124,7 @@ class MappingRoute:
         return np.bincount(flat, minlength=self.logodds.size).reshape(self.shape) > 0
 
     def integrate(self, scan: Scan) -> None:
+        """Mark the cells of the scan's hits occupied and the cells its beams cross free."""
         c = self.config
         ox, oy, oyaw = scan.origin
         ok = scan.valid
@@ -194,6 +199,7 @@ class MappingRoute:
         return pts
 
     def update(self, scan: Scan, pose) -> RouteTrack:
+        """Integrate ``scan`` and plan the route from ``pose`` to the destination on the map."""
         self.integrate(scan)
         return RouteTrack.of(self.plan(pose[:2]))
 

@@ -31,6 +31,8 @@ from ddm_mujoco.nav.kinematics import arcs, move_law
 
 @dataclass(frozen=True)
 class PredictionConfig:
+    """How the planners plan against the tracks' predictions (horizons, margins, the evasion)."""
+
     horizon: float = 2.0  # s, predictions further ahead than this are not used by the grid
     window_before: float = 0.25  # s, the grid checks the obstacle from t_reach - this ...
     window_after: float = 0.5  # s, ... to t_reach + this (the robot may arrive late)
@@ -218,6 +220,8 @@ def steer(pose, headings: np.ndarray, speeds: np.ndarray, times: np.ndarray) -> 
 
 @dataclass(frozen=True)
 class SpeedChoice:
+    """The speed control's decision: a fraction of V along the path, or an evasion."""
+
     factor: float  # fraction of V along the path (ignored when ``heading`` or ``command`` is set)
     clearance: float  # m, least predicted clearance beyond robot radius + margin of the choice
     heading: float | None = None  # rad (world): evade by turning this way and driving ...
@@ -227,6 +231,7 @@ class SpeedChoice:
 
     @property
     def evading(self) -> bool:
+        """Whether it leaves the path (a heading or command of its own, not a sidestep)."""
         return (self.heading is not None or self.command is not None) and not self.sidestep
 
 

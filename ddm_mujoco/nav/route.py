@@ -216,4 +216,5 @@ def plan_fitted_route(
 
 
 def path_length(pts: np.ndarray) -> float:
+    """m along the polyline ``pts`` (0 for fewer than two points)."""
     return float(np.sum(np.hypot(*np.diff(np.asarray(pts), axis=0).T))) if len(pts) > 1 else 0.0

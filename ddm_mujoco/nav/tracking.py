@@ -40,6 +40,8 @@ from ddm_mujoco.world.lidar import Scan
 
 @dataclass(frozen=True)
 class TrackerConfig:
+    """How moving obstacles are tracked from scans (segmentation, gating, filters, lifetimes)."""
+
     segment_gap: float = 0.25  # m, consecutive hits farther apart than this (+ beam spacing) split
     split_prominence: float = 0.1  # m, a range peak this prominent inside a segment splits it
     max_radius: float = 3.0  # m, larger discs are structure
@@ -115,6 +117,7 @@ class Track:
 
     @property
     def speed(self) -> float:
+        """m/s, the estimated speed."""
         return float(np.hypot(*self.velocity))
 
     def predict(self, tau, turn: bool = False) -> np.ndarray:
@@ -139,6 +142,8 @@ class Track:
 
 @dataclass(frozen=True)
 class Segment:
+    """A run of neighbouring hits of one scan, with the disc fitted to it."""
+
     points: np.ndarray  # (m, 2) world hits in beam order
     centre: np.ndarray  # (2,) disc centre
     radius: float  # m
@@ -284,6 +289,7 @@ class Tracker:
         self.tracks: tuple[Track, ...] = ()
 
     def detect(self, scan: Scan) -> list[Segment]:
+        """The scan's hits split into segments, each with its fitted disc (walls left out)."""
         c = self.config
         before = self._history.push(scan)
         segs, px, py = _segments(scan, c)
@@ -306,6 +312,8 @@ class Tracker:
         return [Segment(p, d[0], d[1], bool(e)) for (p, d), e in zip(kept, ev, strict=True)]
 
     def update(self, scan: Scan) -> tuple[Track, ...]:
+        """Associate this scan's segments with the tracks, update their filters, start and drop
+        tracks; the tracks now."""
         c = self.config
         t = scan.time
         dets = self.detect(scan)

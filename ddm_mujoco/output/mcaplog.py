@@ -76,6 +76,8 @@ class McapLog(Watcher):
 
     # -- file ---------------------------------------------------------------------------------
     def start(self, sim) -> None:
+        """Open the file, register the schemas and write the world (walls, static obstacles)
+        once."""
         from mcap.writer import CompressionType
         from mcap.writer import Writer as McapWriter
 
@@ -113,6 +115,7 @@ class McapLog(Watcher):
                 pb.cylinder(ent, (0.0, 0.0, 0.75), (2 * r, 2 * r, 1.5), MOVER)
 
     def close(self) -> None:
+        """Write the index and footer and close the file (safe to call twice)."""
         if self._writer is not None:
             try:
                 self._writer.finish()
@@ -150,6 +153,7 @@ class McapLog(Watcher):
 
     # -- hooks ----------------------------------------------------------------------------------
     def cycle(self, sim, obs, plan, command, plan_ms) -> None:
+        """Write the cycle's scan, route, plan, grid, tracks and the planner's status."""
         pb, t = self._pb, obs.time
         self._put("/scan", pb.laser_scan(obs.scan, t, WORLD), t)
         self._maybe_route(sim, t)
@@ -175,6 +179,7 @@ class McapLog(Watcher):
         )
 
     def sample(self, sim, time, pose) -> None:
+        """Write the robot's transform and pose and the movers' true discs at this sample."""
         # The messages of a sample are built in start() and refilled here (one every 0.05 s).
         x, y, yaw = pose
         ns = _ns(time)

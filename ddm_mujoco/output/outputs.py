@@ -13,16 +13,19 @@ TRAJ_HEADER = "t,x,y,yaw,wheel_left,wheel_right,goal_x,goal_y,plan_ms"
 
 
 def write_json_atomic(path: Path, obj) -> None:
+    """Write ``obj`` as JSON to ``path`` through a temporary file (never half a file)."""
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(obj, indent=2, default=float))
     os.replace(tmp, path)
 
 
 def write_trajectory(path: Path, traj: np.ndarray) -> None:
+    """Write the trajectory as ``trajectory.csv`` (columns TRAJ_HEADER)."""
     np.savetxt(path, traj, delimiter=",", header=TRAJ_HEADER, comments="", fmt="%.6g")
 
 
 def plot_trajectory(path: Path, sc, ep) -> None:
+    """Draw the map, obstacles, route and the robot's path of episode ``ep`` to ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -43,6 +43,7 @@ class Overlay:
         return g
 
     def sphere(self, xy, z: float, r: float, rgba) -> None:
+        """A sphere of radius ``r`` m at ``xy`` and height ``z``."""
         g = self._next()
         if g is not None:
             mujoco.mjv_initGeom(

@@ -21,11 +21,15 @@ CAMERAS = ("follow", "map", "chase")
 
 
 class RenderError(RuntimeError):
+    """The video cannot be rendered (no OpenGL backend, no ffmpeg, bad settings)."""
+
     pass
 
 
 @dataclass(frozen=True)
 class VideoConfig:
+    """How the mp4 of an episode is rendered (frame rate, size, camera, overlays, quality)."""
+
     fps: float = 20.0  # frames per second of simulated time
     width: int = 640  # px (even)
     height: int = 480  # px (even)
@@ -132,6 +136,7 @@ class VideoRecorder:
     def maybe_frame(
         self, data: mujoco.MjData, pose, plan=None, scan_hits=None, status: str = "", tracks=()
     ) -> None:
+        """Render a frame when the video's next frame time has come."""
         t = float(data.time)
         self.trail.append(pose[:2])
         if t + 1e-9 < self.next_time:
@@ -140,6 +145,7 @@ class VideoRecorder:
         self.next_time = (self.frames + 1) / self.config.fps
 
     def frame(self, data, pose, plan=None, scan_hits=None, status: str = "", tracks=()) -> None:
+        """Render one frame with the planner's overlays and write it."""
         c = self.config
         if c.camera == "follow":
             self.cam.lookat[:] = [pose[0], pose[1], 0.0]
@@ -175,6 +181,7 @@ class VideoRecorder:
         self.frames += 1
 
     def close(self) -> None:
+        """Finish the mp4 (the encoder flushed) and free the renderer."""
         try:
             self.writer.close()
         finally:

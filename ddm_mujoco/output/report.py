@@ -23,6 +23,7 @@ def _rows(m: dict, prefix: str = "") -> list[tuple[str, str]]:
 
 
 def write_report(run_dir: str | Path) -> Path:
+    """Write ``report.html`` (metrics, trajectory plot, the video if any) in a run folder."""
     d = Path(run_dir)
     mfile = d / "metrics.json"
     if not mfile.is_file():

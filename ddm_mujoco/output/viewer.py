@@ -64,6 +64,7 @@ class LiveViewer(Watcher):
             self.paused = not self.paused
 
     def start(self, sim) -> None:
+        """Open the viewer's window on the episode's model."""
         check_display()
         import mujoco
         import mujoco.viewer
@@ -91,6 +92,7 @@ class LiveViewer(Watcher):
         self._wall0, self._sim0 = _time.perf_counter(), sim.time
 
     def cycle(self, sim, obs, plan, command, plan_ms) -> None:
+        """Keep the cycle's plan, tracks and route for the overlays and the legend."""
         self._plan, self._tracks, self._route = plan, obs.tracks, sim.route.points
         self._status = (
             f"{command[0]:.2f} m/s  {command[1]:+.2f} rad/s\n{plan_ms:.1f} ms\n"
@@ -98,6 +100,7 @@ class LiveViewer(Watcher):
         )
 
     def sample(self, sim, time, pose) -> None:
+        """Draw the scene at this sample, paced to real time x ``speed`` (or held while paused)."""
         h = self.handle
         self._trail.append(pose[:2])
         self._pace(time)
@@ -153,6 +156,8 @@ class LiveViewer(Watcher):
                 _time.sleep(wait)
 
     def close(self) -> None:
+        """Close the window and join the viewer's thread (optionally saving the screenshot
+        first)."""
         h, self.handle = self.handle, None
         if h is None:
             return

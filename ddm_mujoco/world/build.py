@@ -23,6 +23,8 @@ WALL_RGBA = (0.55, 0.55, 0.58, 1.0)
 
 @dataclass(frozen=True)
 class LidarConfig:
+    """The rangefinder ring: number of beams, field of view and range."""
+
     beams: int = 360  # number of rangefinders in the ring
     fov: float = 360.0  # degrees covered, centred on the robot's heading
     range: float = 10.0  # m, rangefinder cutoff (the paper's perception range)

@@ -46,6 +46,7 @@ def models_dir() -> Path:
 
 
 def robot_xml_path(robot: str = "diffbot") -> Path:
+    """The MJCF file of robot preset ``robot``."""
     if robot not in ROBOT_PRESETS:
         raise ValueError(f"unknown robot {robot!r}; valid: {', '.join(ROBOT_PRESETS)}")
     return models_dir() / ROBOT_PRESETS[robot]

@@ -21,6 +21,8 @@ REARM_TIME = 0.1  # s without contact before the same obstacle can start a new c
 
 @dataclass
 class Collision:
+    """One collision event: when it began and ended, with what, how deep and how hard."""
+
     onset: float  # s
     obstacle: str  # "wall", "static:<name>", "mover:<name>"
     geom: str  # the obstacle geom's name
@@ -29,10 +31,13 @@ class Collision:
     peak_force: float = 0.0  # N, normal force (mj_contactForce)
 
     def to_dict(self) -> dict:
+        """The event as a dict (metrics.json)."""
         return asdict(self)
 
 
 class ContactMonitor:
+    """Collision events between the robot and anything else, from MuJoCo's contacts."""
+
     def __init__(self, model: mujoco.MjModel, info: WorldInfo):
         self.model = model
         self.info = info
@@ -134,4 +139,5 @@ class ContactMonitor:
 
     @property
     def count(self) -> int:
+        """The number of collision events so far."""
         return len(self.events)

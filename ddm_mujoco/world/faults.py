@@ -17,6 +17,8 @@ from ddm_mujoco.world.lidar import Scan
 
 @dataclass(frozen=True)
 class FaultConfig:
+    """Sensor faults injected into the scans (noise, dropouts, spikes, frozen scans)."""
+
     noise_std: float = 0.0  # m, Gaussian range noise on valid hits
     dropout: float = 0.0  # probability that a reading is lost (NaN: unknown)
     nan_rate: float = 0.0  # probability of a NaN reading
@@ -40,6 +42,7 @@ class FaultConfig:
 
     @property
     def active(self) -> bool:
+        """Whether any fault is switched on."""
         return any(
             (
                 self.noise_std,
@@ -53,6 +56,8 @@ class FaultConfig:
 
 
 class SensorFaults:
+    """Applies a FaultConfig to each scan with a seeded generator, counting what it did."""
+
     def __init__(self, config: FaultConfig, rng: np.random.Generator):
         self.config = config
         self.rng = rng
@@ -64,6 +69,7 @@ class SensorFaults:
         self.corrupted = 0  # readings made invalid
 
     def apply(self, scan: Scan) -> Scan:
+        """The scan as the faulty sensor reports it."""
         c = self.config
         raw = scan.ranges.copy()
         hit = scan.hit.copy()

@@ -36,6 +36,8 @@ PERSON_LEGS = 12
 
 @dataclass(frozen=True)
 class FloorPlanConfig:
+    """The ranges an office floor plan is drawn from (size, corridor, rooms, doors, people)."""
+
     width: tuple[float, float] = (18.0, 26.0)  # m, floor width (x) drawn from this range
     depth: tuple[float, float] = (5.0, 7.0)  # m, room depth (y) on each side of the corridor
     corridor: tuple[float, float] = (1.2, 2.5)  # m, corridor width
@@ -72,6 +74,8 @@ class FloorPlanConfig:
 
 @dataclass(frozen=True)
 class Room:
+    """One room of a floor plan: its inner extent and its door."""
+
     x0: float  # m, inner extent
     x1: float
     y0: float
@@ -81,11 +85,14 @@ class Room:
 
     @property
     def centre(self) -> tuple[float, float]:
+        """(x, y) m, the room's centre."""
         return round(0.5 * (self.x0 + self.x1), 3), round(0.5 * (self.y0 + self.y1), 3)
 
 
 @dataclass(frozen=True)
 class FloorPlan:
+    """A drawn office floor: the map, its rooms, furniture and the people's walks."""
+
     map: OccupancyMap
     rooms_below: tuple[Room, ...]
     rooms_above: tuple[Room, ...]

@@ -55,6 +55,7 @@ def raw_to_scan(raw: np.ndarray, angles: np.ndarray, max_range: float, time: flo
 
 
 def disable_sensors_between_scans(model: mujoco.MjModel) -> None:
+    """Switch MuJoCo's sensor stage off (a scan switches it on for one call)."""
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 

@@ -38,6 +38,8 @@ class Box:
 
 @dataclass(frozen=True)
 class OccupancyMap:
+    """An occupancy-grid map: cells, resolution, origin and wall height, with exact clearance."""
+
     occupied: np.ndarray  # (ny, nx) bool, row 0 is the bottom row (smallest y)
     resolution: float  # m per cell
     origin: tuple[float, float]  # world (x, y) of the grid's lower-left corner, m
@@ -232,6 +234,7 @@ def parse_map(text: str, source: str = "<string>") -> OccupancyMap:
 
 
 def load_map(path: str | Path) -> OccupancyMap:
+    """The map in file ``path``; a MapError naming the file and line for a bad one."""
     p = Path(path)
     if not p.is_file():
         raise MapError(f"map file not found: {p}")

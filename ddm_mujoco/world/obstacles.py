@@ -86,6 +86,7 @@ class ObstacleSpec:
 
     @property
     def moving(self) -> bool:
+        """Whether it ever moves."""
         return self.motion != "static" and self.max_speed > 0
 
     @property

@@ -19,6 +19,8 @@ CONTACT_SLACK = 0.01  # m added to the robot's reach before the contact monitor 
 
 
 class Physics:
+    """The MuJoCo model and data of one episode, stepped in batches with the obstacles' motion."""
+
     def __init__(
         self,
         model: mujoco.MjModel,
@@ -90,6 +92,7 @@ class Physics:
 
     @property
     def time(self) -> float:
+        """s of simulated time."""
         return float(self.data.time)
 
     def pose(self) -> tuple[float, float, float]:
@@ -125,6 +128,7 @@ class Physics:
         self.set_wheels((v - omega * b / 2) / r, (v + omega * b / 2) / r)
 
     def mover_positions(self) -> np.ndarray:
+        """(K, 2) the moving obstacles' true centres (ground truth, for metrics)."""
         return self.scripts.pos
 
     def step(self, n: int = 1) -> None:
@@ -225,4 +229,5 @@ class Physics:
                         self.discomfort_time += dt
 
     def scan(self) -> Scan:
+        """A lidar scan now."""
         return take_scan(self.model, self.data, self.info)

@@ -37,6 +37,7 @@ class AStarPlanner(DDMPlanner):
     def search(
         self, pts: np.ndarray, goal: int, mixed: bool = False
     ) -> tuple[list[int], bool, str]:
+        """A* over the lattice's neighbour graph from the robot (point 0) to ``goal``."""
         path = grid_astar(pts, 0, goal, self.level.neighbour_radius)
         if path is None:
             return [0], False, "goal not reachable on the local grid"

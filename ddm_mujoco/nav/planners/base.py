@@ -21,6 +21,9 @@ class PlannerCrashed(RuntimeError):
 
 @dataclass(frozen=True)
 class Observation:
+    """What a planner sees each cycle: the scan, the pose, the route, tracks and mapped
+    obstacles."""
+
     scan: Scan
     pose: tuple[float, float, float]  # x m, y m, yaw rad
     route: RouteTrack

@@ -38,6 +38,8 @@ from ddm_mujoco.world.lidar import Scan
 
 @dataclass(frozen=True)
 class DDMConfig:
+    """The Dynamic Diffusion Maps planner's settings (the defaults are the paper's)."""
+
     resolution: float = 1.0  # m, local grid spacing (the paper's)
     perception: float = 10.0  # m, perception radius (the paper's)
     neighbour_radius: float = 2.0  # m, Path Finder neighbour circle (the paper's)
@@ -153,6 +155,10 @@ STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
 
 
 class DDMPlanner:
+    """Dynamic Diffusion Maps (the paper's Fig. 1): Grid & Goal from the scan, diffusion maps of the
+    lattice, the Path Finder to the local goal; with the product's additions (a fitted grid scale,
+    speed control against tracked movers, the footprint guard) as its config turns them on."""
+
     def __init__(
         self,
         config: DDMConfig,
@@ -314,6 +320,8 @@ class DDMPlanner:
         return res.path, res.success, res.reason
 
     def plan(self, obs: Observation) -> Plan:
+        """This cycle's plan: the path's heading and speed (or an evasion, an escape, a back-up),
+        checked by the footprint guard when ``guard`` is on."""
         p = self._plan(obs)
         if not self.config.guard:
             return p

@@ -61,6 +61,8 @@ ROTATE_SPEED = 1.0  # rad/s, the rotate recovery's turn rate
 
 @dataclass(frozen=True)
 class DWAConfig:
+    """The Dynamic Window Approach's settings (ROS base_local_planner's names and defaults)."""
+
     speed: float = 1.0  # m/s, v_max
     max_omega: float = 2.0  # rad/s
     acc_v: float = 1.5  # m/s^2
@@ -140,6 +142,9 @@ def inflation_cost(d: np.ndarray, inscribed: float, radius: float, scaling: floa
 
 
 class DWAPlanner:
+    """ROS-style Dynamic Window Approach: sampled (v, omega) arcs scored on a costmap of the
+    hits."""
+
     name = "dwa"
 
     def __init__(self, config: DWAConfig, robot_radius: float, footprint: Footprint | None = None):
@@ -161,6 +166,8 @@ class DWAPlanner:
         return self.robot_radius + self.config.margin
 
     def plan(self, obs: Observation) -> Plan:
+        """The best admissible arc's command toward the route point ``perception`` m ahead (or a
+        recovery: a turn in place, then a back-up)."""
         c = self.config
         # The local goal: where the route leaves the local window (``perception`` m along it).
         goal = along(obs.route.points, np.array([obs.s_robot + c.perception]), obs.route.s)[0]

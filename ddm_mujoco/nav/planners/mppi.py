@@ -44,6 +44,8 @@ COSTMAP_CELL = 0.05  # m, cell of the local distance field the obstacle critic r
 
 @dataclass(frozen=True)
 class MPPIConfig:
+    """Model Predictive Path Integral control's settings (Nav2's critics and weights)."""
+
     speed: float = 1.0  # m/s, v_max (the scenario's V)
     min_speed: float = -0.3  # m/s, the fastest reverse
     max_omega: float = 2.0  # rad/s
@@ -112,6 +114,9 @@ class MPPIConfig:
 
 
 class MPPIPlanner:
+    """MPPI: noisy control sequences rolled out, weighted by their cost, averaged into the next
+    one."""
+
     name = "mppi"
 
     def __init__(
@@ -135,6 +140,7 @@ class MPPIPlanner:
         return self.robot_radius + self.config.margin
 
     def plan(self, obs: Observation) -> Plan:
+        """The first command of the updated control sequence (the footprint guard on top)."""
         c = self.config
         K, T = c.samples, self.steps
         shift = max(1, round(c.period / c.dt))  # warm start: last cycle's sequence, one period on

@@ -115,6 +115,7 @@ def _load_file(path: Path, name: str):
 
 
 def make_plugin(name: str, context: PlannerContext):
+    """The plug-in planner ``name`` built from ``context``; a PluginError saying what went wrong."""
     factory = load_factory(name)
     if not callable(factory):
         raise PluginError(f"planner {name!r}: {type(factory).__name__} is not a class or callable")

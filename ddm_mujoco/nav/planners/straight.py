@@ -12,6 +12,8 @@ from ddm_mujoco.nav.planners.base import Observation, Plan
 
 @dataclass(frozen=True)
 class StraightConfig:
+    """The straight planner's cruise speed and how far ahead on the route it steers."""
+
     speed: float = 1.0  # m/s
     lookahead: float = 2.0  # m
 
@@ -21,12 +23,15 @@ class StraightConfig:
 
 
 class StraightPlanner:
+    """Follows the global route blindly (no obstacle avoidance): a baseline."""
+
     name = "straight"
 
     def __init__(self, config: StraightConfig):
         self.config = config
 
     def plan(self, obs: Observation) -> Plan:
+        """Steer at the route point ``lookahead`` m past the robot's progress, at full speed."""
         r = obs.route
         s = min(obs.s_robot + self.config.lookahead, r.length)
         k = int(np.searchsorted(r.s, s))
