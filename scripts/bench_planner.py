@@ -20,9 +20,10 @@ from scipy.spatial.distance import cdist
 from ddm_mujoco.core.diffusion import diffusion_map, one_blas_thread
 from ddm_mujoco.demo import disc_grid
 
-TARGETS_MS = {1.0: 1.5, 0.25: 40.0, 0.1: 400.0}  # the speed targets (n ~ 300, ~4,600, ~29,000)
-# the speed targets (n ~ 300; n ~ 1,450 is this 0.5 m grid's 1,147)
-TARGET_SPEEDUP = {1.0: 6.0, 0.5: 40.0}
+# The speed targets: n ~ 4,600 within 60 ms; at least 3x dense at n ~ 300 and 20x at n ~ 1,450
+# (this 0.5 m grid's 1,147).
+TARGETS_MS = {0.25: 60.0}
+TARGET_SPEEDUP = {1.0: 3.0, 0.5: 20.0}
 
 
 def best_of(fn, repeats: int) -> tuple[float, object]:

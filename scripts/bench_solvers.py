@@ -2,10 +2,13 @@
 
 The fast method factors the shifted matrix ``sigma_s I - P'`` once per call and solves blocks of 4
 right-hand sides with it some 20-60 times. For grids above ``DENSE_LIMIT`` points that factor is
-SuperLU (``scipy.sparse.linalg.splu``, natural order after the library's nested-dissection
-permutation). This script times, on the lattice of a perception disc at several resolutions:
+a banded Cholesky of the points ordered row by row (SuperLU, ``scipy.sparse.linalg.splu`` after
+the library's nested-dissection permutation, where the band would be wide). This script times, on
+the lattice of a perception disc at several resolutions:
 
-* ``superlu``: the library's own ``_ShiftedSolver`` (permutation + SuperLU);
+* ``banded``: the library's own ``_ShiftedSolver``: the points row by row, LAPACK's banded
+  Cholesky (``superlu*`` where the band is too wide and it takes SuperLU itself);
+* ``superlu``: the same solver made to take SuperLU (nested-dissection order);
 * ``cholespy``: a sparse Cholesky (``cholespy.CholeskySolverD``, its own fill-reducing order),
   when the package is installed (it is not a dependency);
 * ``dense``: ``numpy.linalg.eigh`` of the whole matrix, for scale (small grids only).
@@ -25,7 +28,13 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from ddm_mujoco.core.diffusion import _ShiftedSolver, default_t, diffusion_map, one_blas_thread
+from ddm_mujoco.core.diffusion import (
+    BAND_FRACTION,
+    _ShiftedSolver,
+    default_t,
+    diffusion_map,
+    one_blas_thread,
+)
 from ddm_mujoco.core.kernel import KERNEL_CUTOFF, sparse_kernel
 
 
@@ -79,22 +88,26 @@ def measure(resolution: float, repeats: int) -> list[dict]:
     def residual(X):
         return float(np.linalg.norm(A @ X - B) / np.linalg.norm(B))
 
-    t_f, solver = _best(
-        lambda: _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma)), repeats
-    )
-    t_s, X = _best(lambda: solver(B), repeats)
-    rows.append(
-        {
-            "resolution": resolution,
-            "n": n,
-            "method": "superlu",
-            "factor_ms": 1e3 * t_f,
-            "solve4_ms": 1e3 * t_s,
-            "residual": residual(X),
-            "solves_per_call": solves,
-            "call_solver_ms": 1e3 * (t_f + solves * t_s),
-        }
-    )
+    for method, fraction in (("banded", BAND_FRACTION), ("superlu", 0.0)):
+        t_f, solver = _best(
+            lambda f=fraction: _ShiftedSolver(
+                Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma), band_fraction=f
+            ),
+            repeats,
+        )
+        t_s, X = _best(lambda s=solver: s(B), repeats)
+        rows.append(
+            {
+                "resolution": resolution,
+                "n": n,
+                "method": method if solver._band is not None or fraction == 0.0 else "superlu*",
+                "factor_ms": 1e3 * t_f,
+                "solve4_ms": 1e3 * t_s,
+                "residual": residual(X),
+                "solves_per_call": solves,
+                "call_solver_ms": 1e3 * (t_f + solves * t_s),
+            }
+        )
     try:
         from cholespy import CholeskySolverD, MatrixType
     except ImportError:

@@ -80,19 +80,32 @@ def test_fast_matches_dense_to_1e_9(points, sigma):
     assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
 
 
-def test_both_fast_solvers_are_exercised(monkeypatch):
-    """The two grids above reach the shifted solver as a dense and as a sparse matrix."""
+def test_every_fast_solver_is_exercised_and_matches_dense(monkeypatch):
+    """The grids reach the shifted solver dense (a small disc), banded (a large disc ordered row by
+    row) and as a sparse LU (a strip 200 points long: row by row its band would be most of n);
+    each gives the dense method's distances."""
     seen = []
     real = diffusion._ShiftedSolver
 
-    def spy(Pp, *args):
-        seen.append(sp.issparse(Pp))
-        return real(Pp, *args)
+    def spy(*args):
+        solver = real(*args)
+        seen.append(
+            "dense" if solver._chol is not None else "banded" if solver._band is not None else "lu"
+        )
+        return solver
 
     monkeypatch.setattr(diffusion, "_ShiftedSolver", spy)
-    for radius in (6.0, 9.0):
-        diffusion_coordinates(disc_with_obstacle(radius=radius, res=0.5), sigma=0.25)
-    assert seen == [False, True]
+    grids = [
+        disc_with_obstacle(radius=6.0, res=0.5),
+        disc_with_obstacle(radius=9.0, res=0.5),
+        lattice(0, 99.5, 0, 1.5, 0.5),
+    ]
+    for pts in grids:
+        fast = diffusion_coordinates(pts, sigma=0.25)
+        dense = diffusion_coordinates(pts, sigma=0.25, method="dense")
+        Df, Dd = cdist(fast, fast, "sqeuclidean"), cdist(dense, dense, "sqeuclidean")
+        assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
+    assert seen == ["dense", "banded", "lu"]
 
 
 def test_disconnected_grid_keeps_components_apart():
@@ -164,7 +177,6 @@ def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
     """The factor only accelerates the iteration; with a poor one (the kernel truncated at
     16 sigma: the iteration stalls at its cap, residuals a little above the tolerance) the result
     is still the dense method's to 1e-9 (it falls back to it), not the stalled Ritz vectors."""
-    import scipy.sparse as sp
 
     pts = disc_with_obstacle(radius=9.0, res=0.5)
     sigma = 0.25

@@ -37,6 +37,9 @@ from ddm_mujoco.core.kernel import (
 
 COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
 DENSE_LIMIT = 500  # up to this many points the fast method factors a dense matrix
+# Above it, the banded factor is used while the band (points ordered row by row) is at most this
+# share of n; wider, a sparse LU in nested-dissection order is cheaper.
+BAND_FRACTION = 0.35
 SMALL_LIMIT = 48  # up to this many points the fast method is a full dense eigh
 RESIDUAL_TOL = 1e-10  # Ritz residual ||P' u - theta u||, weighted by |theta|^t / theta_2^t
 DEFAULT_MAX_POINTS = 250_000  # larger grids are refused instead of running out of memory
@@ -230,34 +233,55 @@ def nested_dissection_order(pts: np.ndarray, width: float, leaf: int = 64) -> np
 
 
 class _ShiftedSolver:
-    """Solves ``(shift I - P') X = B`` for blocks B; P' given dense or sparse."""
+    """Solves ``(shift I - P') X = B`` for blocks B; P' given dense or sparse.
 
-    def __init__(self, Pp, shift: float, pts: np.ndarray, width: float):
+    Dense: LAPACK's Cholesky. Sparse (a truncated kernel): the points ordered row by row make the
+    matrix banded (a kernel entry joins points closer than the cutoff, so at most a strip of rows
+    apart), and LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the band;
+    where the band would be wide (an irregular point set), SuperLU in a nested-dissection order."""
+
+    def __init__(
+        self, Pp, shift: float, pts: np.ndarray, width: float, band_fraction: float = BAND_FRACTION
+    ):
         n = Pp.shape[0]
-        if sp.issparse(Pp):
+        self._chol = self._band = self._lu = None
+        if not sp.issparse(Pp):
+            A = np.negative(Pp)
+            A.flat[:: n + 1] += shift
+            self._chol = _checked(*sla.lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1))
+            return
+        A = shift * sp.identity(n, format="csr") - Pp
+        self._perm = np.lexsort((pts[:, 0], pts[:, 1]))  # row by row: y, then x
+        upper = sp.triu(A[self._perm][:, self._perm], format="coo")
+        band = int((upper.col - upper.row).max(initial=0))
+        if band <= band_fraction * n:
+            ab = np.zeros((band + 1, n), order="F")
+            ab[band + upper.row - upper.col, upper.col] = upper.data
+            self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
+        else:
             self._perm = nested_dissection_order(pts, width)
-            self._inv = np.empty_like(self._perm)
-            self._inv[self._perm] = np.arange(n)
-            A = (shift * sp.identity(n, format="csr") - Pp)[self._perm][:, self._perm].tocsc()
+            A = A[self._perm][:, self._perm].tocsc()
             self._lu = spla.splu(
                 A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
             )
-            self._chol = None
-        else:
-            A = np.negative(Pp)
-            A.flat[:: n + 1] += shift
-            c, info = sla.lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1)
-            if info != 0:
-                raise np.linalg.LinAlgError(
-                    f"shifted diffusion matrix not positive definite ({info})"
-                )
-            self._chol = c
+        self._inv = np.empty_like(self._perm)
+        self._inv[self._perm] = np.arange(n)
 
     def __call__(self, B: np.ndarray) -> np.ndarray:
         if self._chol is not None:
             x, _ = sla.lapack.dpotrs(self._chol, B, lower=0)
             return x
+        if self._band is not None:
+            x, _ = sla.lapack.dpbtrs(self._band, B[self._perm], lower=0)
+            return x[self._inv]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
+
+
+def _checked(factor: np.ndarray, info: int) -> np.ndarray:
+    """A Cholesky factor from LAPACK, or LinAlgError when the matrix was not positive definite."""
+    if info != 0:
+        raise np.linalg.LinAlgError(f"shifted diffusion matrix not positive definite ({info})")
+    return factor
 
 
 def _start_block(pts: np.ndarray, d: np.ndarray, b: int) -> np.ndarray:
