@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from threadpoolctl import ThreadpoolController
 
 from ddm_mujoco.core.diffusion import diffusion_map, one_blas_thread
 from ddm_mujoco.demo import disc_grid
@@ -42,12 +43,15 @@ def main() -> None:
     ap.add_argument("--out", default="bench_planner.json")
     args = ap.parse_args()
     obstacles = [((4.0, 0.0), 2.5), ((-2.0, 5.0), 1.5)]
+    blas = ThreadpoolController()
     rows = []
     for res in [float(x) for x in args.resolutions.split(",")]:
         pts = disc_grid(10.0, res, obstacles)
         n = len(pts)
         reps = 20 if n < 1000 else (5 if n < 10000 else 2)
-        tf, fast = best_of(lambda p=pts, s=res**2: diffusion_map(p, sigma=s), reps)
+        # One BLAS controller for every call, as the planner keeps one (building it reads the
+        # process's loaded libraries: ~2 ms a call here).
+        tf, fast = best_of(lambda p=pts, s=res**2: diffusion_map(p, sigma=s, blas=blas), reps)
         row = {
             "resolution_m": res,
             "n": n,
