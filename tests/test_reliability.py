@@ -188,6 +188,9 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env=dict(os.environ, MUJOCO_GL="egl"),
+        # Ctrl-C as in a terminal: a shell's background job (as CI may be) ignores SIGINT, and a
+        # child inherits that; the run rightly leaves an ignored SIGINT ignored.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     t0 = time.monotonic()
     while not out.exists() and time.monotonic() - t0 < 60:  # the scenario is loaded ...
@@ -289,14 +292,22 @@ def test_every_built_in_scenario_loads():
 
 
 def test_a_swallowed_ctrl_c_is_remembered_by_every_enclosing_block():
+    import signal
+
+    from ddm_mujoco import interrupts
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+    try:
+        _swallowed_ctrl_c_is_remembered(interrupts)
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _swallowed_ctrl_c_is_remembered(interrupts) -> None:
     import os
     import signal
     import time
 
-    from ddm_mujoco import interrupts
-
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        pytest.skip("SIGINT does not have Python's default handler here")
     with interrupts.remembered() as outer:
         with interrupts.remembered() as inner:
             try:
