@@ -13,13 +13,8 @@ import sys
 
 
 class UsageError(Exception):
-    """Bad command-line input: printed as one error line, exit status 2."""
-
-
-def _usage(e: Exception, prefix: str = "") -> UsageError:
-    """``e`` (a ScenarioError, PluginError, BarnError, ...) as a :class:`UsageError`; raise it
-    ``from e`` so that ``--debug`` can show the error beneath."""
-    return UsageError(f"{prefix}{e}")
+    """Bad command-line input: printed as one error line, exit status 2. Raised ``from`` the
+    error beneath (a ScenarioError, PluginError, ...), which ``--debug`` shows instead."""
 
 
 # -- plan-demo, report, list ------------------------------------------------------------------
@@ -71,7 +66,7 @@ def _check_planners(names) -> None:
         try:
             check_planner(name)
         except PluginError as e:
-            raise _usage(e) from e
+            raise UsageError(str(e)) from e
 
 
 def _planner_set(items) -> dict:
@@ -81,7 +76,7 @@ def _planner_set(items) -> dict:
     try:
         pairs = parse_overrides(items)
     except ScenarioError as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     bad = [k for k in pairs if not k.startswith("planner.")]
     if bad:
         raise UsageError(f"--set takes planner.KEY=VALUE here, got {bad[0]!r}")
@@ -89,7 +84,7 @@ def _planner_set(items) -> dict:
     try:
         check_planner_keys(params)
     except ScenarioError as e:
-        raise _usage(e, "--set: ") from e
+        raise UsageError(f"--set: {e}") from e
     return params
 
 
@@ -116,7 +111,7 @@ def _durable(args, out, sweep, fn, error_row, write_outputs) -> int:
             progress=not args.quiet,
         )
     except SweepError as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     except KeyboardInterrupt:
         print(
             f"ddm-mujoco: interrupted; the finished episodes are in {out} (finish with --resume)",
@@ -167,13 +162,13 @@ def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
     try:
         seeds = parse_seeds(args.seeds)
     except ValueError as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     params = _planner_set(args.set)
     for f in args.scenario_file or []:
         try:
             load_scenario(f)
         except ScenarioError as e:
-            raise _usage(e) from e
+            raise UsageError(str(e)) from e
     files = [SCENARIO_FILE + str(Path(f).resolve()) for f in args.scenario_file or []]
     return families + files, planners, seeds, params
 
@@ -235,7 +230,7 @@ def _barn_inputs(args: argparse.Namespace) -> tuple[list, list, dict]:
     try:
         files = world_files(args.data, args.worlds)
     except BarnError as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     return planners, files, _planner_set(args.set)
 
 
@@ -320,7 +315,7 @@ def _run_scenario(args: argparse.Namespace):
         scenario = load_scenario(path, parse_overrides(args.set))
         check_planner(args.planner or scenario.planner)
     except (ScenarioError, PluginError) as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     out = Path(args.out or f"videos/{scenario.name}")
     if args.out and (out / "metrics.json").exists() and not args.force:
         raise UsageError(
@@ -359,7 +354,7 @@ def _video(args: argparse.Namespace, out):
             follow_distance=args.follow_distance,
         )
     except ValueError as e:
-        raise _usage(e, "video: ") from e
+        raise UsageError(f"video: {e}") from e
     return video, Path(args.video) if args.video else out / "episode.mp4"
 
 
@@ -379,7 +374,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         check_display()
         viewer = LiveViewer(speed=args.speed, fps=args.fps, screenshot=args.screenshot, ui=args.ui)
     except (ViewerError, ValueError) as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     return _episode(args, scenario, out, watchers=[viewer, *_log_watchers(args)])
 
 
@@ -424,12 +419,12 @@ def _simulate(args: argparse.Namespace, scenario, *, video, video_path, watchers
             watchers=watchers,
         )
     except (RouteError, ValueError) as e:
-        raise _usage(e, f"{scenario.source}: ") from e
+        raise UsageError(f"{scenario.source}: {e}") from e
     except WatcherError as e:
-        raise _usage(e) from e
+        raise UsageError(str(e)) from e
     except Exception as e:
         if video is not None and type(e).__name__ == "RenderError":
-            raise _usage(e) from e
+            raise UsageError(str(e)) from e
         raise
     finally:
         close_bar()

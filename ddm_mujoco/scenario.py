@@ -215,6 +215,11 @@ def _read(tab: dict, table: Table, where: str, src: str, skip=()) -> dict:
     return {k: _READERS[types[k]](v, where + k, src) for k, v in tab.items() if k not in skip}
 
 
+def _read_table(data: dict, table: Table, src: str) -> dict:
+    """The keys the file's ``[table]`` holds, read as :func:`_read` does."""
+    return _read(_table(data, table.name, src), table, f"{table.name}.", src)
+
+
 def _table(data: dict, key: str, src: str) -> dict:
     v = data.get(key, {})
     if not isinstance(v, dict):
@@ -288,18 +293,17 @@ def parse_scenario(data: dict, src: str = "<scenario>", base_dir: Path | None = 
     """A scenario file's contents (``data``, as ``tomllib`` reads it) as a :class:`Scenario`:
     every key typed by the schema, every range checked by the dataclass it fills; ``src`` names
     the file in messages and ``base_dir`` is where a map path is looked for."""
+    values = _read(data, TOP, "", src, skip=_TABLE_KEYS)
     for k in ("name", "start", "destination"):
         if k not in data:
-            _check_keys(data, TOP.names, "", src)
             raise ScenarioError(f"{src}: missing key {k!r}")
-    values = _read(data, TOP, "", src, skip=_TABLE_KEYS)
     mp = _load_map(values.pop("map"), src, base_dir) if "map" in values else None
     for table in (ROBOT, LIDAR, ROUTE):
-        tab = _read(_table(data, table.name, src), table, f"{table.name}.", src)
+        tab = _read_table(data, table, src)
         values.update({SCENARIO_FIELD[table.name, k]: v for k, v in tab.items()})
     planner, params = _read_planner(data, src)
     configs = {
-        t.name: _build(cls, src, **_read(_table(data, t.name, src), t, f"{t.name}.", src))
+        t.name: _build(cls, src, **_read_table(data, t, src))
         for t, cls in ((FAULTS, FaultConfig), (TRACKING, TrackerConfig), (CROWD, CrowdConfig))
     }
     sc = _build(
@@ -332,7 +336,7 @@ def _read_planner(data: dict, src: str) -> tuple[str, dict]:
     """``[planner]``: the planner's name and its parameters, typed by the schema; numbers >= 0
     (but for PLANNER_SIGNED_KEYS), a period of at least MIN_PERIOD, and for a built-in planner
     its config built from the keys it reads, so that its own range checks apply."""
-    params = _read(_table(data, "planner", src), PLANNER, "planner.", src)
+    params = _read_table(data, PLANNER, src)
     name = params.pop("name", Scenario.planner)
     for k, v in params.items():
         if isinstance(v, float) and k not in PLANNER_SIGNED_KEYS and not v >= 0:

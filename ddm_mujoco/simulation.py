@@ -312,7 +312,7 @@ class Simulation:
         if self.faults is not None:
             scan = self.faults.apply(scan)
         seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
-        memory, mapped, walls = self._map_view(scan, pose)
+        memory, mapped, walls = self._update_map(scan, pose)
         if self._s_next is None:
             _, s_p = self.route.project(
                 np.array(pose[:2]), s_min=self._s_robot - 2.0, s_max=self._s_robot + 5.0
@@ -335,7 +335,7 @@ class Simulation:
             walls=walls,
         )
 
-    def _map_view(self, scan, pose):
+    def _update_map(self, scan, pose):
         """(memory, mapped, walls) of the observation: in ``mapping`` mode the route replanned
         with this scan on the robot's own map and the mapped cells near it; else the prior map's
         wall points within twice the lidar's range."""

@@ -50,16 +50,16 @@ def _digest(*arrays) -> str:
 
 
 def _episode(sc, limit: float, planner: str | None = None) -> dict:
+    """The fingerprint of ``sc`` run with ``planner`` (default: its own) for ``limit`` s."""
     ep = run_episode(replace(sc, time_limit=min(sc.time_limit, limit)), planner=planner)
-    m = ep.metrics
     return {
-        "outcome": m["outcome"],
-        "time": m.get("time"),
+        "outcome": ep.metrics["outcome"],
         "hash": _digest(ep.trajectory[:, :8], ep.obstacle_tracks),
     }
 
 
 def _gym(steps: int) -> dict:
+    """The fingerprint of ``steps`` seeded random actions in the Gymnasium environment."""
     import gymnasium as gym
 
     import ddm_mujoco.gym_env  # noqa: F401  (registers the ids)
@@ -67,36 +67,37 @@ def _gym(steps: int) -> dict:
     env = gym.make("ddm_mujoco/PaperDynamic-v0")
     obs, _ = env.reset(seed=3)
     rng = np.random.default_rng(0)
-    seen, total = [obs], 0.0
+    seen = [obs]
     for _ in range(steps):
         action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
-        obs, reward, term, trunc, _ = env.step(action)
+        obs, _, term, trunc, _ = env.step(action)
         seen.append(obs)
-        total += float(reward)
         if term or trunc:
             break
     env.close()
-    return {"outcome": f"{len(seen) - 1} steps", "time": round(total, 12), "hash": _digest(*seen)}
+    return {"outcome": f"{len(seen) - 1} steps", "hash": _digest(*seen)}
 
 
-def cases(barn: Path | None):
-    """(name, thunk) for every fingerprinted episode."""
+def cases(barn: Path | None, limit: float):
+    """(name, thunk) for every fingerprinted episode; a thunk returns the fingerprint."""
     for fam in FAMILIES:
-        yield f"family {fam} #0", lambda fam=fam: generate_case(fam, 0, "ddm")[0]
+        yield f"family {fam} #0", lambda fam=fam: _episode(generate_case(fam, 0, "ddm")[0], limit)
     for name in builtin_names():
-        yield f"scenario {name}", lambda name=name: load_scenario(builtin_path(name))
+        yield (
+            f"scenario {name}",
+            lambda name=name: _episode(load_scenario(builtin_path(name)), limit),
+        )
     for fam, seed, planner in PLANNER_CASES:
         label = "plug-in" if planner == PLUGIN else planner
         yield (
             f"{label} {fam} #{seed}",
-            lambda fam=fam, seed=seed, planner=planner: (
-                generate_case(fam, seed, planner)[0],
-                planner,
+            lambda fam=fam, seed=seed, planner=planner: _episode(
+                generate_case(fam, seed, planner)[0], limit, planner
             ),
         )
     yield (
         "ddm-paper scenario paper-dynamic",
-        lambda: (load_scenario(builtin_path("paper-dynamic")), "ddm-paper"),
+        lambda: _episode(load_scenario(builtin_path("paper-dynamic")), limit, "ddm-paper"),
     )
     if barn is not None:
         from ddm_mujoco.bench.barn import barn_scenario, load_barn_world
@@ -104,10 +105,12 @@ def cases(barn: Path | None):
         for i in BARN_WORLDS:
             yield (
                 f"barn world {i}",
-                lambda i=i: barn_scenario(
-                    load_barn_world(barn / f"world_{i:03d}.json"), "ddm", "mapping", seed=0
+                lambda i=i: _episode(
+                    barn_scenario(load_barn_world(barn / f"world_{i:03d}.json"), "ddm", "mapping"),
+                    limit,
                 ),
             )
+    yield "gym PaperDynamic-v0", lambda: _gym(200)
 
 
 def main(argv=None) -> int:
@@ -125,25 +128,16 @@ def main(argv=None) -> int:
         print(f"no BARN worlds at {args.barn}: left out", file=sys.stderr)
     want = json.loads(args.check.read_text()) if args.check else {}
     got, differ = {}, []
-    for name, thunk in cases(barn):
+    for name, thunk in cases(barn, args.time_limit):
         if args.only and args.only not in name:
             continue
-        made = thunk()
-        sc, planner = made if isinstance(made, tuple) else (made, None)
-        got[name] = _episode(sc, args.time_limit, planner)
+        got[name] = thunk()
+        was = {k: want[name][k] for k in ("outcome", "hash")} if name in want else None
         mark = ""
-        if name in want and want[name] != got[name]:
+        if was is not None and was != got[name]:
             differ.append(name)
-            mark = f"  DIFFERS (was {want[name]})"
+            mark = f"  DIFFERS (was {was})"
         print(f"{name:45s} {got[name]['outcome']:10s} {got[name]['hash']}{mark}", flush=True)
-    if not args.only or args.only in "gym":
-        got["gym PaperDynamic-v0"] = _gym(200)
-        g = got["gym PaperDynamic-v0"]
-        mark = ""
-        if "gym PaperDynamic-v0" in want and want["gym PaperDynamic-v0"] != g:
-            differ.append("gym PaperDynamic-v0")
-            mark = "  DIFFERS"
-        print(f"{'gym PaperDynamic-v0':45s} {g['outcome']:10s} {g['hash']}{mark}")
     if args.out:
         args.out.write_text(json.dumps(got, indent=1) + "\n")
     if args.check:

@@ -96,14 +96,12 @@ def _object(d: dict, key: str, src: str) -> dict:
 
 
 def _xy(d: dict, key: str, src: str) -> np.ndarray:
-    """(N, 2) finite points from a list of [x, y]."""
+    """(N, 2) finite points from a list of [x, y] (an empty list: none)."""
     raw = _get(d, key, src)
+    if raw == []:
+        return np.zeros((0, 2))
     try:
-        pts = (
-            np.asarray(raw, dtype=float).reshape(-1, 2)
-            if raw == []
-            else np.asarray(raw, dtype=float)
-        )
+        pts = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
         pts = None
     if not isinstance(raw, list) or pts is None or pts.ndim != 2 or pts.shape[1] != 2:
@@ -113,8 +111,10 @@ def _xy(d: dict, key: str, src: str) -> np.ndarray:
     return pts
 
 
-def _index(v, src: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < -1:
+def _index(d: dict, src: str) -> int:
+    """The file's ``world_index`` (-1 when it has none)."""
+    v = d.get("world_index", -1)
+    if "world_index" in d and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
         raise BarnError(f"{src}: world_index must be an integer >= 0, got {v!r}")
     return v
 
@@ -135,7 +135,7 @@ def load_barn_world(path: str | Path) -> BarnWorld:
     obstacles = _xy(d, "obstacles_xy", src)
     start, goal = _object(d, "start", src), _object(d, "goal", src)
     return BarnWorld(
-        index=_index(d.get("world_index", -1), src),
+        index=_index(d, src),
         obstacles=obstacles,
         radius=_field(d, "obstacle_radius", src, positive=True),
         height=_field(d, "obstacle_height", src, positive=True),

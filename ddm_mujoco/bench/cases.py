@@ -47,6 +47,14 @@ COLUMNS = [
     "real_time_factor",
     "error",
 ]
+# The columns of a row that metrics.json holds under the same name (the rest: the case, the
+# flattened plan times and grid sizes, the error).
+FROM_METRICS = tuple(
+    c
+    for c in COLUMNS
+    if c not in ("family", "planner", "seed", "rejected_draws", "error")
+    and not c.startswith(("plan_ms_", "grid_points_"))
+)
 TIMING = ("wall_time", "real_time_factor", "plan_ms_p50", "plan_ms_p95", "plan_ms_max")
 
 
@@ -102,30 +110,7 @@ def run_case(
         return {**row, "outcome": "error", "success": False, "error": f"{type(e).__name__}: {e}"}
     if m.get("error"):  # it crashed on the way (a planner that raised): the run's own message
         return {**row, "outcome": "error", "success": False, "error": m["error"]}
-    row.update(
-        {
-            k: m[k]
-            for k in (
-                "outcome",
-                "success",
-                "collisions",
-                "time_to_goal",
-                "path_length",
-                "route_length",
-                "min_clearance",
-                "min_mover_clearance",
-                "time_near_movers",
-                "discomfort_frequency",
-                "time_ratio",
-                "max_route_deviation",
-                "planner_failures",
-                "cycles",
-                "sim_time",
-                "wall_time",
-                "real_time_factor",
-            )
-        }
-    )
+    row.update({k: m[k] for k in FROM_METRICS})
     row.update(
         plan_ms_p50=m["plan_time_ms"]["p50"],
         plan_ms_p95=m["plan_time_ms"]["p95"],

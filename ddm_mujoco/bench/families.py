@@ -359,57 +359,56 @@ def _crowdnav(f: Family, rng: np.random.Generator) -> tuple[ObstacleSpec, ...]:
     return tuple(out)
 
 
+def _case(f: Family, seed: int, planner: str, **kw) -> Scenario:
+    """Case ``seed`` of family ``f``: what every family's cases share, then ``kw``."""
+    common = dict(
+        name=f"{f.name}#{seed}",
+        map=None,
+        start=f.start,
+        destination=f.destination,
+        description=f.description,
+        time_limit=f.time_limit,
+        seed=seed,
+        planner=planner,
+        source=f"family {f.name}",
+    )
+    return Scenario(**{**common, **kw})
+
+
 def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scenario:
     if f.motion == "dynabarn":
         n = int(rng.integers(f.count[0], f.count[1] + 1))
-        return Scenario(
-            name=f"{f.name}#{seed}",
-            map=None,
-            start=f.start,
-            destination=f.destination,
-            description=f.description,
-            time_limit=f.time_limit,
-            seed=seed,
-            planner=planner,
+        return _case(
+            f,
+            seed,
+            planner,
             robot="jackal",
             lidar_beams=720,
             lidar_fov=270.0,
             goal_tolerance=1.0,
             stuck_time=20.0,
             obstacles=tuple(_dynabarn(f, rng, n)),
-            source=f"family {f.name}",
         )
     if f.motion.startswith("crowd-"):
-        people = _crowdnav(f, rng)
-        return Scenario(
-            name=f"{f.name}#{seed}",
-            map=None,
-            start=f.start,
-            destination=f.destination,
-            description=f.description,
-            time_limit=f.time_limit,
-            seed=seed,
-            planner=planner,
+        return _case(
+            f,
+            seed,
+            planner,
             goal_tolerance=0.3,
-            obstacles=people,
+            obstacles=_crowdnav(f, rng),
             crowd=CrowdConfig(visible=f.visible),
-            source=f"family {f.name}",
         )
     if f.motion == "indoor":
         fp = floor_plan(rng, name=f"{f.name}#{seed}")
-        return Scenario(
-            name=f"{f.name}#{seed}",
+        return _case(
+            f,
+            seed,
+            planner,
             map=fp.map,
             start=fp.start,
             destination=fp.destination,
-            description=f.description,
-            time_limit=f.time_limit,
-            seed=seed,
-            planner=planner,
             obstacles=fp.obstacles,
-            source=f"family {f.name}",
         )
-    family = f.name
     mp = load_map(C.map_path(f.map))
     n = int(rng.integers(f.count[0], f.count[1] + 1))
     s = np.array(f.start[:2])
@@ -455,16 +454,4 @@ def _draw(f: Family, seed: int, planner: str, rng: np.random.Generator) -> Scena
         if f.motion == "static":
             kw["speed"] = 0.0
         obstacles.append(ObstacleSpec(position=(float(p[0]), float(p[1])), **kw))
-    return Scenario(
-        name=f"{family}#{seed}",
-        map=mp,
-        start=f.start,
-        destination=f.destination,
-        description=f.description,
-        time_limit=f.time_limit,
-        seed=seed,
-        planner=planner,
-        obstacles=tuple(obstacles),
-        source=f"family {family}",
-        mapping=f.mapping,
-    )
+    return _case(f, seed, planner, map=mp, obstacles=tuple(obstacles), mapping=f.mapping)
