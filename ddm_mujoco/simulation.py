@@ -32,7 +32,7 @@ from ddm_mujoco.nav.planners import (
 from ddm_mujoco.nav.planners.base import PlannerCrashed, route_heading
 from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.plugins import PlannerContext
-from ddm_mujoco.nav.route import path_length, plan_fitted_route
+from ddm_mujoco.nav.route import line_of_sight, path_length, plan_fitted_route, rejoin_route
 from ddm_mujoco.nav.tracking import Tracker
 from ddm_mujoco.output.watcher import EpisodeStopped, WatcherError
 from ddm_mujoco.scenario import Scenario, builtin_path, load_scenario
@@ -45,6 +45,11 @@ PROGRESS_STEP = 0.5  # m of route progress that resets the stuck timer
 # m between the points that stand for the prior map's walls (local goal sight test)
 WALL_SPACING = 0.1
 MEMORY_RADIUS = 3.0  # m, mapped obstacles this close to the robot are passed to the planner
+# A route planned on the prior map is planned again from where the robot is when the robot is
+# this far (m) from its route point and a wall stands between them (it has been carried into
+# another room or round a corner: the local goal can no longer lead along the route) ...
+REJOIN_OFFSET = 1.0
+REJOIN_PERIOD = 2.0  # s ... at most once this often
 
 
 def world_of(scenario: Scenario) -> WorldSpec:
@@ -136,6 +141,8 @@ class Simulation:
         self._s_next: float | None = None  # route progress at the end of the last step
         self.outcome: str | None = None
         self._best_left, self._best_at = 0.0, 0.0  # least route left so far (m), and when (s)
+        self.reroutes = 0  # times the prior-map route was planned again from the robot
+        self._rejoin_after = 0.0  # s: no new route before then
         self._t_wall = 0.0  # perf_counter at the start
         self.observation: Observation | None = None
 
@@ -319,6 +326,7 @@ class Simulation:
             )
             self._s_next = float(s_p[0])
         self._s_robot, self._s_next = self._s_next, None
+        self._rejoin(pose)
         forward, _, yaw_rate = physics.body_velocity()
         dest = self.destination
         return Observation(
@@ -359,6 +367,39 @@ class Simulation:
         if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: a new count
             self._best_left, self._best_at = route.length, self.physics.time
         return memory, mapped, None
+
+    def _rejoin(self, pose) -> None:
+        """The prior-map route planned again from the robot (``rejoin_route``) when a wall
+        stands between the robot and its route point more than REJOIN_OFFSET m away; the stuck
+        timer counts from the new route as from a detour the map found."""
+        scenario, physics = self.scenario, self.physics
+        if self.mapper is not None or scenario.map is None or scenario.route is not None:
+            return
+        if physics.time < self._rejoin_after:
+            return
+        xy = np.array(pose[:2])
+        r = self.route
+        on = np.array(
+            [
+                np.interp(self._s_robot, r.s, r.points[:, 0]),
+                np.interp(self._s_robot, r.s, r.points[:, 1]),
+            ]
+        )
+        if np.hypot(*(xy - on)) <= REJOIN_OFFSET or line_of_sight(scenario.map, xy, on):
+            return
+        self._rejoin_after = physics.time + REJOIN_PERIOD
+        pts = rejoin_route(
+            scenario.map, xy, self.destination, self.info.robot_radius + self.route_margin_used
+        )
+        if pts is None:
+            return
+        self.route = RouteTrack.of(pts)
+        self.reroutes += 1
+        self._s_robot = float(self.route.project(xy, s_max=REJOIN_OFFSET)[1][0])
+        if self.recorder is not None:
+            self.recorder.set_route(pts)
+        if self.route.length > self._best_left + PROGRESS_STEP:  # a detour: a new count
+            self._best_left, self._best_at = self.route.length, physics.time
 
     # -- step: one cycle ------------------------------------------------------------------------
     def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:
@@ -531,7 +572,7 @@ class Simulation:
         route = (
             self._route_first
             if self.mapper is not None and self._route_first is not None
-            else self.route
+            else RouteTrack.of(self._route_pts)
         )
         d_route, _ = route.project(traj[:, 1:3])
         monitor = self.physics.monitor
@@ -545,6 +586,7 @@ class Simulation:
             if np.isfinite(monitor.min_clearance)
             else None,
             "max_route_deviation": float(d_route.max()),
+            "reroutes": self.reroutes,  # times the prior-map route was planned again from the robot
         }
 
     def _mover_metrics(self) -> dict:

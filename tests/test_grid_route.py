@@ -263,3 +263,72 @@ def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_op
     (tmp_path / "s.toml").write_text('name = "d"\nstart = [1, 1, 0]\ndestination = [3, 3]\n')
     sc = load_scenario(tmp_path / "s.toml", {"route.margin": 0.1})
     assert sc.route_margin == 0.1
+
+
+def test_line_of_sight_is_false_across_a_wall_and_true_through_its_door():
+    from ddm_mujoco.nav.route import line_of_sight
+
+    m = door_map(10)  # a wall at x = 5.0-5.1 with a 1 m door centred on y = 3
+    assert line_of_sight(m, (1.0, 3.0), (9.0, 3.0))  # through the door
+    assert not line_of_sight(m, (1.0, 1.0), (9.0, 1.0))  # through the wall
+    assert line_of_sight(m, (1.0, 1.0), (4.0, 5.0))  # within the first room
+    assert not line_of_sight(m, (1.0, 1.0), (11.0, 1.0))  # leaves the map
+
+
+def test_a_route_planned_again_from_the_wrong_room_goes_back_through_the_door():
+    """The robot at (6, 1), beyond the wall from a route point (4, 1): the new route starts where
+    it stands, keeps the clearance from the wall everywhere past its first cell and crosses the
+    wall only through the 1 m door; from within the clearance of the wall (5.3, 1) it starts from
+    the nearest free cell; from inside the wall itself nothing is returned."""
+    from ddm_mujoco.nav.route import REJOIN_SEARCH, rejoin_route
+
+    m = door_map(10)
+    clearance = 0.4
+    for start in ((6.0, 1.0), (5.3, 1.0)):
+        pts = rejoin_route(m, start, (1.0, 5.0), clearance)
+        assert pts is not None and np.allclose(pts[0], start) and np.allclose(pts[-1], (1.0, 5.0))
+        crossing = pts[np.abs(pts[:, 0] - 5.05) < 0.1]
+        assert len(crossing) and np.all(np.abs(crossing[:, 1] - 3.0) < 0.5)
+        wall = np.column_stack([np.full(61, 5.05), np.linspace(0, 6, 61)])
+        wall = wall[np.abs(wall[:, 1] - 3.0) > 0.5]
+        d = np.hypot(*(pts[2:, None, :] - wall[None]).transpose(2, 0, 1)).min()
+        assert d >= clearance - 0.05 - 1e-9  # cells of 0.1 m
+        assert np.hypot(*(pts[1] - pts[0])) <= REJOIN_SEARCH + 0.1
+    assert rejoin_route(m, (5.05, 1.0), (1.0, 5.0), 1.5) is None
+
+
+def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_and_route():
+    """The doorway scenario: a pose in the second room beside the route's start (a wall between)
+    gives a new route from there (counted in ``reroutes``, at most once per REJOIN_PERIOD); a pose
+    0.5 m off the route in the same room does not; the metrics keep the route as planned."""
+    from ddm_mujoco.simulation import REJOIN_PERIOD, Simulation
+
+    sim = Simulation(load_scenario(builtin_path("doorway")))
+    sim.reset()
+    planned = sim.route
+    x0, y0 = planned.points[0]
+    sim._rejoin((x0 + 0.5, y0, 0.0))
+    assert sim.route is planned and sim.reroutes == 0
+    other = (x0 + 7.0, y0 + 0.5, 0.0)  # in the second room
+    assert not line_of_sight_on(sim, other[:2], planned.points[0])
+    sim._rejoin(other)
+    assert sim.reroutes == 1 and np.allclose(sim.route.points[0], other[:2])
+    assert np.allclose(sim.route.points[-1], sim.destination)
+    assert sim._s_robot == pytest.approx(0.0, abs=1e-9)
+    again = sim.route
+    sim._s_robot = 0.0
+    sim.route = planned
+    sim._rejoin(other)  # within REJOIN_PERIOD of the last: nothing
+    assert sim.route is planned and sim.reroutes == 1 and REJOIN_PERIOD > 0
+    assert again.length > 0
+    m = sim.metrics()
+    assert m["reroutes"] == 1 and m["route_length"] == pytest.approx(
+        RouteTrack.of(sim._route_pts).length
+    )
+    sim.close()
+
+
+def line_of_sight_on(sim, a, b):
+    from ddm_mujoco.nav.route import line_of_sight
+
+    return line_of_sight(sim.scenario.map, a, b)

@@ -215,6 +215,50 @@ def plan_fitted_route(
         return plan_route(m, start_xy, goal_xy, radius + used), used
 
 
+REJOIN_SEARCH = (
+    1.0  # m: a robot within its route clearance of a wall starts from a free cell this near
+)
+
+
+def line_of_sight(m: OccupancyMap, a, b) -> bool:
+    """Whether the straight segment from ``a`` to ``b`` (m) crosses no occupied cell of ``m``
+    (sampled every half cell)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    n = max(2, int(np.ceil(2 * np.hypot(*(b - a)) / m.resolution)) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    rows = np.floor((pts[:, 1] - m.origin[1]) / m.resolution).astype(int)
+    cols = np.floor((pts[:, 0] - m.origin[0]) / m.resolution).astype(int)
+    inside = (rows >= 0) & (rows < m.occupied.shape[0]) & (cols >= 0) & (cols < m.occupied.shape[1])
+    return bool(np.all(inside) and not m.occupied[rows, cols].any())
+
+
+def rejoin_route(m: OccupancyMap, xy, goal_xy, clearance: float) -> np.ndarray | None:
+    """A route from where the robot stands (``xy``, m) to the destination on ``m`` inflated by
+    ``clearance`` (m): A* from the robot's cell, or where that is within ``clearance`` of a wall
+    from the nearest free cell within ``REJOIN_SEARCH`` m; None when no route joins them."""
+    blocked = inflate(m, clearance)
+    a, b = map_cell(m, xy), map_cell(m, goal_xy)
+    if a is None or b is None or blocked[b]:
+        return None
+    if blocked[a]:
+        free = np.argwhere(~blocked)
+        if not len(free):
+            return None
+        d = np.hypot(*(free - np.array(a)).T)
+        k = int(np.argmin(d))
+        if d[k] * m.resolution > REJOIN_SEARCH:
+            return None
+        a = (int(free[k][0]), int(free[k][1]))
+    try:
+        cells = astar(blocked, a, b)
+    except RouteError:
+        return None
+    res, (ox, oy) = m.resolution, m.origin
+    pts = np.array([[ox + (q + 0.5) * res, oy + (r + 0.5) * res] for r, q in cells])
+    pts[-1] = goal_xy
+    return np.vstack([np.asarray(xy, dtype=float)[None], pts])
+
+
 def path_length(pts: np.ndarray) -> float:
     """m along the polyline ``pts`` (0 for fewer than two points)."""
     return float(np.sum(np.hypot(*np.diff(np.asarray(pts), axis=0).T))) if len(pts) > 1 else 0.0
