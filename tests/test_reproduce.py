@@ -40,6 +40,7 @@ BENCH = [
     ("bench_people", "dynabarn-medium", 5),
     ("bench_people", "dynabarn-medium", 11),
     ("bench_people", "dynabarn-hard", 3),
+    ("bench_people", "indoor", 14),  # its route planned again from another room
     ("crowdnav", "crowdnav-square", 33),
     ("crowdnav", "crowdnav-circle", 99),
 ]
