@@ -364,9 +364,14 @@ class Simulation:
         mapped = self.mapper.occupied_points(pose, 2 * scenario.lidar_range)
         if self.recorder is not None:
             self.recorder.set_route(route.points)
-        if route.length > self._best_left + PROGRESS_STEP:  # the map found a detour: a new count
-            self._best_left, self._best_at = route.length, self.physics.time
+        self._count_from(route)
         return memory, mapped, None
+
+    def _count_from(self, route: RouteTrack) -> None:
+        """A new route longer than the least route left so far (a detour the map found, or the
+        route planned again from the robot): the stuck timer counts from it."""
+        if route.length > self._best_left + PROGRESS_STEP:
+            self._best_left, self._best_at = route.length, self.physics.time
 
     def _rejoin(self, pose) -> None:
         """The prior-map route planned again from the robot (``rejoin_route``) when a wall
@@ -378,13 +383,7 @@ class Simulation:
         if physics.time < self._rejoin_after:
             return
         xy = np.array(pose[:2])
-        r = self.route
-        on = np.array(
-            [
-                np.interp(self._s_robot, r.s, r.points[:, 0]),
-                np.interp(self._s_robot, r.s, r.points[:, 1]),
-            ]
-        )
+        on = self.route.point_at(self._s_robot)
         if np.hypot(*(xy - on)) <= REJOIN_OFFSET or line_of_sight(scenario.map, xy, on):
             return
         self._rejoin_after = physics.time + REJOIN_PERIOD
@@ -398,8 +397,7 @@ class Simulation:
         self._s_robot = float(self.route.project(xy, s_max=REJOIN_OFFSET)[1][0])
         if self.recorder is not None:
             self.recorder.set_route(pts)
-        if self.route.length > self._best_left + PROGRESS_STEP:  # a detour: a new count
-            self._best_left, self._best_at = self.route.length, physics.time
+        self._count_from(self.route)
 
     # -- step: one cycle ------------------------------------------------------------------------
     def step(self, command, *, plan_ms: float = 0.0) -> tuple[Observation | None, StepInfo]:

@@ -301,6 +301,7 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
     """The doorway scenario: a pose in the second room beside the route's start (a wall between)
     gives a new route from there (counted in ``reroutes``, at most once per REJOIN_PERIOD); a pose
     0.5 m off the route in the same room does not; the metrics keep the route as planned."""
+    from ddm_mujoco.nav.route import line_of_sight
     from ddm_mujoco.simulation import REJOIN_PERIOD, Simulation
 
     sim = Simulation(load_scenario(builtin_path("doorway")))
@@ -310,7 +311,7 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
     sim._rejoin((x0 + 0.5, y0, 0.0))
     assert sim.route is planned and sim.reroutes == 0
     other = (x0 + 7.0, y0 + 0.5, 0.0)  # in the second room
-    assert not line_of_sight_on(sim, other[:2], planned.points[0])
+    assert not line_of_sight(sim.scenario.map, other[:2], planned.points[0])
     sim._rejoin(other)
     assert sim.reroutes == 1 and np.allclose(sim.route.points[0], other[:2])
     assert np.allclose(sim.route.points[-1], sim.destination)
@@ -326,9 +327,3 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
         RouteTrack.of(sim._route_pts).length
     )
     sim.close()
-
-
-def line_of_sight_on(sim, a, b):
-    from ddm_mujoco.nav.route import line_of_sight
-
-    return line_of_sight(sim.scenario.map, a, b)

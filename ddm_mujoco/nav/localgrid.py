@@ -55,6 +55,14 @@ class RouteTrack:
         """m, the route's length."""
         return float(self.s[-1])
 
+    def point_at(self, s) -> np.ndarray:
+        """The route's point(s) at arc length(s) ``s`` (m; clamped to the route): (2,) or (N, 2)."""
+        s = np.asarray(s, dtype=float)
+        return np.stack(
+            [np.interp(s, self.s, self.points[:, 0]), np.interp(s, self.s, self.points[:, 1])],
+            axis=-1,
+        )
+
     def project(self, xy: np.ndarray, s_min: float = -np.inf, s_max: float = np.inf):
         """Distance to the route and arc length of the closest point, for each of ``xy`` (N, 2),
         using only the part of the route with s in [s_min, s_max]."""
@@ -240,9 +248,7 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
     point (the best one when none does)."""
     order = np.argsort(-score, kind="stable")
     tree = cKDTree(obstacles)
-    proj = np.column_stack(
-        [np.interp(s, route.s, route.points[:, 0]), np.interp(s, route.s, route.points[:, 1])]
-    )
+    proj = route.point_at(s)
 
     def clear(ks):
         n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line

@@ -95,8 +95,6 @@ def astar(
 def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarray:
     """The global path as world points (m), start and destination included."""
     blocked = inflate(m, clearance)
-    res = m.resolution
-    ox, oy = m.origin
 
     def cell(p, what):
         c = map_cell(m, p)
@@ -114,10 +112,16 @@ def plan_route(m: OccupancyMap, start_xy, goal_xy, clearance: float) -> np.ndarr
         cells = astar(blocked, a, b)
     except RouteError:
         raise RouteError(_why_unreachable(m, a, b, clearance)) from None
-    pts = np.array([[ox + (q + 0.5) * res, oy + (r + 0.5) * res] for r, q in cells])
+    pts = cell_centres(m, cells)
     pts[0] = start_xy
     pts[-1] = goal_xy
     return pts
+
+
+def cell_centres(m: OccupancyMap, cells) -> np.ndarray:
+    """(N, 2) world points (m) of the centres of map cells given as (row, col)."""
+    res, (ox, oy) = m.resolution, m.origin
+    return np.array([[ox + (q + 0.5) * res, oy + (r + 0.5) * res] for r, q in cells])
 
 
 def map_cell(m: OccupancyMap, p) -> tuple[int, int] | None:
@@ -172,19 +176,19 @@ def widest_way(m: OccupancyMap, a: tuple[int, int], b: tuple[int, int]):
 
 def _why_unreachable(m: OccupancyMap, a, b, clearance: float) -> str:
     best, at = widest_way(m, a, b)
-    res, (ox, oy) = m.resolution, m.origin
     if best is None:
         return (
             f"the destination is not reachable from the start on map {m.name!r} at all (no free "
             "path joins them)"
         )
-    where = f" near ({ox + (at[1] + 0.5) * res:.2f}, {oy + (at[0] + 0.5) * res:.2f})"
+    x, y = cell_centres(m, [at])[0]
+    where = f" near ({x:.2f}, {y:.2f})"
     return (
         f"the destination is not reachable with the route clearance {clearance:.2f} m (robot "
         "radius "
         f"+ route.margin) on map {m.name!r}: the widest way there keeps {best:.2f} m from the "
-        f"walls (a passage about {2 * best + res:.2f} m wide{where}); lower route.margin by "
-        f"{clearance - best:.2f} m or more, or use a smaller robot"
+        f"walls (a passage about {2 * best + m.resolution:.2f} m wide{where}); lower "
+        f"route.margin by {clearance - best:.2f} m or more, or use a smaller robot"
     )
 
 
@@ -215,9 +219,8 @@ def plan_fitted_route(
         return plan_route(m, start_xy, goal_xy, radius + used), used
 
 
-REJOIN_SEARCH = (
-    1.0  # m: a robot within its route clearance of a wall starts from a free cell this near
-)
+# m: a robot within its route clearance of a wall starts its new route from a free cell this near
+REJOIN_SEARCH = 1.0
 
 
 def line_of_sight(m: OccupancyMap, a, b) -> bool:
@@ -253,8 +256,7 @@ def rejoin_route(m: OccupancyMap, xy, goal_xy, clearance: float) -> np.ndarray |
         cells = astar(blocked, a, b)
     except RouteError:
         return None
-    res, (ox, oy) = m.resolution, m.origin
-    pts = np.array([[ox + (q + 0.5) * res, oy + (r + 0.5) * res] for r, q in cells])
+    pts = cell_centres(m, cells)
     pts[-1] = goal_xy
     return np.vstack([np.asarray(xy, dtype=float)[None], pts])
 
