@@ -108,24 +108,100 @@ def test_remembered_obstacles_keep_the_grid_away_where_the_scan_does_not_look():
     assert np.all(np.hypot(*(held - mem[0]).T) > 0.5)
 
 
-def test_lookahead_steers_at_the_farthest_path_point_the_robot_can_reach_straight():
+def _arc_point(path, s):
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    return np.array([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+
+
+def test_lookahead_steers_at_the_farthest_point_along_the_path_the_robot_can_reach_straight():
     from ddm_mujoco.nav.planners import Observation, make_planner
+    from ddm_mujoco.nav.planners.ddm import CARROT_REACH, CARROT_STEP
 
     pl = make_planner("ddm", {"lookahead": 2.0, "footprint": 0.3}, 0.3, 1.0)
+    reach = max(2.0, CARROT_REACH * pl.level.neighbour_radius)  # 3 m on the 1 m lattice (R = 2)
     path = np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 0.0], [1.5, 0.0], [2.0, 0.0], [3.0, 0.0]])
     route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
 
     def obs(scan):
         return Observation(scan, (0.0, 0.0, 0.0), route, 0.0, (20.0, 0.0), 0.0)
 
-    # Open space: the last point within 2 m of arc (index 3 at 1.91 m), not the detour's first.
-    assert pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0))) == 3
-    # A disc just below the segment to (1.5, 0) (clearance 0.2 m < 0.3 m) but clear of the one to
-    # (0.5, 0.5): the robot steers at the path's second point.
-    assert pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (0.9, -0.45), 0.25))) == 1
+    # Open space: the point of the polyline ``reach`` m along it, between two of its vertices.
+    q, s_q = pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)))
+    assert s_q == pytest.approx(reach)
+    assert np.allclose(q, _arc_point(path, reach)) and np.allclose(
+        q, [2.0 + reach - 2.414, 0.0], atol=1e-3
+    )
+    # A disc just below the segment to (1.5, 0): the point taken keeps the robot's radius from
+    # every hit, and the next candidate along the path does not.
+    o = obs(disc_scan((0.0, 0.0, 0.0), (0.9, -0.45), 0.25))
+    q, s_q = pl._carrot(path, o)
+
+    def clearance(target):
+        hits = o.blockers
+        u = np.clip(hits @ target / (target @ target), 0.0, 1.0)
+        return np.min(np.hypot(*(hits - u[:, None] * target).T))
+
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    assert np.allclose(q, _arc_point(path, s_q))  # on the path, where it says
+    assert clearance(q) > 0.3 and clearance(_arc_point(path, s_q + CARROT_STEP)) <= 0.3
+    assert arc[1] <= s_q < arc[3]  # on the detour, short of (1.5, 0)
+    # On a finer lattice: the farthest path vertex within the look-ahead (index 3 at 1.91 m)
+    # in open space, the second point where the disc is in the way.
+    pl.level = pl.levels(10.0)[1]
+    q, s_q = pl._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)))
+    assert np.array_equal(q, path[3]) and s_q == pytest.approx(arc[3])
+    assert np.array_equal(pl._carrot(path, o)[0], path[1])
     # The paper's rule (lookahead 0): always the second point.
     paper = make_planner("ddm-paper", {}, 0.3, 1.0)
-    assert paper._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0))) == 1
+    assert np.array_equal(
+        paper._carrot(path, obs(disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0)))[0], path[1]
+    )
+
+
+def test_between_two_lattice_columns_the_steering_point_stays_near_straight_ahead():
+    """The robot at x = 0 between the 1 m lattice's columns x = -0.5 and 0.5: a path up either
+    column leaves it 0.32 rad off straight ahead at the column's first point; the steering point
+    along the path, 0.17 rad (the heading no longer swings by 0.6 rad when the path changes
+    column from one cycle to the next), unless a person is near."""
+    from dataclasses import replace
+
+    from ddm_mujoco.nav.planners import Observation, make_planner
+    from ddm_mujoco.nav.tracking import Track
+
+    pl = make_planner("ddm", {}, 0.3, 1.0)
+    route = RouteTrack.of(np.array([[0.0, -4.0], [0.0, 4.0]]))
+    o = Observation(
+        disc_scan((0.0, -4.0, np.pi / 2), (50.0, 50.0), 1.0),
+        (0.0, -4.0, np.pi / 2),
+        route,
+        0.0,
+        (0.0, 4.0),
+        0.0,
+    )
+    for side in (-0.5, 0.5):
+        path = np.array([[0.0, -4.0], [side, -2.5], [side, -0.5], [side, 1.5], [0.0, 4.0]])
+        d = pl._carrot(path, o)[0] - path[0]
+        off = abs(np.arctan2(d[0], d[1]))
+        assert off < 0.2 < 0.3 < abs(np.arctan2(side, 1.5))
+    # A person walking at 1 m/s: 12 m away it cannot reach the 3 m driven along the path in the
+    # 3 s the robot takes (3 + 3 m + radii); 5 m away it can, and the robot steers at the path's
+    # vertices, whose lattice points keep clear of its predictions.
+    path = np.array([[0.0, -4.0], [0.5, -2.5], [0.5, -0.5], [0.5, 1.5], [0.0, 4.0]])
+    # A still track 5 m away: one seen for 2 s is a post; one seen for 0.25 s may be a person the
+    # tracker has not yet seen move.
+    for dist, moving, age, along in (
+        (12.0, True, 2.0, True),
+        (5.0, True, 2.0, False),
+        (5.0, False, 2.0, True),
+        (5.0, False, 0.25, False),
+    ):
+        v = np.array([-1.0, 0.0]) if moving else np.zeros(2)
+        person = Track(0, np.array([dist, -4.0]), v, 0.3, np.eye(4) * 0.01, age, moving, 0.0)
+        seen = replace(o, tracks=(person,))
+        assert pl._steers_along(seen) is along
+        q = pl._carrot(path, seen)[0]
+        assert bool(abs(np.arctan2(q[0], q[1] + 4.0)) < 0.2) is along
+        assert along or np.array_equal(q, path[1])  # the lattice's vertex 1 m ahead
 
 
 def test_a_gap_the_lattice_closes_at_the_margin_opens_at_min_margin():
@@ -265,6 +341,26 @@ def test_an_unreachable_destination_says_how_wide_the_way_is_and_route_margin_op
     assert sc.route_margin == 0.1
 
 
+def test_an_open_floor_trip_off_the_lattice_columns_takes_the_straight_line_time():
+    """8 m straight ahead from x = 0, midway between two columns of ``ddm``'s 1 m lattice: the
+    robot drives it in the straight line's 8 s at V = 1 m/s within 0.5 s (steering at a lattice
+    point swung its heading from column to column each cycle and cost a second), and its lateral
+    excursion stays under a quarter of a cell."""
+    from dataclasses import replace
+
+    sc = replace(
+        load_scenario(builtin_path("empty")),
+        start=(0.0, -4.0, np.pi / 2),
+        destination=(0.0, 4.0),
+        time_limit=25.0,
+        goal_tolerance=0.3,
+    )
+    ep = run_episode(sc)
+    assert ep.metrics["outcome"] == "success"
+    assert ep.metrics["time_to_goal"] < 8.5
+    assert np.abs(ep.trajectory[:, 1]).max() < 0.25
+
+
 def test_line_of_sight_is_false_across_a_wall_and_true_through_its_door():
     from ddm_mujoco.nav.route import line_of_sight
 
@@ -301,7 +397,6 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
     """The doorway scenario: a pose in the second room beside the route's start (a wall between)
     gives a new route from there (counted in ``reroutes``, at most once per REJOIN_PERIOD); a pose
     0.5 m off the route in the same room does not; the metrics keep the route as planned."""
-    from ddm_mujoco.nav.route import line_of_sight
     from ddm_mujoco.simulation import REJOIN_PERIOD, Simulation
 
     sim = Simulation(load_scenario(builtin_path("doorway")))
@@ -311,7 +406,7 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
     sim._rejoin((x0 + 0.5, y0, 0.0))
     assert sim.route is planned and sim.reroutes == 0
     other = (x0 + 7.0, y0 + 0.5, 0.0)  # in the second room
-    assert not line_of_sight(sim.scenario.map, other[:2], planned.points[0])
+    assert not line_of_sight_on(sim, other[:2], planned.points[0])
     sim._rejoin(other)
     assert sim.reroutes == 1 and np.allclose(sim.route.points[0], other[:2])
     assert np.allclose(sim.route.points[-1], sim.destination)
@@ -327,3 +422,9 @@ def test_the_simulation_plans_its_route_again_when_a_wall_stands_between_robot_a
         RouteTrack.of(sim._route_pts).length
     )
     sim.close()
+
+
+def line_of_sight_on(sim, a, b):
+    from ddm_mujoco.nav.route import line_of_sight
+
+    return line_of_sight(sim.scenario.map, a, b)

@@ -49,6 +49,49 @@ def test_hits_mark_cells_occupied_and_beams_clear_the_cells_they_cross():
     assert np.all(np.abs(occ[:, 1] - 2.0) <= m.resolution)
 
 
+def flat_wall_scan(origin, y, x0, x1, max_range=5.0, beams=360):
+    """A full-ring scan from ``origin`` (x, y, yaw) ray-cast exactly against the segment from
+    (x0, y) to (x1, y)."""
+    ang = np.linspace(-np.pi, np.pi, beams, endpoint=False)
+    ox, oy, yaw = origin
+    dy = np.sin(ang + yaw)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (y - oy) / dy
+    x = ox + t * np.cos(ang + yaw)
+    t = np.where((t > 0) & (x >= x0) & (x <= x1), t, np.inf)
+    r = np.minimum(t, max_range)
+    return Scan(ang, r, r < max_range, np.ones(beams, bool), max_range, 0.0, origin)
+
+
+def test_a_wall_seen_at_a_grazing_angle_keeps_its_cells():
+    """A 20 m wall mapped from 3 m away, then scanned from 0.5 m and 1 m beside it every 0.5 m
+    along it (beams meet it at a few degrees and cross the cell its surface lies in for metres
+    before their hits): no wall cell away from its ends is cleared, where ending the free space
+    one cell short of every hit clears dozens."""
+
+    def lost(one_cell_short: bool, beside: float) -> int:
+        m = MappingRoute(MappingConfig(lethal=0.3), (0.0, 0.0), (0.0, 8.0), bounds=BOUNDS)
+        assert m.resolution > 0.14  # the wall's surface y = 2.06 lies inside its cells
+        if one_cell_short:
+            m._shortfall = lambda scan: m.resolution
+        for x in np.linspace(-8.0, 8.0, 9):
+            m.integrate(flat_wall_scan((x, -0.94, 0.0), 2.06, -10.0, 10.0, max_range=10.0))
+        centres = m.cell_centres(*np.nonzero(m.occupied))
+        assert np.all(np.abs(centres[:, 1] - 2.06) < m.resolution)
+        wall = m.occupied.copy()
+        for x in np.linspace(-10.0, 10.0, 41):
+            m.integrate(flat_wall_scan((x, 2.06 - beside, 0.3), 2.06, -10.0, 10.0, max_range=10.0))
+        gone = m.cell_centres(*np.nonzero(wall & ~m.occupied))
+        return int(np.count_nonzero(np.abs(gone[:, 0]) < 8.0))
+
+    for beside in (0.5, 1.0):
+        assert lost(False, beside) == 0
+    assert lost(True, 0.5) > 20
+
+
+BOUNDS = np.array([-14.0, -14.0, 14.0, 16.0])  # a 28 x 30 m map: cells of 0.145 m
+
+
 def test_an_obstacle_that_moves_away_is_forgotten():
     m = MappingRoute(MappingConfig(lethal=0.25), (0.0, 0.0), (0.0, 8.0))
     there = ring_scan((0.0, 0.0, 0.0), [(0.0, 1.5)])

@@ -3,6 +3,11 @@ robot builds from its own scans (no prior map), as a ROS global planner on a rol
 
 Each scan updates log-odds per cell: a beam hit raises its cell, a beam passing through lowers the
 cells it crosses (stopping one cell short of the hit), so obstacles that move away are forgotten.
+A beam that meets its surface at a grazing angle runs within one cell of it for
+``resolution / sin(incidence)`` before its hit: its free space ends there (at most SHORTFALL_MAX
+short), or such beams would clear the cells of a wall seen along it one by one and leave holes
+that a line of sight passes through. The incidence comes from the chord between the neighbouring
+beams' hits.
 Unknown cells count as free (optimistic planning). The route is a Dijkstra path over the
 8-connected grid, where each cell costs its size times 1 + a penalty that grows toward obstacles
 (within ``inflation`` of the lethal clearance), cells closer than ``lethal`` to an occupied cell
@@ -51,6 +56,9 @@ class MappingConfig:
         if self.lethal_cost < 1:
             raise ValueError(f"mapping.lethal_cost must be >= 1, got {self.lethal_cost!r}")
 
+
+SURFACE_GAP = 2.0  # m: hits of adjacent beams closer than this lie on one surface
+SHORTFALL_MAX = 2.0  # m: a grazing beam's free space ends at most this far short of its hit
 
 # 8-connected moves (row, col, length in cells), one direction of each undirected pair.
 _MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0)))
@@ -129,10 +137,11 @@ class MappingRoute:
         ox, oy, oyaw = scan.origin
         ok = scan.valid
         hit_cells = self._counts(scan_points(scan))
-        # Free space: sample each valid beam up to one cell short of where it ends.
+        # Free space: sample each valid beam up to where it comes within one cell of the surface
+        # it ends on (at least one cell short of its hit).
         step = 0.5 * self.resolution
         ts = np.arange(step, scan.max_range, step)
-        reach = np.where(scan.hit, scan.ranges - self.resolution, scan.ranges)[ok]
+        reach = np.where(scan.hit, scan.ranges - self._shortfall(scan), scan.ranges)[ok]
         ang = oyaw + scan.angles[ok]
         mask = ts[None, :] < reach[:, None]
         xs = ox + np.cos(ang)[:, None] * ts[None, :]
@@ -143,6 +152,28 @@ class MappingRoute:
         L[hit_cells] += c.hit
         np.clip(L, -c.clamp, c.clamp, out=L)
         self.scans += 1
+
+    def _shortfall(self, scan: Scan) -> np.ndarray:
+        """Per beam, how far short of its hit its free space ends (m): where it comes within one
+        cell of the surface it hits, ``resolution / sin(incidence)``, between one cell and
+        SHORTFALL_MAX. The surface's direction at a hit is the chord between the hits of the
+        beams on either side (those within SURFACE_GAP of it; one cell where neither is)."""
+        x, y, yaw = scan.origin
+        a = yaw + scan.angles
+        r = np.where(scan.hit, scan.ranges, np.nan)
+        p = np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+        nan = np.full((1, 2), np.nan)
+        before = np.roll(p, 1, axis=0) if scan.full_ring else np.vstack([nan, p[:-1]])
+        after = np.roll(p, -1, axis=0) if scan.full_ring else np.vstack([p[1:], nan])
+        near_b = np.hypot(*(before - p).T) < SURFACE_GAP  # False where either has no hit
+        near_a = np.hypot(*(after - p).T) < SURFACE_GAP
+        chord = np.where(near_a[:, None], after, p) - np.where(near_b[:, None], before, p)
+        length = np.hypot(*chord.T)
+        res = self.resolution
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sin_i = np.abs(np.cos(a) * chord[:, 1] - np.sin(a) * chord[:, 0]) / length
+            short = np.where(length > 0, res / sin_i, res)
+        return np.clip(np.nan_to_num(short, nan=res, posinf=SHORTFALL_MAX), res, SHORTFALL_MAX)
 
     def cost(self) -> np.ndarray:
         """Per-cell cost factor (inf for occupied cells)."""

@@ -57,7 +57,8 @@ class DDMConfig:
     escape_radius: float = 4.0  # m, hits closer than this push the escape direction
     footprint: float = 0.0  # m, radius the grid keeps free (0: the robot's planning radius)
     # m: steer at the farthest path point within this arc length whose straight segment from the
-    # robot keeps ``footprint`` clear of every hit (0: at the path's second point, the paper's)
+    # robot keeps ``footprint`` clear of every hit (0: at the path's second point, the paper's);
+    # on a lattice coarser than two planning radii, points along the path up to 1.5 R as well
     lookahead: float = 0.0
     backtrack: bool = False  # Path Finder backs out of local minima (best-first; paper: stall)
     guard: bool = False  # check each command against the robot's real footprint (see guard.py)
@@ -152,6 +153,12 @@ _FROM_HISTORY = object()
 PATH_CHECK_STEPS = 2  # the path's first this many Path Finder radii must keep the robot clear
 STILL_TURN = 0.1  # rad/s: a guarded command turning slower than this ...
 STILL_SPEED = 0.02  # m/s ... and driving slower than this holds the robot still
+# On a coarse lattice (cells wider than COARSE_CELL planning radii) the steering point looks up to
+# CARROT_REACH Path Finder radii along the path
+COARSE_CELL = 2.0
+CARROT_REACH = 1.5
+CARROT_STEP = 0.1  # m between the steering point's candidates along the path
+SETTLE_AGE = 1.0  # s: a still track younger than this may be a mover not yet seen to move
 
 
 class DDMPlanner:
@@ -407,7 +414,14 @@ class DDMPlanner:
             return self._fallback(obs, pts, f"{self.name}: {reason}")
         path = pts[path_idx]
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
-        d = path[self._carrot(path, obs)] - path[0]
+        along = self._steers_along(obs)
+        q, s_q = self._carrot(path, obs, along)
+        if along and s_q > np.hypot(*(path[1] - path[0])) + 1e-9:
+            # on a coarse lattice the path the robot drives: straight to the steering point, then
+            # the path beyond it (the speed control checks it against the predictions)
+            beyond = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) > s_q
+            path = np.vstack([path[:1], q[None], path[beyond]])
+        d = q - path[0]
         plan = Plan(
             heading=float(np.arctan2(d[1], d[0])),
             speed=self.cruise,
@@ -474,30 +488,70 @@ class DDMPlanner:
             )
         return plan
 
-    def _carrot(self, path: np.ndarray, obs: Observation) -> int:
-        """Index of the path point to steer at (see ``lookahead``)."""
+    def _carrot(
+        self, path: np.ndarray, obs: Observation, along: bool | None = None
+    ) -> tuple[np.ndarray, float]:
+        """The point to steer at (see ``lookahead``) and its arc length along ``path`` (m).
+
+        ``along`` (default :meth:`_steers_along`): the farthest point of the path polyline, every
+        ``CARROT_STEP`` m of it up to ``max(lookahead, CARROT_REACH x R)``, whose straight
+        segment from the robot keeps the robot's radius from every hit (a path along a lattice
+        column beside the robot is steered along, not at its first point, so the heading does not
+        swing from column to column between cycles). Else the farthest such path vertex within
+        ``lookahead``; with ``lookahead`` 0 (the paper's) the path's second point."""
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        second = (path[1], float(arc[1]))
         L = self.config.lookahead
         if L <= 0 or len(path) < 3:
-            return 1
-        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
-        far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
-        if far <= 2:
-            return 1
-        blockers = obs.blockers
-        p0 = path[0]
-        near = (
-            blockers[np.hypot(*(blockers - p0).T) < L + self.robot_radius]
-            if len(blockers)
-            else blockers
-        )
+            return second
+        if self._steers_along(obs) if along is None else along:
+            L = max(L, CARROT_REACH * self.level.neighbour_radius)
+            s = np.arange(min(L, arc[-1]), arc[1], -CARROT_STEP)
+            cand = np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+        else:
+            far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
+            s, cand = arc[2:far][::-1], path[2:far][::-1]
+        k = self._first_clear(cand, path[0], L, obs.blockers)
+        return second if k is None else (cand[k], float(s[k]))
+
+    def _steers_along(self, obs: Observation) -> bool:
+        """Whether the robot steers at points along the path rather than at its vertices: on a
+        coarse lattice (cells wider than COARSE_CELL planning radii: the robot drives between the
+        lattice's columns, not along them) with ``lookahead`` on and no moving track near (nor
+        a still one younger than SETTLE_AGE, taken to move at V: the tracker has not yet had the
+        scans to tell). Near means able to reach the segment driven along the path while the
+        robot drives it: closer than its length (CARROT_REACH x R) plus what the track covers
+        meanwhile at V, plus both radii (the lattice's points keep clear of the predictions; a
+        straight segment metres long would cut across them)."""
+        if self.config.lookahead <= 0 or self.level.resolution <= COARSE_CELL * self.robot_radius:
+            return False
+        if not self.config.predict:
+            return True
+        # the moving tracks, and those too young to tell (taken to move at V)
+        near = [t for t in obs.tracks if t.moving or t.age < SETTLE_AGE]
+        if not near:
+            return True
+        reach = CARROT_REACH * self.level.neighbour_radius
+        p = np.array([t.position for t in near])
+        x, y = obs.pose[0], obs.pose[1]
+        gap = np.hypot(p[:, 0] - x, p[:, 1] - y) - np.array([t.radius for t in near])
+        speed = np.array([t.speed if t.moving else self.config.speed for t in near])
+        return not np.any(gap < reach * (1.0 + speed / self.config.speed) + self.robot_radius)
+
+    def _first_clear(self, targets: np.ndarray, p0: np.ndarray, reach: float, hits: np.ndarray):
+        """Index of the first of ``targets`` whose straight segment from ``p0`` keeps the robot's
+        radius from every hit within ``reach`` (+ that radius) of ``p0``; None if none does."""
+        if not len(targets):
+            return None
+        near = hits[np.hypot(*(hits - p0).T) < reach + self.robot_radius] if len(hits) else hits
         if not len(near):
-            return far - 1
-        for k in range(far - 1, 1, -1):
-            seg = path[k] - p0
-            u = np.clip((near - p0) @ seg / max(seg @ seg, 1e-12), 0.0, 1.0)
-            if np.min(np.hypot(*(near - p0 - u[:, None] * seg).T)) > self.robot_radius:
+            return 0
+        for k, q in enumerate(targets):
+            d = q - p0
+            u = np.clip((near - p0) @ d / max(d @ d, 1e-12), 0.0, 1.0)
+            if np.min(np.hypot(*(near - p0 - u[:, None] * d).T)) > self.robot_radius:
                 return k
-        return 1
+        return None
 
     def _fallback(self, obs: Observation, pts, why: str) -> Plan:
         """No grid or no path (counted as a planner failure). The paper's behaviour: stop and turn
