@@ -11,7 +11,7 @@ from threadpoolctl import ThreadpoolController
 from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
-from ddm_mujoco.nav.localgrid import ScanHistory, build_grid, scan_points
+from ddm_mujoco.nav.localgrid import RouteTrack, ScanHistory, build_grid, scan_points
 from ddm_mujoco.nav.planners.base import (
     Observation,
     Plan,
@@ -419,8 +419,7 @@ class DDMPlanner:
         if along and s_q > np.hypot(*(path[1] - path[0])) + 1e-9:
             # on a coarse lattice the path the robot drives: straight to the steering point, then
             # the path beyond it (the speed control checks it against the predictions)
-            beyond = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) > s_q
-            path = np.vstack([path[:1], q[None], path[beyond]])
+            path = np.vstack([path[:1], q[None], path[RouteTrack.of(path).s > s_q]])
         d = q - path[0]
         plan = Plan(
             heading=float(np.arctan2(d[1], d[0])),
@@ -499,7 +498,8 @@ class DDMPlanner:
         column beside the robot is steered along, not at its first point, so the heading does not
         swing from column to column between cycles). Else the farthest such path vertex within
         ``lookahead``; with ``lookahead`` 0 (the paper's) the path's second point."""
-        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        track = RouteTrack.of(path)
+        arc = track.s
         second = (path[1], float(arc[1]))
         L = self.config.lookahead
         if L <= 0 or len(path) < 3:
@@ -507,7 +507,7 @@ class DDMPlanner:
         if self._steers_along(obs) if along is None else along:
             L = max(L, CARROT_REACH * self.level.neighbour_radius)
             s = np.arange(min(L, arc[-1]), arc[1], -CARROT_STEP)
-            cand = np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+            cand = track.point_at(s)
         else:
             far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
             s, cand = arc[2:far][::-1], path[2:far][::-1]
@@ -546,12 +546,11 @@ class DDMPlanner:
         near = hits[np.hypot(*(hits - p0).T) < reach + self.robot_radius] if len(hits) else hits
         if not len(near):
             return 0
-        for k, q in enumerate(targets):
-            d = q - p0
-            u = np.clip((near - p0) @ d / max(d @ d, 1e-12), 0.0, 1.0)
-            if np.min(np.hypot(*(near - p0 - u[:, None] * d).T)) > self.robot_radius:
-                return k
-        return None
+        rel, d = near - p0, targets - p0  # (M, 2), (K, 2)
+        u = np.clip((rel @ d.T) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)  # (M, K)
+        gap = np.hypot(rel[:, None, 0] - u * d[None, :, 0], rel[:, None, 1] - u * d[None, :, 1])
+        clear = np.flatnonzero(gap.min(axis=0) > self.robot_radius)
+        return int(clear[0]) if len(clear) else None
 
     def _fallback(self, obs: Observation, pts, why: str) -> Plan:
         """No grid or no path (counted as a planner failure). The paper's behaviour: stop and turn
