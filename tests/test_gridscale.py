@@ -65,6 +65,24 @@ def test_in_open_space_the_grid_is_the_coarse_lattice_and_no_denser_than_the_fix
     assert np.array_equal(g.points, g0.points)  # the same grid: nothing finer was needed
 
 
+def test_a_robot_off_its_route_in_open_space_coarsens_back_to_the_coarse_lattice():
+    """Open floor, the robot 5 m beside its route's start (route progress 0 wherever it goes back
+    to the route): coming back gains as much as going along, so the fine lattice it was on gives
+    way to a coarser one each cycle, down to the coarsest."""
+    pose = (0.5, -4.5, 0.0)
+    scan = _wall_scan(pose, np.inf)
+    route = RouteTrack.of(np.array([[0.5, 0.5], [14.5, 0.5]]))
+    obs = Observation(scan, pose, route, 0.0, (14.5, 0.5), 0.0)
+    planner = make_planner("ddm", {}, RADIUS, 1.0)
+    levels = planner.levels(scan.max_range)
+    planner.level = levels[-1]
+    seen = []
+    for _ in range(len(levels)):
+        planner.local_grid(obs)
+        seen.append(planner.level.resolution)
+    assert seen[-1] == 1.0 and seen == sorted(seen)  # one level coarser each cycle
+
+
 @pytest.mark.parametrize("gap", [0.9, 1.2])
 def test_a_gap_the_coarse_lattice_closes_keeps_connected_points_on_a_finer_one(gap):
     """A wall along the lattice column x = 3.5 with a 0.9 / 1.2 m gap centred on the lattice row

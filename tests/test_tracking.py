@@ -5,6 +5,7 @@ import pytest
 
 from ddm_mujoco.nav.kinematics import arcs
 from ddm_mujoco.nav.prediction import (
+    HOLD_GAIN,
     PredictionConfig,
     blocked_in_time,
     choose_speed,
@@ -333,6 +334,24 @@ def test_the_last_evasion_is_held_while_it_is_about_as_good():
         )
         != into
     )
+
+
+def test_an_evasion_that_has_got_clear_is_not_held_away_from_the_way_on():
+    """A disc coming head-on at 1 m/s from 3 m: turning off either side and driving away keeps
+    clear of it. The last cycle's evasion (south) is held, as good as the mirror image, until a
+    clear evasion ends HOLD_GAIN m nearer the point evasions make for (north of the robot here);
+    with no last evasion that point alone decides the side."""
+    c = PredictionConfig()
+    path = np.array([[0.0, 0.0], [4.0, 0.0]])
+    ram, none = [_track((3.0, 0.0), (-1.0, 0.0))], np.zeros((0, 2))
+    south = choose_speed(path, 1.0, ram, 0.25, none, c, toward=np.array([0.0, -3.0]))
+    assert south.evading and np.sin(south.heading) < 0 and south.clearance >= 0
+    held = choose_speed(path, 1.0, ram, 0.25, none, c, previous=south)
+    assert (held.heading, held.speed) == (south.heading, south.speed)
+    north = choose_speed(path, 1.0, ram, 0.25, none, c, previous=south, toward=np.array([0.0, 3.0]))
+    assert north.evading and np.sin(north.heading) > 0 and north.clearance >= 0
+    end_s, end_n = _evasion(south)[-1], _evasion(north)[-1]
+    assert np.hypot(end_n[0], end_n[1] - 3.0) < np.hypot(end_s[0], end_s[1] - 3.0) - HOLD_GAIN
 
 
 def test_mover_metrics_are_exact_for_a_pass_by():

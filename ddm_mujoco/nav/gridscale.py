@@ -103,10 +103,10 @@ def ladder(
     return tuple(out)
 
 
-def lead(grid, s_robot: float, level: GridLevel) -> float:
-    """m along the route the grid's goal leads beyond the robot (inf: the goal is the destination;
-    -inf: the grid has no goal, or no point but the robot and a destination out of a step's
-    reach)."""
+def lead(grid, origin: float, level: GridLevel) -> float:
+    """m the grid's goal leads beyond the robot, in the goal's score (route progress less distance
+    from the route): ``origin`` is the robot's own score (inf: the goal is the destination; -inf:
+    the grid has no goal, or no point but the robot and a destination out of a step's reach)."""
     if grid.goal == 0:
         return float("-inf")
     if grid.goal_is_destination:
@@ -114,12 +114,14 @@ def lead(grid, s_robot: float, level: GridLevel) -> float:
         if len(pts) <= 2 and np.hypot(*(pts[-1] - pts[0])) > level.neighbour_radius:
             return float("-inf")
         return float("inf")
-    return float(grid.score) - s_robot
+    return float(grid.score) - origin
 
 
-def choose(levels: tuple[GridLevel, ...], build: Callable, s_robot: float, remaining: float):
+def choose(levels: tuple[GridLevel, ...], build: Callable, origin: float, remaining: float):
     """(level, grid): ``build(level)`` from the coarsest level on, stopping at the first grid whose
-    goal leads ``LEAD_SHARE`` of its reach along the route (or the ``remaining`` route, m). Of the
+    goal leads ``LEAD_SHARE`` of its reach (or the ``remaining`` way, m) beyond ``origin``, the
+    robot's own score (its route progress less its distance from the route: a robot off its route
+    gains as much by coming back to it as by going along it). Of the
     grids built, the one that leads farthest is taken, a finer one where it leads at least as far
     less its own cell: where no lattice leads far the space is confined and the finer lattice
     follows it more closely."""
@@ -127,7 +129,7 @@ def choose(levels: tuple[GridLevel, ...], build: Callable, s_robot: float, remai
     top = float("-inf")  # the farthest lead of the grids built
     for lv in levels:
         g = build(lv)
-        lg = lead(g, s_robot, lv)
+        lg = lead(g, origin, lv)
         if grid is None or lg > top - lv.resolution:
             level, grid = lv, g
         top = max(top, lg)

@@ -249,6 +249,9 @@ CLEARANCE_CAP = 0.5  # m: among conflict-free evasions, more clearance than this
 HOLD_TIME = 0.3  # s
 HOLD_RATIO = 1.25
 HOLD_COST = 0.05
+# ... and no conflict-free candidate ends HOLD_GAIN m nearer the point evasions make for: an
+# evasion that has got clear is not driven on away from the way on
+HOLD_GAIN = 1.0  # m
 
 
 def conflict_cost(
@@ -335,6 +338,7 @@ def choose_speed(
     yaw: float = 0.0,
     previous: SpeedChoice | None = None,
     sprint: float = 0.0,
+    toward: np.ndarray | None = None,
 ) -> SpeedChoice:
     """The fastest safe fraction of ``speed`` along ``path`` (which starts at the robot, heading
     ``yaw``; rolled out with :func:`follow`, so a robot that must turn first is seen to). If none
@@ -344,8 +348,10 @@ def choose_speed(
     keeping the robot's circle off every static hit. Driving off is also tried at ``sprint`` m/s
     when that is faster than ``speed`` (the robot's top speed: an obstacle faster than V can
     only be outrun above V). The first predicted contact decides (the later the better), then
-    the cost, then the clearance (up to ``CLEARANCE_CAP``), then the end nearest the path's end;
-    ``previous`` (the last cycle's evasion) is held unless another is clearly better."""
+    the cost, then the clearance (up to ``CLEARANCE_CAP``), then the end nearest ``toward`` (m;
+    default the path's end); ``previous`` (the last cycle's evasion) is held unless another is
+    clearly better: sooner in contact by less than ``HOLD_TIME``, or conflict-free and ending
+    ``HOLD_GAIN`` nearer ``toward``."""
     times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
     need = robot_radius + c.margin
     if not tracks or _out_of_reach(path[0], speed, tracks, need, times[-1], c):
@@ -387,7 +393,8 @@ def choose_speed(
     )
     cost[len(trajs) :][~off] = np.inf
     lo = cl_all.min(axis=1)
-    to_end = np.hypot(*(cand[:, -1] - path[-1]).T)
+    aim = path[-1] if toward is None else np.asarray(toward, dtype=float)
+    to_end = np.hypot(*(cand[:, -1] - aim).T)
     # The first predicted contact of the real discs: the later, the better (the next cycles can
     # still avoid it); an excluded candidate (a static hit) counts as contact at once.
     touch = cl_all < -c.margin
@@ -416,6 +423,7 @@ def choose_speed(
                 np.isfinite(cost[j])
                 and min(first[j], times[-1]) >= min(first[k], times[-1]) - HOLD_TIME
                 and cost[j] <= HOLD_RATIO * cost[k] + HOLD_COST
+                and not (cost[k] == 0.0 and to_end[k] < to_end[j] - HOLD_GAIN)
             ):
                 k = j
     if k < n_path:

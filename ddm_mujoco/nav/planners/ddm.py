@@ -11,7 +11,13 @@ from threadpoolctl import ThreadpoolController
 from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
 from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
-from ddm_mujoco.nav.localgrid import RouteTrack, ScanHistory, build_grid, scan_points
+from ddm_mujoco.nav.localgrid import (
+    GOAL_ROUTE_WEIGHT,
+    RouteTrack,
+    ScanHistory,
+    build_grid,
+    scan_points,
+)
 from ddm_mujoco.nav.planners.base import (
     Observation,
     Plan,
@@ -34,6 +40,8 @@ from ddm_mujoco.nav.prediction import (
     mover_hits,
 )
 from ddm_mujoco.world.lidar import Scan
+
+EVADE_AHEAD = 2.0  # m: with no path, an evasion makes for the route this far beyond the robot
 
 
 @dataclass(frozen=True)
@@ -301,7 +309,11 @@ class DDMPlanner:
             return built[lv]
 
         levels = levels or self.candidate_levels(obs)
-        self.level, grid = choose(levels, grid_on, obs.s_robot, obs.route.length - obs.s_robot)
+        off, _ = obs.route.project(
+            np.array(obs.pose[:2], dtype=float), s_min=obs.s_robot - 1.0, s_max=obs.s_robot + 1.0
+        )
+        origin = obs.s_robot - GOAL_ROUTE_WEIGHT * float(off[0])
+        self.level, grid = choose(levels, grid_on, origin, obs.route.length - origin)
         return grid
 
     def search(
@@ -457,6 +469,8 @@ class DDMPlanner:
             yaw=obs.pose[2],
             previous=self._evasion,
             sprint=self.config.evade_speed,
+            # with no path: evasions make for the route ahead rather than for where the robot is
+            toward=obs.route.point_at(obs.s_robot + EVADE_AHEAD),
         )
         self._evasion = ch if ch.evading else None
         sep = "; " if plan.note else ""
