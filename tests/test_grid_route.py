@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from helpers import door_map
 
-from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, newly_occupied
+from ddm_mujoco.nav.localgrid import RouteTrack, _connected, build_grid, newly_occupied
 from ddm_mujoco.nav.route import RouteError, astar, path_length, plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
@@ -54,6 +54,25 @@ def test_grid_excludes_the_obstacle_and_its_margin_and_keeps_line_of_sight():
     # The goal is toward the destination, beside the obstacle rather than in front of it.
     gx, gy = p[g.goal]
     assert gx > 5 and abs(gy) > 1.0
+
+
+@pytest.mark.parametrize("res", [0.1524, 0.25, 0.5, 1.0])
+def test_the_component_labelled_on_the_lattice_is_the_link_graphs(res):
+    """Free lattice points (a random half of a disc's) and the robot anywhere among them: the
+    points labelled connected on the lattice's index image are exactly, and in the same order,
+    those the graph of links shorter than 1.5 cells connects to the robot."""
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        c = rng.uniform(-20.0, 20.0, 2)
+        i = np.arange(np.floor((c[0] - 6 * res) / res), np.ceil((c[0] + 6 * res) / res) + 1)
+        j = np.arange(np.floor((c[1] - 6 * res) / res), np.ceil((c[1] + 6 * res) / res) + 1)
+        X, Y = np.meshgrid((i + 0.5) * res, (j + 0.5) * res)
+        P = np.column_stack([X.ravel(), Y.ravel()])
+        P = P[rng.random(len(P)) < 0.55]
+        pts = np.vstack([c + rng.uniform(-0.5, 0.5, 2) * res, P])
+        fast = _connected(pts, res, on_lattice=True)
+        assert np.array_equal(fast, _connected(pts, res))
+        assert 1 <= len(fast) <= len(pts)
 
 
 def test_visible_destination_becomes_the_goal():

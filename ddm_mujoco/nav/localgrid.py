@@ -209,17 +209,17 @@ def build_grid(
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).
     if len(pts) > 1 and blocked is None:
-        pts = _connected(pts, res)
+        pts = _connected(pts, res, on_lattice=refined == 0)
     elif len(pts) > 1:  # the grid-path lengths give the connected component too (finite ones)
         tree = cKDTree(pts)
-        A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix").tocsr()
+        A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
         length = dijkstra(A, directed=False, indices=0)
         reached = np.isfinite(length)
         pts, length = pts[reached], length[reached]
         drop = blocked(pts, length)
         drop[0] = False
         if drop.any():
-            pts = _connected(pts[~drop], res)
+            pts = _connected(pts[~drop], res, on_lattice=refined == 0)
     dest = np.asarray(destination, dtype=float)
     if np.hypot(x - dest[0], y - dest[1]) <= perception and _sees(scan, dest, hits, inflation):
         dd = np.hypot(*(pts - dest).T)
@@ -252,7 +252,11 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
 
     def clear(ks):
         n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
-        u = np.concatenate([np.linspace(0.0, 1.0, m) for m in n])
+        # np.linspace(0, 1, m) for each m of n, in one array: k x (1 / (m - 1)), the last 1
+        ends = np.cumsum(n)
+        k = np.arange(ends[-1]) - np.repeat(ends - n, n)
+        u = k * (1.0 / np.repeat(n - 1, n))
+        u[ends - 1] = 1.0
         who = np.repeat(np.arange(len(ks)), n)
         seg = pts[ks][who] + u[:, None] * (proj[ks][who] - pts[ks][who])
         d, _ = tree.query(seg, k=1)
@@ -301,10 +305,28 @@ def passage_points(
     return pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) <= radius]
 
 
-def _connected(pts: np.ndarray, res: float) -> np.ndarray:
-    """The points connected to point 0 through lattice neighbours (8-neighbour links)."""
+LINK = 1.5  # lattice cells: points closer than this are linked (a lattice's 8 neighbours)
+
+
+def _connected(pts: np.ndarray, res: float, on_lattice: bool = False) -> np.ndarray:
+    """The points connected to point 0 through links shorter than ``LINK`` cells (on the lattice,
+    its 8 neighbours). ``on_lattice``: every point but point 0 is a lattice point ((i + 1/2) x
+    ``res``): the components are then labelled on the lattice's index image, the same sets as
+    the links' graph gives, without a KD-tree."""
+    if on_lattice and len(pts) > 2:
+        ij = np.rint(pts[1:] / res - 0.5).astype(np.int64)
+        if np.allclose((ij + 0.5) * res, pts[1:], rtol=0.0, atol=1e-9 * max(1.0, res)):
+            lo = ij.min(axis=0)
+            ij -= lo
+            image = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
+            image[ij[:, 0], ij[:, 1]] = True
+            label, _ = ndimage.label(image, structure=np.ones((3, 3), dtype=bool))
+            own = label[ij[:, 0], ij[:, 1]]
+            near = np.hypot(*(pts[1:] - pts[0]).T) <= LINK * res  # point 0's links
+            keep = np.isin(own, own[near]) if near.any() else np.zeros(len(own), dtype=bool)
+            return pts[np.concatenate([[True], keep])]
     tree = cKDTree(pts)
-    A = tree.sparse_distance_matrix(tree, 1.5 * res, output_type="coo_matrix")
+    A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix")
     _, label = connected_components(A, directed=False)
     return pts[label == label[0]]
 
