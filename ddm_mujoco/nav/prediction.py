@@ -249,8 +249,8 @@ CLEARANCE_CAP = 0.5  # m: among conflict-free evasions, more clearance than this
 HOLD_TIME = 0.3  # s
 HOLD_RATIO = 1.25
 HOLD_COST = 0.05
-# ... and no conflict-free candidate ends HOLD_GAIN m nearer the point evasions make for: an
-# evasion that has got clear is not driven on away from the way on
+# ... and while no conflict-free candidate ends HOLD_GAIN m nearer the point evasions make for
+# (an evasion that has got clear is not driven on, away from the way)
 HOLD_GAIN = 1.0  # m
 
 
@@ -350,8 +350,8 @@ def choose_speed(
     only be outrun above V). The first predicted contact decides (the later the better), then
     the cost, then the clearance (up to ``CLEARANCE_CAP``), then the end nearest ``toward`` (m;
     default the path's end); ``previous`` (the last cycle's evasion) is held unless another is
-    clearly better: sooner in contact by less than ``HOLD_TIME``, or conflict-free and ending
-    ``HOLD_GAIN`` nearer ``toward``."""
+    clearly better: in contact more than ``HOLD_TIME`` later, at a clearly lower cost, or
+    conflict-free and ending ``HOLD_GAIN`` nearer ``toward``."""
     times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
     need = robot_radius + c.margin
     if not tracks or _out_of_reach(path[0], speed, tracks, need, times[-1], c):

@@ -41,7 +41,7 @@ from ddm_mujoco.nav.prediction import (
 )
 from ddm_mujoco.world.lidar import Scan
 
-EVADE_AHEAD = 2.0  # m: with no path, an evasion makes for the route this far beyond the robot
+EVADE_AHEAD = 2.0  # m: an evasion makes for the route this far beyond the robot's progress
 
 
 @dataclass(frozen=True)
@@ -469,7 +469,8 @@ class DDMPlanner:
             yaw=obs.pose[2],
             previous=self._evasion,
             sprint=self.config.evade_speed,
-            # with no path: evasions make for the route ahead rather than for where the robot is
+            # evasions make for the route ahead (not for the local path's end, nor, when there
+            # is no path, for where the robot stands)
             toward=obs.route.point_at(obs.s_robot + EVADE_AHEAD),
         )
         self._evasion = ch if ch.evading else None
