@@ -59,6 +59,14 @@ class Observation:
         return self.walls
 
     @cached_property
+    def route_offset(self) -> float:
+        """m: the robot's distance from its route within 1 m of its progress (computed once)."""
+        d, _ = self.route.project(
+            np.array(self.pose[:2], dtype=float), s_min=self.s_robot - 1.0, s_max=self.s_robot + 1.0
+        )
+        return float(d[0])
+
+    @cached_property
     def standing(self) -> np.ndarray:
         """(M, 2): the blockers less the moving tracks' own hits (computed once; the planners keep
         the movers out by their predictions)."""

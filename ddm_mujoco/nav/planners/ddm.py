@@ -309,10 +309,7 @@ class DDMPlanner:
             return built[lv]
 
         levels = levels or self.candidate_levels(obs)
-        off, _ = obs.route.project(
-            np.array(obs.pose[:2], dtype=float), s_min=obs.s_robot - 1.0, s_max=obs.s_robot + 1.0
-        )
-        origin = obs.s_robot - GOAL_ROUTE_WEIGHT * float(off[0])
+        origin = obs.s_robot - GOAL_ROUTE_WEIGHT * obs.route_offset  # the robot's own score
         self.level, grid = choose(levels, grid_on, origin, obs.route.length - origin)
         return grid
 
