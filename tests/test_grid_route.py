@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 from helpers import door_map
 
-from ddm_mujoco.nav.localgrid import RouteTrack, _connected, build_grid, newly_occupied
+from ddm_mujoco.nav.localgrid import (
+    SIGHT_TOL,
+    RouteTrack,
+    _connected,
+    _goal_in_sight_of_route,
+    build_grid,
+    newly_occupied,
+)
 from ddm_mujoco.nav.route import RouteError, astar, path_length, plan_route
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
@@ -73,6 +80,62 @@ def test_the_component_labelled_on_the_lattice_is_the_link_graphs(res):
         fast = _connected(pts, res, on_lattice=True)
         assert np.array_equal(fast, _connected(pts, res))
         assert 1 <= len(fast) <= len(pts)
+
+
+def _segment_distance(p, a, b):
+    """Distance from p to the segment ab, and the segment parameter of the closest point."""
+    ab = b - a
+    u = min(1.0, max(0.0, float(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12))))
+    return float(np.hypot(*(p - (a + u * ab)))), u
+
+
+def test_the_route_projection_is_the_nearest_point_of_the_route_window():
+    """For random routes, points and windows [s_min, s_max]: the distance is the least distance to
+    the segments that reach into the window (point by point, by the plain formula), and the arc
+    length returned is that of a route point at that distance."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        route = RouteTrack.of(np.cumsum(rng.normal(0.0, 1.0, (int(rng.integers(2, 30)), 2)), 0))
+        xy = rng.normal(0.0, 4.0, (int(rng.integers(1, 20)), 2))
+        s_min, s_max = rng.uniform(-1.0, route.length), rng.uniform(0.0, route.length + 1.0)
+        d, s = route.project(xy, s_min, s_max)
+        window = [
+            k for k in range(len(route.s) - 1) if route.s[k + 1] >= s_min and route.s[k] <= s_max
+        ] or list(range(len(route.s) - 1))
+        for p, dp, sp in zip(xy, d, s, strict=True):
+            best = min(_segment_distance(p, route.points[k], route.points[k + 1]) for k in window)
+            assert dp == pytest.approx(best[0], abs=1e-12)
+            assert np.hypot(*(route.point_at(sp) - p)) == pytest.approx(dp, abs=1e-9)
+
+
+def test_the_local_goal_is_the_best_scored_point_in_sight_of_its_route_point():
+    """Random candidates, scores and wall points: the goal chosen is the first in order of score
+    whose straight line to its route point keeps more than SIGHT_TOL from every wall point
+    (sampled every 1 cm here), or that lies on the route; the best-scored one when none does."""
+    rng = np.random.default_rng(11)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 0.0]]))
+    for _ in range(60):
+        pts = rng.uniform([0.0, -4.0], [20.0, 4.0], (int(rng.integers(1, 60)), 2))
+        pts[rng.random(len(pts)) < 0.05, 1] = 0.05  # a few on the route
+        walls = rng.uniform([0.0, -4.0], [20.0, 4.0], (int(rng.integers(1, 40)), 2))
+        d_route, s = route.project(pts)
+        score = s - d_route + rng.normal(0.0, 0.5, len(pts))
+        want = None
+        for k in np.argsort(-score, kind="stable"):
+            q = route.point_at(s[k])
+            u = np.linspace(0.0, 1.0, 2 + int(np.ceil(d_route[k] / 0.01)))[:, None]
+            line = pts[k] + u * (q - pts[k])
+            gap = np.hypot(*(line[:, None, :] - walls[None]).transpose(2, 0, 1)).min()
+            if d_route[k] <= SIGHT_TOL or gap > SIGHT_TOL + 0.01:
+                want = int(k)
+                break
+            if gap <= SIGHT_TOL - 0.01:
+                continue
+            want = None  # within a sample spacing of the tolerance: either answer is right
+            break
+        got = _goal_in_sight_of_route(pts, score, d_route, s, route, walls)
+        if want is not None:
+            assert got == want
 
 
 def test_visible_destination_becomes_the_goal():

@@ -322,12 +322,18 @@ def _orthogonalize(X: np.ndarray, W: np.ndarray) -> None:
         X -= W @ (W.T @ X)
 
 
+def _column_norms(X: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(X, axis=0)`` of a real matrix, computed as it does (the same numbers)
+    without its argument handling, a third of its cost on these n x 4 blocks."""
+    return np.sqrt(np.add.reduce(X * X, axis=0))
+
+
 def _next_block(solve, block, W, rng):
     """The next orthonormal Krylov block: (shift I - P')^-1 block, orthogonal to the basis W."""
     nxt = solve(block)
-    scale = np.linalg.norm(nxt, axis=0)
+    scale = _column_norms(nxt)
     _orthogonalize(nxt, W)
-    dead = np.linalg.norm(nxt, axis=0) <= 1e-8 * scale
+    dead = _column_norms(nxt) <= 1e-8 * scale
     if dead.any():  # an invariant direction: continue with a fresh one instead
         nxt[:, dead] = rng.standard_normal((nxt.shape[0], int(dead.sum())))
         _orthogonalize(nxt, W)
@@ -391,7 +397,7 @@ def _krylov_eigenpairs(
             R = PWm @ Z[:, :check] - (Wm @ Z[:, :check]) * theta[None, :check]
             # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
             weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
-            res = np.linalg.norm(R, axis=0) * np.minimum(weight, 1.0)
+            res = _column_norms(R) * np.minimum(weight, 1.0)
             if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
                 converged = bool(np.all(res <= RESIDUAL_TOL))
                 if not converged and n <= 4 * DENSE_LIMIT:

@@ -152,6 +152,8 @@ def path_clear(path: np.ndarray, hits: np.ndarray, clearance: float, length: flo
         return True
     ab = b - a
     L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
-    u = np.clip(((near[:, None, :] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
-    d = np.hypot(*(near[:, None, :] - a[None] - u[..., None] * ab[None]).transpose(2, 0, 1))
+    x, y = near[:, :1], near[:, 1:]  # (N, M) arrays per coordinate, as in RouteTrack.project
+    ax, ay, abx, aby = a[:, 0], a[:, 1], ab[:, 0], ab[:, 1]
+    u = np.clip(((x - ax) * abx + (y - ay) * aby) / L2, 0.0, 1.0)
+    d = np.hypot(x - ax - u * abx, y - ay - u * aby)
     return bool(d.min() >= clearance)

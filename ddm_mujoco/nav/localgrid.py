@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
@@ -63,20 +64,29 @@ class RouteTrack:
             axis=-1,
         )
 
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, ...]:
+        """Each segment's start x, y, its extent x, y and its squared length (m, m^2; computed
+        once: every cycle projects onto the same route)."""
+        a = self.points[:-1]
+        ab = self.points[1:] - a
+        L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+        return a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(), L2
+
     def project(self, xy: np.ndarray, s_min: float = -np.inf, s_max: float = np.inf):
         """Distance to the route and arc length of the closest point, for each of ``xy`` (N, 2),
         using only the part of the route with s in [s_min, s_max]."""
         xy = np.atleast_2d(xy)
-        a, b = self.points[:-1], self.points[1:]
-        keep = (self.s[1:] >= s_min) & (self.s[:-1] <= s_max)
-        if not keep.any():
-            keep[:] = True
-        a, b, s0 = a[keep], b[keep], self.s[:-1][keep]
-        ab = b - a
-        L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
-        u = np.clip(((xy[:, None, :] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
-        proj = a[None] + u[..., None] * ab[None]
-        d = np.hypot(*(xy[:, None, :] - proj).transpose(2, 0, 1))
+        # the segments that reach into [s_min, s_max] (s is sorted: one run of them), else all
+        lo = int(np.searchsorted(self.s[1:], s_min, side="left"))
+        hi = int(np.searchsorted(self.s[:-1], s_max, side="right"))
+        keep = slice(lo, hi) if lo < hi else slice(None)
+        ax, ay, abx, aby, L2 = (v[keep] for v in self._segments)
+        s0 = self.s[:-1][keep]
+        # (N, M) arrays per coordinate: numpy broadcasts an (N, M, 2) array two elements at a time
+        x, y = xy[:, :1], xy[:, 1:]
+        u = np.clip(((x - ax) * abx + (y - ay) * aby) / L2, 0.0, 1.0)
+        d = np.hypot(x - (ax + u * abx), y - (ay + u * aby))
         k = np.argmin(d, axis=1)
         rows = np.arange(xy.shape[0])
         return d[rows, k], s0[k] + u[rows, k] * np.sqrt(L2[k])
@@ -177,8 +187,7 @@ def build_grid(
     j0, j1 = np.floor((y - perception) / res), np.ceil((y + perception) / res)
     gx = (np.arange(i0, i1 + 1) + 0.5) * res
     gy = (np.arange(j0, j1 + 1) + 0.5) * res
-    X, Y = np.meshgrid(gx, gy)
-    P = np.column_stack([X.ravel(), Y.ravel()])
+    P = np.column_stack([np.tile(gx, len(gy)), np.repeat(gy, len(gx))])  # row by row
     dist, free = seen_free(scan, P)
     P, dist, free = P[dist <= perception], dist[dist <= perception], free[dist <= perception]
     visible = dist < free
@@ -245,12 +254,15 @@ SIGHT_FIRST = 8  # best-scored candidates checked one batch first (usually one o
 
 def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles) -> int:
     """Index of the best-scored point whose straight line to its route point passes no obstacle
-    point (the best one when none does)."""
+    point, or that lies on its route (the best one when none does). Candidates are tested in
+    order of score, in batches growing from ``SIGHT_FIRST``: usually one of the first is clear."""
     order = np.argsort(-score, kind="stable")
-    tree = cKDTree(obstacles)
-    proj = route.point_at(s)
+    on_route = np.flatnonzero(d_route[order] <= SIGHT_TOL)
+    stop = int(on_route[0]) if len(on_route) else len(order)  # needs no sight test
+    tree = cKDTree(obstacles) if stop > 0 else None
 
     def clear(ks):
+        proj = route.point_at(s[ks])
         n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
         # np.linspace(0, 1, m) for each m of n, in one array: k x (1 / (m - 1)), the last 1
         ends = np.cumsum(n)
@@ -258,16 +270,20 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
         u = k * (1.0 / np.repeat(n - 1, n))
         u[ends - 1] = 1.0
         who = np.repeat(np.arange(len(ks)), n)
-        seg = pts[ks][who] + u[:, None] * (proj[ks][who] - pts[ks][who])
+        # per coordinate (an (N, 2) array times an (N, 1) one is broadcast two elements at a time)
+        ax, ay = pts[ks[who], 0], pts[ks[who], 1]
+        seg = np.column_stack([ax + u * (proj[who, 0] - ax), ay + u * (proj[who, 1] - ay)])
         d, _ = tree.query(seg, k=1)
-        return np.minimum.reduceat(d, np.concatenate([[0], np.cumsum(n)[:-1]])) > SIGHT_TOL
+        return np.minimum.reduceat(d, ends - n) > SIGHT_TOL
 
-    for part in (order[:SIGHT_FIRST], order[SIGHT_FIRST:]):
-        if len(part):
-            for k, ok in zip(part, clear(part), strict=True):
-                if ok or d_route[k] <= SIGHT_TOL:
-                    return int(k)
-    return int(order[0])
+    first, size = 0, SIGHT_FIRST
+    while first < stop:
+        ks = order[first : min(stop, first + size)]
+        ok = clear(ks)
+        if ok.any():
+            return int(ks[np.argmax(ok)])
+        first, size = first + len(ks), 4 * size
+    return int(order[stop]) if stop < len(order) else int(order[0])
 
 
 def passage_points(
@@ -315,16 +331,17 @@ def _connected(pts: np.ndarray, res: float, on_lattice: bool = False) -> np.ndar
     the links' graph gives, without a KD-tree."""
     if on_lattice and len(pts) > 2:
         ij = np.rint(pts[1:] / res - 0.5).astype(np.int64)
-        if np.allclose((ij + 0.5) * res, pts[1:], rtol=0.0, atol=1e-9 * max(1.0, res)):
+        if np.abs((ij + 0.5) * res - pts[1:]).max() <= 1e-9 * max(1.0, res):
             lo = ij.min(axis=0)
             ij -= lo
             image = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
             image[ij[:, 0], ij[:, 1]] = True
-            label, _ = ndimage.label(image, structure=np.ones((3, 3), dtype=bool))
+            label, count = ndimage.label(image, structure=np.ones((3, 3), dtype=bool))
             own = label[ij[:, 0], ij[:, 1]]
             near = np.hypot(*(pts[1:] - pts[0]).T) <= LINK * res  # point 0's links
-            keep = np.isin(own, own[near]) if near.any() else np.zeros(len(own), dtype=bool)
-            return pts[np.concatenate([[True], keep])]
+            joined = np.zeros(count + 1, dtype=bool)  # the labels point 0 links to
+            joined[own[near]] = True
+            return pts[np.concatenate([[True], joined[own]])]
     tree = cKDTree(pts)
     A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix")
     _, label = connected_components(A, directed=False)

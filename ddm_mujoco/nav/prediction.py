@@ -100,10 +100,12 @@ def blocked_in_time(
     ta = np.clip(t - c.window_before, 0.0, c.horizon)[:, None]
     tb = np.clip(t + c.window_after, 0.0, c.horizon)[:, None]
     p, v, r = _arrays(tracks)
-    rel = x[:, None, :] - p[None, :, :]  # (n, k, 2)
+    # (n, k) arrays per coordinate (an (n, k, 2) array is broadcast two elements at a time)
+    rx, ry = x[:, :1] - p[:, 0], x[:, 1:] - p[:, 1]
+    vx, vy = v[:, 0], v[:, 1]
     vv = np.maximum(np.sum(v * v, axis=1), 1e-12)[None, :]
-    u = np.clip(np.sum(rel * v[None], axis=2) / vv, ta, tb)  # time of closest approach in window
-    d = np.hypot(*(rel - u[..., None] * v[None]).transpose(2, 0, 1))
+    u = np.clip((rx * vx + ry * vy) / vv, ta, tb)  # time of closest approach in window
+    d = np.hypot(rx - u * vx, ry - u * vy)
     sig = np.column_stack([tr.sigma(u[:, k], c.accel) for k, tr in enumerate(tracks)])
     hit = d < robot_radius + r[None, :] + c.margin + c.sigmas * sig
     out[use] = hit.any(axis=1)
