@@ -244,7 +244,8 @@ def test_between_two_lattice_columns_the_steering_point_stays_near_straight_ahea
     """The robot at x = 0 between the 1 m lattice's columns x = -0.5 and 0.5: a path up either
     column leaves it 0.32 rad off straight ahead at the column's first point; the steering point
     along the path, 0.17 rad (the heading no longer swings by 0.6 rad when the path changes
-    column from one cycle to the next), unless a person is near."""
+    column from one cycle to the next), unless the straight segment to it crosses a person's
+    predicted way."""
     from dataclasses import replace
 
     from ddm_mujoco.nav.planners import Observation, make_planner
@@ -265,25 +266,30 @@ def test_between_two_lattice_columns_the_steering_point_stays_near_straight_ahea
         d = pl._carrot(path, o)[0] - path[0]
         off = abs(np.arctan2(d[0], d[1]))
         assert off < 0.2 < 0.3 < abs(np.arctan2(side, 1.5))
-    # A person walking at 1 m/s: 12 m away it cannot reach the 3 m driven along the path in the
-    # 3 s the robot takes (3 + 3 m + radii); 5 m away it can, and the robot steers at the path's
-    # vertices, whose lattice points keep clear of its predictions.
+    # A person walking at 1 m/s, 12 m or 5 m away toward where the robot starts, keeps clear of
+    # the straight segment to the steering point at the times the robot drives it; one crossing
+    # the way 2.5 m ahead does not, and the robot steers at the path's vertex (its lattice point
+    # keeps clear of the predictions).
     path = np.array([[0.0, -4.0], [0.5, -2.5], [0.5, -0.5], [0.5, 1.5], [0.0, 4.0]])
     # A still track 5 m away: one seen for 2 s is a post; one seen for 0.25 s may be a person the
     # tracker has not yet seen move.
-    for dist, moving, age, along in (
-        (12.0, True, 2.0, True),
-        (5.0, True, 2.0, False),
-        (5.0, False, 2.0, True),
-        (5.0, False, 0.25, False),
+    for pos, vel, age, along in (
+        ((12.0, -4.0), (-1.0, 0.0), 2.0, True),
+        ((5.0, -4.0), (-1.0, 0.0), 2.0, True),
+        ((3.0, -1.5), (-1.0, 0.0), 2.0, False),
+        ((5.0, -4.0), (0.0, 0.0), 2.0, True),
+        ((5.0, -4.0), (0.0, 0.0), 0.25, False),
     ):
-        v = np.array([-1.0, 0.0]) if moving else np.zeros(2)
-        person = Track(0, np.array([dist, -4.0]), v, 0.3, np.eye(4) * 0.01, age, moving, 0.0)
+        moving = vel != (0.0, 0.0)
+        person = Track(0, np.array(pos), np.array(vel), 0.3, np.eye(4) * 0.01, age, moving, 0.0)
         seen = replace(o, tracks=(person,))
-        assert pl._steers_along(seen) is along
+        assert pl._steers_along(seen) is (age > 1.0 or moving)
         q = pl._carrot(path, seen)[0]
         assert bool(abs(np.arctan2(q[0], q[1] + 4.0)) < 0.2) is along
         assert along or np.array_equal(q, path[1])  # the lattice's vertex 1 m ahead
+        if moving:  # the segment driven is clear of the person's predictions exactly when taken
+            free = pl._carrot(path, o)[0]
+            assert bool(pl._clear_of_movers(free[None], path[0], seen.movers)[0]) is along
 
 
 def test_a_gap_the_lattice_closes_at_the_margin_opens_at_min_margin():

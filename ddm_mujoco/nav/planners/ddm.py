@@ -506,9 +506,10 @@ class DDMPlanner:
 
         ``along`` (default :meth:`_steers_along`): the farthest point of the path polyline, every
         ``CARROT_STEP`` m of it up to ``max(lookahead, CARROT_REACH x R)``, whose straight
-        segment from the robot keeps the robot's radius from every hit (a path along a lattice
-        column beside the robot is steered along, not at its first point, so the heading does not
-        swing from column to column between cycles). Else the farthest such path vertex within
+        segment from the robot keeps the robot's radius from every hit and, driven at V, clear of
+        every moving track's prediction (a path along a lattice column beside the robot is steered
+        along, not at its first point, so the heading does not swing from column to column
+        between cycles). Else the farthest such path vertex within
         ``lookahead``; with ``lookahead`` 0 (the paper's) the path's second point."""
         track = RouteTrack.of(path)
         arc = track.s
@@ -520,6 +521,9 @@ class DDMPlanner:
             L = max(L, CARROT_REACH * self.level.neighbour_radius)
             s = np.arange(min(L, arc[-1]), arc[1], -CARROT_STEP)
             cand = track.point_at(s)
+            if self.config.predict and obs.movers and len(cand):
+                keep = self._clear_of_movers(cand, path[0], obs.movers)
+                s, cand = s[keep], cand[keep]
         else:
             far = int(np.searchsorted(arc, L, side="right"))  # points 1 .. far-1 are within L
             s, cand = arc[2:far][::-1], path[2:far][::-1]
@@ -529,18 +533,19 @@ class DDMPlanner:
     def _steers_along(self, obs: Observation) -> bool:
         """Whether the robot steers at points along the path rather than at its vertices: on a
         coarse lattice (cells wider than COARSE_CELL planning radii: the robot drives between the
-        lattice's columns, not along them) with ``lookahead`` on and no moving track near (nor
-        a still one younger than SETTLE_AGE, taken to move at V: the tracker has not yet had the
-        scans to tell). Near means able to reach the segment driven along the path while the
-        robot drives it: closer than its length (CARROT_REACH x R) plus what the track covers
-        meanwhile at V, plus both radii (the lattice's points keep clear of the predictions; a
-        straight segment metres long would cut across them)."""
+        lattice's columns, not along them) with ``lookahead`` on and no still track younger than
+        SETTLE_AGE near (the tracker has not yet had the scans to tell whether it moves; taken to
+        move at V). Near means able to reach the segment driven along the path while the robot
+        drives it: closer than its length (CARROT_REACH x R) plus what the track covers meanwhile
+        at V, plus both radii. Moving tracks do not stop it: each steering point's straight
+        segment is checked against their predictions instead (:meth:`_clear_of_movers`)."""
         if self.config.lookahead <= 0 or self.level.resolution <= COARSE_CELL * self.robot_radius:
             return False
         if not self.config.predict:
             return True
-        # the moving tracks, and those too young to tell (taken to move at V)
-        near = [t for t in obs.tracks if t.moving or t.age < SETTLE_AGE]
+        # the still tracks too young to tell (taken to move at V); the moving ones are checked
+        # against each steering point's segment (:meth:`_clear_of_movers`)
+        near = [t for t in obs.tracks if not t.moving and t.age < SETTLE_AGE]
         if not near:
             return True
         reach = CARROT_REACH * self.level.neighbour_radius
@@ -549,6 +554,22 @@ class DDMPlanner:
         gap = np.hypot(p[:, 0] - x, p[:, 1] - y) - np.array([t.radius for t in near])
         speed = np.array([t.speed if t.moving else self.config.speed for t in near])
         return not np.any(gap < reach * (1.0 + speed / self.config.speed) + self.robot_radius)
+
+    def _clear_of_movers(self, targets: np.ndarray, p0: np.ndarray, movers) -> np.ndarray:
+        """(K,) bool: which of ``targets`` the robot reaches from ``p0`` in a straight line, at V,
+        clear of every moving track's prediction at the time it gets there (the test the grid's
+        points pass: :func:`blocked_in_time`), sampled every CARROT_STEP m."""
+        d = targets - p0
+        length = np.hypot(d[:, 0], d[:, 1])
+        n = np.maximum(np.ceil(length / CARROT_STEP).astype(int), 1)
+        who = np.repeat(np.arange(len(targets)), n)
+        ends = np.cumsum(n)
+        u = (np.arange(ends[-1]) - np.repeat(ends - n, n) + 1.0) / np.repeat(n, n)  # (0, 1]
+        pts = np.column_stack([p0[0] + u * d[who, 0], p0[1] + u * d[who, 1]])
+        hit = blocked_in_time(
+            pts, u * length[who] / self.config.speed, movers, self.robot_radius, self.prediction
+        )
+        return ~np.logical_or.reduceat(hit, ends - n)
 
     def _first_clear(self, targets: np.ndarray, p0: np.ndarray, reach: float, hits: np.ndarray):
         """Index of the first of ``targets`` whose straight segment from ``p0`` keeps the robot's
