@@ -552,8 +552,8 @@ class DDMPlanner:
         p = np.array([t.position for t in near])
         x, y = obs.pose[0], obs.pose[1]
         gap = np.hypot(p[:, 0] - x, p[:, 1] - y) - np.array([t.radius for t in near])
-        speed = np.array([t.speed if t.moving else self.config.speed for t in near])
-        return not np.any(gap < reach * (1.0 + speed / self.config.speed) + self.robot_radius)
+        # the track covers the segment's length at V while the robot drives it
+        return not np.any(gap < 2.0 * reach + self.robot_radius)
 
     def _clear_of_movers(self, targets: np.ndarray, p0: np.ndarray, movers) -> np.ndarray:
         """(K,) bool: which of ``targets`` the robot reaches from ``p0`` in a straight line, at V,
