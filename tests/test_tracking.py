@@ -314,6 +314,32 @@ def test_an_evasion_outruns_a_chaser_faster_than_v_only_with_the_sprint():
     assert fast.clearance >= 0
 
 
+def test_a_sprint_never_drives_into_a_wall_beyond_what_v_reaches():
+    """The chaser's corridor closed by a wall 3.2 m ahead: beyond what the robot covers at V in
+    the speed check's 2 s (plus its radius and 0.5 m), within what the sprint covers. Whatever
+    evasion is chosen keeps the robot's circle (+ 0.05 m) off every hit, the end wall's too (here
+    none does: the robot stays on its path, which ends before the wall)."""
+    c = PredictionConfig()
+    path = np.array([[0.0, 0.0], [3.0, 0.0]])
+    xs = np.linspace(-3, 3.2, 63)
+    ys = np.linspace(-0.7, 0.7, 15)
+    walls = np.vstack(
+        [
+            np.column_stack([xs, np.full_like(xs, 0.7)]),
+            np.column_stack([xs, np.full_like(xs, -0.7)]),
+            np.column_stack([np.full_like(ys, 3.2), ys]),
+        ]
+    )
+    chaser = _track((-1.5, 0.0), (1.5, 0.0))
+    ch = choose_speed(path, 1.0, [chaser], 0.25, walls, c, sprint=2.0)
+    if ch.evading:
+        traj = _evasion(ch)
+        gap = np.hypot(traj[:, None, 0] - walls[:, 0], traj[:, None, 1] - walls[:, 1]).min()
+        assert gap >= 0.25 + 0.05 - 1e-9, ch
+    else:
+        assert ch.factor == 1.0  # the path's own speed: it keeps ahead of the chaser longest
+
+
 def test_the_last_evasion_is_held_while_it_is_about_as_good():
     """A disc coming head-on, a hair to one side: turning away from it is best; the mirror-image
     evasion, chosen last cycle, is held (it is as good to within the hold's tolerance)."""

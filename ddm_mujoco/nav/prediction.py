@@ -385,13 +385,13 @@ def choose_speed(
     cand = np.concatenate([trajs, steer(pose, H, F, times), np.stack([X, Y], axis=2)])
     cl_all = np.concatenate([clear, dynamic_clearance(cand[len(trajs) :], times, tracks, c) - need])
     cost = conflict_cost(cl_all, times, c.margin)
-    # the robot's circle must stay off every static hit
+    # the robot's circle must stay off every static hit the fastest candidate (a sprint) reaches
     off = _off_static(
         cand[len(trajs) :],
         o,
         static_hits,
         robot_radius,
-        speed * c.speed_horizon + robot_radius + 0.5,
+        max(speed, float(drive.max())) * c.speed_horizon + robot_radius + 0.5,
     )
     cost[len(trajs) :][~off] = np.inf
     lo = cl_all.min(axis=1)
