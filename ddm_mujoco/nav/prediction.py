@@ -391,7 +391,7 @@ def choose_speed(
         o,
         static_hits,
         robot_radius,
-        max(speed, float(drive.max())) * c.speed_horizon + robot_radius + 0.5,
+        float(drive.max()) * c.speed_horizon + robot_radius + 0.5,  # drive holds V itself
     )
     cost[len(trajs) :][~off] = np.inf
     lo = cl_all.min(axis=1)
