@@ -7,10 +7,6 @@ warm starts across planning cycles, and an AMG-preconditioned LOBPCG.
   cycle's eigenvectors (matched by lattice cell: the top four, four random mixtures of all of them,
   the same weighted by lambda^t), and the basis size at convergence is counted. The stopping test is
   the library's own in every case.
-* ``--truncated``: the library's iteration on the 0.5 m grid with the shifted matrix factored from
-  a kernel truncated at ``c sigma`` (``||d||^2 > c sigma`` dropped, c = 20, 16, 12) while P' itself
-  (Rayleigh-Ritz and residuals) stays exact: block solves per call, time, distance error against
-  the dense method (a cheaper factor only pays if the iteration still converges).
 * ``--lobpcg``: ``scipy.sparse.linalg.lobpcg`` on ``sigma_s I - P'`` of the perception-disc grids of
   ``bench_planner.py`` at 0.5 and 0.25 m, preconditioned by a ``pyamg`` V-cycle (Ruge-Stueben and
   smoothed aggregation), started from 24 columns of the library's start functions, tolerance 1e-10;
@@ -83,7 +79,7 @@ def basis_size(pts: np.ndarray, kw: dict, start: np.ndarray | None) -> tuple[int
         )
     finally:
         diffusion._ShiftedSolver.__call__ = real
-    return diffusion.BLOCK * (calls["n"] + 1), out
+    return diffusion.BLOCK * calls["n"], out  # the Lanczos basis: one block per solve
 
 
 def warm(cycles: int) -> dict:
@@ -205,61 +201,12 @@ def lobpcg(resolutions: list[float]) -> list[dict]:
     return rows
 
 
-def truncated(resolution: float = 0.5, cutoffs=(None, 20.0, 16.0, 12.0)) -> list[dict]:
-    import scipy.sparse as sp
-    from scipy.spatial.distance import pdist
-
-    pts = disc_grid(10.0, resolution, OBSTACLES)
-    sigma = resolution**2
-    ref = pdist(diffusion_map(pts, sigma=sigma, method="dense").H)
-    real_init, real_call = diffusion._ShiftedSolver.__init__, diffusion._ShiftedSolver.__call__
-    calls = {"n": 0}
-    rows = []
-    for c in cutoffs:
-
-        def init(self, Pp, shift, p, width, c=c):
-            if c is not None:  # drop the entries beyond c sigma from the factored matrix only
-                C = Pp.tocoo()
-                keep = np.sum((p[C.row] - p[C.col]) ** 2, axis=1) <= c * sigma
-                Pp = sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=Pp.shape)
-                width = np.sqrt(c * sigma)
-            real_init(self, Pp, shift, p, width)
-
-        def counting(self, B):
-            calls["n"] += 1
-            return real_call(self, B)
-
-        diffusion._ShiftedSolver.__init__, diffusion._ShiftedSolver.__call__ = init, counting
-        try:
-            calls["n"] = 0
-            t0 = time.perf_counter()
-            H = diffusion_map(pts, sigma=sigma).H
-            ms = 1e3 * (time.perf_counter() - t0)
-        finally:
-            diffusion._ShiftedSolver.__init__, diffusion._ShiftedSolver.__call__ = (
-                real_init,
-                real_call,
-            )
-        rows.append(
-            {
-                "resolution": resolution,
-                "n": len(pts),
-                "cutoff": c,
-                "solves": calls["n"],
-                "ms": ms,
-                "rel_err": float(np.max(np.abs(pdist(H) - ref)) / ref.max()),
-            }
-        )
-    return rows
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--cycles", type=int, default=300, help="planning cycles recorded for --warm")
     ap.add_argument("--no-warm", action="store_true")
-    ap.add_argument("--truncated", action="store_true")
     ap.add_argument("--lobpcg", action="store_true")
     ap.add_argument("--resolutions", default="0.5,0.25")
     ap.add_argument("--out", default="bench_eigensolvers.json")
@@ -279,18 +226,6 @@ def main() -> None:
                 print(
                     f"{r['start']:>46} {r['basis_mean']:10.1f} {r['basis_median']:7.0f} "
                     f"{r['basis_max']:5d}"
-                )
-        if a.truncated:
-            out["truncated"] = rows = truncated()
-            print(
-                f"{'res m':>6} {'n':>6} {'factored kernel':>16} {'solves':>7} {'ms':>8} "
-                f"{'rel err':>8}"
-            )
-            for r in rows:
-                c = "exact (30 sigma)" if r["cutoff"] is None else f"{r['cutoff']:g} sigma"
-                print(
-                    f"{r['resolution']:6.2f} {r['n']:6d} {c:>16} {r['solves']:7d} {r['ms']:8.1f} "
-                    f"{r['rel_err']:8.1e}"
                 )
         if a.lobpcg:
             out["lobpcg"] = rows = lobpcg([float(x) for x in a.resolutions.split(",")])

@@ -14,13 +14,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import platform
 import statistics
 import time
 
 from threadpoolctl import threadpool_limits
 
-from ddm_mujoco import __version__
+from ddm_mujoco.bench.timing import versions
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import Simulation
 
@@ -66,10 +65,6 @@ def main() -> None:
             runs.append(
                 {"cycles": len(t), "p50_ms": statistics.median(t), "mean_ms": statistics.mean(t)}
             )
-    import mujoco
-    import numpy
-    import scipy
-
     out = {
         "command": (
             f"python scripts/bench_grid_goal.py --scenario {a.scenario} --planner {a.planner} "
@@ -80,14 +75,7 @@ def main() -> None:
         "seed": a.seed,
         "sim_time_s": a.time,
         "runs": runs,
-        "versions": {
-            "ddm-mujoco": __version__,
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-            "mujoco": mujoco.__version__,
-            "numpy": numpy.__version__,
-            "scipy": scipy.__version__,
-        },
+        "versions": versions(),
     }
     print(f"Grid & Goal per cycle: {a.scenario} seed {a.seed}, {a.planner}, {a.time:g} s")
     print("| run | cycles | p50 ms | mean ms |\n| ---: | ---: | ---: | ---: |")

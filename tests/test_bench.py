@@ -209,3 +209,21 @@ def test_bench_sweeps_a_scenario_file_over_seeds(tmp_path, capsys):
         == 2
     )
     assert "bad.toml" in capsys.readouterr().err
+
+
+def test_alternating_timing_takes_turns_and_reports_each_ways_rounds():
+    """Round k starts with way k mod len(ways): a slow spell of the machine falls on every way;
+    each way is timed once per round after the untimed warm-up, its last result kept."""
+    from ddm_mujoco.bench.timing import alternating
+
+    calls = []
+    ways = {name: (lambda name=name: calls.append(name) or len(calls)) for name in "abc"}
+    timed = alternating(ways, rounds=4, warmup=1)
+    assert calls == list("abc" "bca" "cab" "abc" "bca")
+    assert [len(timed[k].times) for k in "abc"] == [4, 4, 4]
+    assert timed["c"].result == 14  # its last call was the 14th (b, c, a in the last round)
+    for k in "abc":
+        assert timed[k].best == min(timed[k].times) >= 0.0
+        assert timed[k].median == pytest.approx(float(np.median(timed[k].times)))
+    with pytest.raises(ValueError, match="rounds"):
+        alternating(ways, rounds=0)

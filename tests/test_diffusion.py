@@ -81,23 +81,23 @@ def test_fast_matches_dense_to_1e_9(points, sigma):
 
 
 def test_every_fast_solver_is_exercised_and_matches_dense(monkeypatch):
-    """The grids reach the shifted solver dense (a small disc), banded (a large disc ordered row by
-    row) and as a sparse LU (a strip 200 points long: row by row its band would be most of n);
-    each gives the dense method's distances."""
+    """The grids reach the shifted solver banded (a large disc ordered row by row), dense (a strip
+    100 points long and 4 rows high: row by row its band would be most of n) and as a sparse LU
+    (the same strip twice as long); each gives the dense method's distances."""
     seen = []
-    real = diffusion._ShiftedSolver
+    real = diffusion._ShiftedSolver.from_points
 
     def spy(*args):
-        solver = real(*args)
+        solver, d = real(*args)
         seen.append(
             "dense" if solver._chol is not None else "banded" if solver._band is not None else "lu"
         )
-        return solver
+        return solver, d
 
-    monkeypatch.setattr(diffusion, "_ShiftedSolver", spy)
+    monkeypatch.setattr(diffusion._ShiftedSolver, "from_points", spy)
     grids = [
-        disc_with_obstacle(radius=6.0, res=0.5),
         disc_with_obstacle(radius=9.0, res=0.5),
+        lattice(0, 49.5, 0, 1.5, 0.5),
         lattice(0, 99.5, 0, 1.5, 0.5),
     ]
     for pts in grids:
@@ -105,7 +105,59 @@ def test_every_fast_solver_is_exercised_and_matches_dense(monkeypatch):
         dense = diffusion_coordinates(pts, sigma=0.25, method="dense")
         Df, Dd = cdist(fast, fast, "sqeuclidean"), cdist(dense, dense, "sqeuclidean")
         assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
-    assert seen == ["dense", "banded", "lu"]
+    assert seen == ["banded", "dense", "lu"]
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.5])
+def test_the_band_assembled_from_pairs_is_the_truncated_kernels_shifted_matrix(alpha):
+    """Solves with the banded factor assembled from the kernel's pairs are solves with
+    ``shift I - P'`` of the truncated sparse kernel (density-normalised with ``alpha``)."""
+    pts = disc_with_obstacle(radius=6.0, res=0.5)
+    n, sigma, shift = len(pts), 0.25, 1.0 + 2.0 / len(pts)
+    solver, d = diffusion._ShiftedSolver.from_points(pts, sigma, shift, alpha)
+    assert solver._band is not None
+    K = sparse_kernel(pts, sigma)
+    q = sp.diags(np.asarray(K.sum(axis=1)).ravel() ** -alpha)
+    K = q @ K @ q
+    d_want = np.asarray(K.sum(axis=1)).ravel()
+    np.testing.assert_allclose(d, d_want, rtol=1e-13)
+    isd = sp.diags(1.0 / np.sqrt(d_want))
+    Pp = (isd @ K @ isd).toarray()
+    B = np.random.default_rng(0).standard_normal((n, 4))
+    X = solver(B)
+    np.testing.assert_allclose(shift * X - Pp @ X, B, atol=1e-11 * np.abs(B).max())
+
+
+def test_kept_eigenpairs_have_the_residuals_the_iteration_promised():
+    """Every kept pair of the fast method is an eigenpair of P' (of the truncated kernel it
+    factors) to ``RESIDUAL_TOL`` weighted by ``lambda^t / lambda_2^t``: the residual the Lanczos
+    relation bounds without a product with P' is the true one or larger."""
+    pts = disc_with_obstacle(radius=10.0, res=1.0)
+    n = len(pts)
+    t = n // 2
+    lam, S, d = diffusion._krylov_eigenpairs(pts, 1.0, t, n // 10)
+    K = sparse_kernel(pts, 1.0).toarray()
+    Pp = K / np.sqrt(np.outer(d, d))
+    res = np.linalg.norm(Pp @ S - S * lam[None, :], axis=0)
+    weight = np.minimum(np.abs(lam) ** t / lam[1] ** t, 1.0)
+    assert lam.size >= 10
+    assert np.all(res * weight <= diffusion.RESIDUAL_TOL)
+    np.testing.assert_allclose(S.T @ S, np.eye(lam.size), atol=1e-12)
+
+
+def test_a_grid_with_a_tiny_island_exhausts_its_krylov_space_and_stays_exact():
+    """Three points far from a disc: their part of the Krylov space is used up within a block and
+    the next block loses directions (so does the first: the start block holds P''s top
+    eigenvector); the residual bound counts what was dropped and the distances are still the
+    dense method's, the island far from the disc."""
+    island = [[40.0, 0.0], [41.0, 0.0], [40.0, 1.0]]
+    pts = np.vstack([disc_with_obstacle(radius=8.0), island])
+    assert len(pts) > diffusion.SMALL_LIMIT
+    fast = diffusion_coordinates(pts, sigma=1.0)
+    dense = diffusion_coordinates(pts, sigma=1.0, method="dense")
+    Df, Dd = cdist(fast, fast, "sqeuclidean"), cdist(dense, dense, "sqeuclidean")
+    assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
+    assert Df[-3:, :-3].min() > 10 * Df[:-3, :-3].max()
 
 
 def test_disconnected_grid_keeps_components_apart():
@@ -174,28 +226,21 @@ def test_random_point_sets_give_finite_coordinates(raw, sigma):
 
 
 def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
-    """The factor only accelerates the iteration; with a poor one (the kernel truncated at
-    16 sigma: the iteration stalls at its cap, residuals a little above the tolerance) the result
-    is still the dense method's to 1e-9 (it falls back to it), not the stalled Ritz vectors."""
-
+    """A basis that reaches its cap unconverged (here: a tolerance no residual meets) does not
+    hand back its Ritz vectors: the call falls back to the dense method and gives its distances."""
     pts = disc_with_obstacle(radius=9.0, res=0.5)
     sigma = 0.25
-    assert len(pts) > diffusion.DENSE_LIMIT  # the sparse factor
-    real = diffusion._ShiftedSolver.__init__
+    fallback = []
+    real = diffusion._dense_eigenpairs
 
-    def truncated(self, Pp, shift, p, width):
-        C = Pp.tocoo()
-        keep = np.sum((p[C.row] - p[C.col]) ** 2, axis=1) <= 16.0 * sigma
-        real(
-            self,
-            sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=Pp.shape),
-            shift,
-            p,
-            np.sqrt(16.0 * sigma),
-        )
+    def spy(*args):
+        fallback.append(len(args[0]))
+        return real(*args)
 
-    monkeypatch.setattr(diffusion._ShiftedSolver, "__init__", truncated)
+    monkeypatch.setattr(diffusion, "RESIDUAL_TOL", 1e-30)
+    monkeypatch.setattr(diffusion, "_dense_eigenpairs", spy)
     fast = diffusion_map(pts, sigma=sigma)
+    assert fallback == [len(pts)]
     dense = diffusion_map(pts, sigma=sigma, method="dense")
     Df = cdist(fast.H, fast.H, "sqeuclidean")
     Dd = cdist(dense.H, dense.H, "sqeuclidean")

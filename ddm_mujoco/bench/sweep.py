@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
-import platform
 import signal
 import subprocess
 import sys
@@ -40,6 +39,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 
 from ddm_mujoco import interrupts
+from ddm_mujoco.bench.timing import versions
 
 JOURNAL = "results.jsonl"
 MANIFEST = "manifest.json"
@@ -132,18 +132,6 @@ def _git_commit() -> str | None:
         return None
 
 
-def _versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version(), "platform": platform.platform()}
-    for name in ("ddm-mujoco", "mujoco", "numpy", "scipy"):
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:
-            out[name] = None
-    return out
-
-
 @dataclass(frozen=True)
 class Sweep:
     """What a sweep is: its kind, the settings that define its cases, and the cases."""
@@ -203,7 +191,7 @@ class Sweep:
             "kind": self.kind,
             "command": command or " ".join(sys.argv),
             "git_commit": _git_commit(),
-            "versions": _versions(),
+            "versions": versions(),
             "settings": self.settings,
             "cases": [list(c) for c in self.cases],
             "started": manifest["started"] if manifest else now,

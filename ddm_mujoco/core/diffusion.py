@@ -9,13 +9,16 @@ Two methods give the same distances:
 * ``"dense"``: the plain method, the paper to the letter: the full kernel, a full symmetric
   eigendecomposition of ``P'``, the ``r`` largest eigenvalues. O(n^3).
 * ``"fast"`` (the default): only eigenpairs whose ``lambda^t`` is not negligible (with t = n/2 most
-  of the paper's r = 0.1 n coordinates underflow), found by block Krylov iteration on the
+  of the paper's r = 0.1 n coordinates underflow), found by block Lanczos iteration on the
   shift-inverted operator ``(sigma_s I - P')^-1`` with ``sigma_s = 1 + 1/t`` just above the top
-  eigenvalue (plain Lanczos converges badly because the top eigenvalues crowd against 1). The
-  shifted matrix is SPD, so it is factored once: a dense Cholesky for small n, a sparse LU of the
-  truncated kernel in a geometric nested-dissection order for large n. Pairs are kept while
-  ``|lambda_k|^t >= COORD_REL * lambda_2^t``; the dropped ones change squared distances by < 1e-10
-  relative to the largest distance.
+  eigenvalue (plain Lanczos on P' converges badly because the top eigenvalues crowd against 1).
+  The shifted matrix is SPD, so it is factored once: the kernel truncated where it is below 1e-13,
+  the points ordered row by row, is banded, and LAPACK's banded Cholesky factors it; where the band
+  would be wide (an irregular point set), a dense Cholesky of the full kernel for small n and a
+  sparse LU in a geometric nested-dissection order for large n. Up to ``SMALL_LIMIT`` points a
+  full ``eigh`` is faster and is used. Pairs are kept while ``|lambda_k|^t >= COORD_REL *
+  lambda_2^t``; the dropped ones change squared distances by < 1e-10 relative to the largest
+  distance.
 """
 
 from __future__ import annotations
@@ -32,19 +35,22 @@ from ddm_mujoco.core.kernel import (
     check_points,
     check_sigma,
     dense_kernel,
-    sparse_kernel,
+    kernel_pairs,
 )
 
 COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
-DENSE_LIMIT = 500  # up to this many points the fast method factors a dense matrix
-# Above it, the banded factor is used while the band (points ordered row by row) is at most this
-# share of n; wider, a sparse LU in nested-dissection order is cheaper.
-BAND_FRACTION = 0.35
-SMALL_LIMIT = 48  # up to this many points the fast method is a full dense eigh
+# The fast method's factor is banded while the band (points ordered row by row; bounded by the
+# points within the kernel's reach in y) is at most this share of n; wider, a dense Cholesky up to
+# DENSE_LIMIT points and a sparse LU in nested-dissection order above.
+BAND_FRACTION = 0.4
+DENSE_LIMIT = 500
+SMALL_LIMIT = 160  # up to this many points the fast method is a full dense eigh (it is faster)
 RESIDUAL_TOL = 1e-10  # Ritz residual ||P' u - theta u||, weighted by |theta|^t / theta_2^t
 DEFAULT_MAX_POINTS = 250_000  # larger grids are refused instead of running out of memory
 BLOCK = 4  # block size of the Krylov iteration
 RR_FROM = 8  # first Rayleigh-Ritz check once the basis has RR_FROM blocks
+MAX_BLOCKS = 20  # the basis holds at most max(MAX_BLOCKS blocks, 2 r + 1 block) vectors
+SMALL_REST = 1e-3  # a new column this small against its image is orthogonalised a third time
 METHODS = ("fast", "dense")
 
 
@@ -238,7 +244,8 @@ class _ShiftedSolver:
     Dense: LAPACK's Cholesky. Sparse (a truncated kernel): the points ordered row by row make the
     matrix banded (a kernel entry joins points closer than the cutoff, so at most a strip of rows
     apart), and LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the band;
-    where the band would be wide (an irregular point set), SuperLU in a nested-dissection order."""
+    where the band would be wide (an irregular point set), SuperLU in a nested-dissection order.
+    :meth:`from_points` assembles the band straight from the kernel's pairs."""
 
     def __init__(
         self, Pp, shift: float, pts: np.ndarray, width: float, band_fraction: float = BAND_FRACTION
@@ -267,6 +274,54 @@ class _ShiftedSolver:
         self._inv = np.empty_like(self._perm)
         self._inv[self._perm] = np.arange(n)
 
+    @classmethod
+    def from_points(cls, pts: np.ndarray, sigma: float, shift: float, alpha: float = 0.0):
+        """The solver of ``pts``' own P' and its degrees ``d``: (solver, d).
+
+        The kernel truncated at ``KERNEL_CUTOFF * sigma``; where its band (points row by row) is
+        at most ``BAND_FRACTION`` of n, the shifted matrix is assembled in LAPACK's band storage
+        straight from the kernel's pairs (no sparse matrix is built). Otherwise the full kernel
+        up to ``DENSE_LIMIT`` points, a sparse LU above."""
+        n = pts.shape[0]
+        width = np.sqrt(KERNEL_CUTOFF * sigma)
+        wide = _band_bound(pts, width) > BAND_FRACTION * n
+        if wide and n <= DENSE_LIMIT:
+            Pp, d = _normalized_dense(pts, sigma, alpha)
+            return cls(Pp, shift, pts, width), d
+        kp = kernel_pairs(pts, sigma)
+        lo, hi, w = kp.lo, kp.hi, kp.values
+        band = kp.band
+        diag = np.ones(n)
+        if alpha:
+            q = (1.0 + np.bincount(lo, w, n) + np.bincount(hi, w, n)) ** -alpha
+            w = w * q[lo] * q[hi]
+            diag = q * q
+        d = diag + np.bincount(lo, w, n) + np.bincount(hi, w, n)  # degrees, row by row
+        isd = 1.0 / np.sqrt(d)
+        off = w * isd[lo] * isd[hi]  # P' off the diagonal
+        d_out = np.empty(n)
+        d_out[kp.order] = d
+        if wide:
+            i, j = kp.order[lo], kp.order[hi]
+            Pp = sp.csr_matrix(
+                (
+                    np.concatenate([off, off, diag * isd * isd]),
+                    (np.concatenate([i, j, kp.order]), np.concatenate([j, i, kp.order])),
+                ),
+                shape=(n, n),
+            )
+            return cls(Pp, shift, pts, width, band_fraction=0.0), d_out  # the sparse LU
+        self = cls.__new__(cls)
+        self._chol = self._lu = None
+        self._perm = kp.order
+        self._inv = np.empty_like(self._perm)
+        self._inv[self._perm] = np.arange(n)
+        ab = np.zeros((band + 1, n), order="F")
+        ab.reshape(-1, order="F")[band + lo - hi + (band + 1) * hi] = -off  # A[lo, hi]
+        ab[band] = shift - diag * isd * isd
+        self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
+        return self, d_out
+
     def __call__(self, B: np.ndarray) -> np.ndarray:
         if self._chol is not None:
             x, _ = sla.lapack.dpotrs(self._chol, B, lower=0)
@@ -275,6 +330,14 @@ class _ShiftedSolver:
             x, _ = sla.lapack.dpbtrs(self._band, B[self._perm], lower=0)
             return x[self._inv]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
+
+
+def _band_bound(pts: np.ndarray, width: float) -> int:
+    """An upper bound of the band of the points ordered row by row under a kernel of reach
+    ``width``: the most points that follow one within ``width`` in y (within 20 % of the band on
+    lattices), without finding the pairs."""
+    y = np.sort(pts[:, 1])
+    return int((np.searchsorted(y, y + width, side="right") - np.arange(1, y.size + 1)).max())
 
 
 def _checked(factor: np.ndarray, info: int) -> np.ndarray:
@@ -310,10 +373,18 @@ def _start_block(pts: np.ndarray, d: np.ndarray, b: int) -> np.ndarray:
 
 
 def _orthonormal(X: np.ndarray) -> np.ndarray:
-    """An orthonormal basis of X's columns (Householder QR, LAPACK called directly: numpy's
-    ``qr`` costs 4x as much on these n x 4 blocks)."""
+    """An orthonormal basis of X's columns."""
+    return _qr(X)[0]
+
+
+def _qr(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``X = Q R``: Q with orthonormal columns, R upper triangular (Householder QR, LAPACK called
+    directly: numpy's ``qr`` costs 4x as much on these n x 4 blocks)."""
     qr, tau, _, _ = sla.lapack.dgeqrf(X)
-    return sla.lapack.dorgqr(qr, tau)[0]
+    R = qr[: X.shape[1]].copy()
+    for j in range(1, R.shape[0]):  # np.triu costs 6x this on a 4 x 4 block
+        R[j, :j] = 0.0
+    return sla.lapack.dorgqr(qr, tau)[0], R
 
 
 def _orthogonalize(X: np.ndarray, W: np.ndarray) -> None:
@@ -326,18 +397,6 @@ def _column_norms(X: np.ndarray) -> np.ndarray:
     """``np.linalg.norm(X, axis=0)`` of a real matrix, computed as it does (the same numbers)
     without its argument handling, a third of its cost on these n x 4 blocks."""
     return np.sqrt(np.add.reduce(X * X, axis=0))
-
-
-def _next_block(solve, block, W, rng):
-    """The next orthonormal Krylov block: (shift I - P')^-1 block, orthogonal to the basis W."""
-    nxt = solve(block)
-    scale = _column_norms(nxt)
-    _orthogonalize(nxt, W)
-    dead = _column_norms(nxt) <= 1e-8 * scale
-    if dead.any():  # an invariant direction: continue with a fresh one instead
-        nxt[:, dead] = rng.standard_normal((nxt.shape[0], int(dead.sum())))
-        _orthogonalize(nxt, W)
-    return _orthonormal(nxt)
 
 
 def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) -> int:
@@ -361,61 +420,96 @@ def _krylov_eigenpairs(
     alpha: float = 0.0,
     start: np.ndarray | None = None,
 ):
-    """The kept eigenpairs (lambda, S, d). ``start``: the first block (n x BLOCK) instead of the
-    polynomials of :func:`_start_block` (scripts/bench_eigensolvers.py measures warm starts)."""
+    """The kept eigenpairs (lambda, S, d) by block Lanczos on ``M = (shift I - P')^-1``.
+
+    ``start``: the first block (n x BLOCK) instead of the polynomials of :func:`_start_block`
+    (scripts/bench_eigensolvers.py measures warm starts).
+
+    With the basis W orthonormal (Gram-Schmidt twice against all of it), ``M W_m = W_m T_m +
+    W_{m+1} B E_m^T`` where ``T_m = W_m^T M W_m`` is read off the orthogonalisation's coefficients:
+    Rayleigh-Ritz needs no product with P'. A Ritz pair (mu, u = W_m z) of M is the pair
+    (theta = shift - 1/mu, u) of P', and ``P' u - theta u = A e / mu`` with ``e = M u - mu u =
+    W_{m+1} B z_m`` (z_m: z's last block) and ``A = shift I - P'``: as P' is positive semidefinite
+    (a Gaussian kernel is positive definite, and so is the density-normalised one), ``||A|| <=
+    shift`` (within 1e-12 where the kernel is truncated) and ``||P' u - theta u|| <= shift ||B z_m||
+    / mu``, the residual tested. Where a new block had a direction already in the basis (the start
+    block holds P''s top eigenvector ``sqrt(d)`` itself; a small component of the grid is exhausted)
+    that direction is continued with a fresh one and what little was left of it is dropped from
+    the relation: its norm, times the Ritz vector's weight on that column, is added to ``||e||``.
+    """
     n = pts.shape[0]
-    if n <= DENSE_LIMIT:
-        Pp, d = _normalized_dense(pts, sigma, alpha)
-    else:
-        K = sparse_kernel(pts, sigma)
-        if alpha:
-            q = sp.diags(np.asarray(K.sum(axis=1)).ravel() ** -alpha)
-            K = (q @ K @ q).tocsr()
-        d = np.asarray(K.sum(axis=1)).ravel()
-        isd = sp.diags(1.0 / np.sqrt(d))
-        Pp = (isd @ K @ isd).tocsr()
     shift = 1.0 + 1.0 / t
-    solve = _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma))
+    solve, d = _ShiftedSolver.from_points(pts, sigma, shift, alpha)
     b = min(BLOCK, n)
-    max_dim = min(n, max(20 * b, 2 * r + b))
+    max_dim = b * (min(n - b, max(MAX_BLOCKS * b, 2 * r + b)) // b)
+    if max_dim < 2 * b:
+        lam, S, d = _dense_eigenpairs(pts, sigma, r, alpha)
+        return (*_negligible_dropped(lam, S, t), d)
     rng = np.random.default_rng(12345)  # fixed: results must not depend on any caller state
-    # The basis W and P' W, preallocated (column-major: W[:, :m] is contiguous).
-    W = np.empty((n, max_dim), order="F")
-    PW = np.empty((n, max_dim), order="F")
+    # The basis W (column-major: W[:, :m] is contiguous) and T = W^T M W, preallocated.
+    W = np.empty((n, max_dim + b), order="F")
+    T = np.zeros((max_dim + b, max_dim + b))
     W[:, :b] = _orthonormal(_start_block(pts, d, b) if start is None else start[:, :b])
-    PW[:, :b] = Pp @ W[:, :b]
-    m = b
+    m = 0  # the blocks W[:, :m] have their images in T[:m + b, :m]
     check_at = min(max_dim, RR_FROM * b)  # too small to hold the answer before
     last = None
+    dropped = np.zeros(max_dim + b)  # per column of W: the norm its image left out of the relation
     while True:
-        if m >= check_at:
-            Wm, PWm = W[:, :m], PW[:, :m]
-            theta, Z = np.linalg.eigh(Wm.T @ PWm)
-            theta, Z = theta[::-1], Z[:, ::-1]
-            k = min(_wanted(theta, t), r)
-            check = min(k + 1, theta.size)
-            R = PWm @ Z[:, :check] - (Wm @ Z[:, :check]) * theta[None, :check]
-            # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
-            weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
-            res = _column_norms(R) * np.minimum(weight, 1.0)
-            if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
-                converged = bool(np.all(res <= RESIDUAL_TOL))
-                if not converged and n <= 4 * DENSE_LIMIT:
-                    # The Krylov space reached its cap unconverged: the exact method, where it is
-                    # affordable (a residual short of the tolerance moved distances by 5e-8).
-                    lam, S, d2 = _dense_eigenpairs(pts, sigma, r, alpha)
-                    lam, S = _negligible_dropped(lam, S, t)
-                    return lam, S, d2
-                if not np.all(res <= 1e2 * RESIDUAL_TOL):
-                    raise RuntimeError(
-                        f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
-                    )
-                return theta[:k], Wm @ Z[:, :k], d
-            worst = float(res.max())
-            check_at = min(max_dim, _next_check(m, worst, last, b))
-            last = (m, worst)
-        block = _next_block(solve, W[:, m - b : m], W[:, :m], rng)[:, : max_dim - m]
-        k_new = block.shape[1]
-        W[:, m : m + k_new] = block
-        PW[:, m : m + k_new] = Pp @ block
-        m += k_new
+        X = solve(W[:, m : m + b])
+        scale = _column_norms(X)
+        Wk = W[:, : m + b]
+        C = Wk.T @ X
+        X -= Wk @ C
+        C2 = Wk.T @ X
+        X -= Wk @ C2
+        C += C2
+        rest = _column_norms(X)
+        dead = rest <= 1e-8 * scale
+        if dead.any():  # an invariant direction: continue with a fresh one instead
+            dropped[m : m + b][dead] = rest[dead]
+            X[:, dead] = rng.standard_normal((n, int(dead.sum())))
+            _orthogonalize(X, Wk)
+        Q, Bn = _qr(X)
+        Bn[:, dead] = 0.0  # the fresh directions are no part of M's image
+        if dead.any() or (np.abs(np.diagonal(Bn)) < SMALL_REST * scale).any():
+            # Little was left of a column beside the basis and the block's other columns:
+            # normalised, its rounding against the basis grew by scale / what was left.
+            # Orthogonalise once more and carry the change into the relation:
+            # Q = Wk G + Q2 R2, so M W_j = Wk (C + G B) + Q2 (R2 B).
+            G = Wk.T @ Q
+            Q -= Wk @ G
+            Q, R2 = _qr(Q)
+            C += G @ Bn
+            Bn = R2 @ Bn
+        T[: m + b, m : m + b] = C
+        T[m + b : m + 2 * b, m : m + b] = Bn
+        W[:, m + b : m + 2 * b] = Q
+        m += b
+        if m < check_at:
+            continue
+        # The upper triangle holds W^T M W as computed (the lower one the QR's B blocks).
+        mu, Z = np.linalg.eigh(T[:m, :m], UPLO="U")
+        mu, Z = mu[::-1], Z[:, ::-1]
+        theta = shift - 1.0 / mu
+        k = min(_wanted(theta, t), r)
+        check = min(k + 1, theta.size)
+        e = _column_norms(T[m : m + b, m - b : m] @ Z[m - b : m, :check])
+        e += dropped[:m] @ np.abs(Z[:, :check])
+        res = shift * e / mu[:check]
+        # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
+        weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
+        res *= np.minimum(weight, 1.0)
+        if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
+            if not np.all(res <= RESIDUAL_TOL) and n <= 4 * DENSE_LIMIT:
+                # The Krylov space reached its cap unconverged: the exact method, where it is
+                # affordable.
+                lam, S, d = _dense_eigenpairs(pts, sigma, r, alpha)
+                return (*_negligible_dropped(lam, S, t), d)
+            if not np.all(res <= 1e2 * RESIDUAL_TOL):
+                raise RuntimeError(
+                    f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
+                )
+            return theta[:k], W[:, :m] @ Z[:, :k], d
+        worst = float(res.max())
+        check_at = min(max_dim, _next_check(m, worst, last, b))
+        last = (m, worst)
