@@ -6,30 +6,32 @@ a banded Cholesky of the points ordered row by row (SuperLU, ``scipy.sparse.lina
 the library's nested-dissection permutation, where the band would be wide). This script times, on
 the lattice of a perception disc at several resolutions:
 
-* ``banded``: the library's own ``_ShiftedSolver``: the points row by row, LAPACK's banded
-  Cholesky (``superlu*`` where the band is too wide and it takes SuperLU itself);
-* ``superlu``: the same solver made to take SuperLU (nested-dissection order);
+* ``banded``: the library's own route, ``_ShiftedSolver.from_points``: the kernel's pairs row by
+  row assembled into LAPACK's band storage, ``dpbtrf`` / ``dpbtrs`` (the factor time includes the
+  kernel and the assembly);
+* ``superlu``: ``_ShiftedSolver`` given the truncated P' as a sparse matrix and made to take SuperLU
+  (nested-dissection order; the factor time from the sparse matrix, without the kernel);
 * ``cholespy``: a sparse Cholesky (``cholespy.CholeskySolverD``, its own fill-reducing order),
   when the package is installed (it is not a dependency);
 * ``dense``: ``numpy.linalg.eigh`` of the whole matrix, for scale (small grids only).
 
 Each row gives the factor time, one 4-column solve, the solution's relative residual, how many
 block solves one ``diffusion_map`` call of that grid makes (counted) and so the call's solver time
-(factor + solves x that count; the Krylov iteration's own work is the same for every solver).
-Prints a table and writes JSON (default ``bench_solvers.json``).
+(factor + solves x that count; the Lanczos iteration's own work is the same for every solver).
+Times are medians of rounds alternating the solvers (``ddm_mujoco.bench.timing.alternating``).
+Prints a table and writes JSON (default ``bench_solvers.json``) with the machine and versions.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 import scipy.sparse as sp
 
+from ddm_mujoco.bench.timing import alternating, machine
 from ddm_mujoco.core.diffusion import (
-    BAND_FRACTION,
     _ShiftedSolver,
     default_t,
     diffusion_map,
@@ -54,13 +56,9 @@ def shifted(pts: np.ndarray, sigma: float):
     return Pp, shift
 
 
-def _best(fn, repeats: int) -> tuple[float, object]:
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def _median(fn, rounds: int, warmup: int = 1) -> tuple[float, object]:
+    t = alternating({"one": fn}, rounds, warmup)["one"]
+    return t.median, t.result
 
 
 def measure(resolution: float, repeats: int) -> list[dict]:
@@ -88,22 +86,24 @@ def measure(resolution: float, repeats: int) -> list[dict]:
     def residual(X):
         return float(np.linalg.norm(A @ X - B) / np.linalg.norm(B))
 
-    for method, fraction in (("banded", BAND_FRACTION), ("superlu", 0.0)):
-        t_f, solver = _best(
-            lambda f=fraction: _ShiftedSolver(
-                Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma), band_fraction=f
-            ),
-            repeats,
-        )
-        t_s, X = _best(lambda s=solver: s(B), repeats)
+    ways = {
+        "banded": lambda: _ShiftedSolver.from_points(pts, sigma, shift)[0],
+        "superlu": lambda: _ShiftedSolver(
+            Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma), band_fraction=0.0
+        ),
+    }
+    factors = alternating(ways, repeats)
+    solves4 = alternating({k: (lambda s=f.result: s(B)) for k, f in factors.items()}, repeats)
+    for method in ways:
+        t_f, t_s = factors[method].median, solves4[method].median
         rows.append(
             {
                 "resolution": resolution,
                 "n": n,
-                "method": method if solver._band is not None or fraction == 0.0 else "superlu*",
+                "method": method,
                 "factor_ms": 1e3 * t_f,
                 "solve4_ms": 1e3 * t_s,
-                "residual": residual(X),
+                "residual": residual(solves4[method].result),
                 "solves_per_call": solves,
                 "call_solver_ms": 1e3 * (t_f + solves * t_s),
             }
@@ -115,7 +115,7 @@ def measure(resolution: float, repeats: int) -> list[dict]:
     if CholeskySolverD is not None:
         C = A.tocoo()
         ii, jj, xx = C.row.astype(np.int32), C.col.astype(np.int32), C.data.astype(np.float64)
-        t_f, ch = _best(lambda: CholeskySolverD(n, ii, jj, xx, MatrixType.COO), repeats)
+        t_f, ch = _median(lambda: CholeskySolverD(n, ii, jj, xx, MatrixType.COO), repeats)
         Bc = np.ascontiguousarray(B)
 
         def solve():
@@ -123,7 +123,7 @@ def measure(resolution: float, repeats: int) -> list[dict]:
             ch.solve(Bc, X)
             return X
 
-        t_s, X = _best(solve, repeats)
+        t_s, X = _median(solve, repeats)
         rows.append(
             {
                 "resolution": resolution,
@@ -138,7 +138,7 @@ def measure(resolution: float, repeats: int) -> list[dict]:
         )
     if n <= 5000:
         M = Pp.toarray()
-        t_e, _ = _best(lambda: np.linalg.eigh(M), 1)
+        t_e, _ = _median(lambda: np.linalg.eigh(M), 1, warmup=0)
         rows.append(
             {
                 "resolution": resolution,
@@ -179,7 +179,8 @@ def main() -> None:
             f"{k:>7} {r['call_solver_ms']:12.1f}"
         )
     with open(a.out, "w") as f:
-        json.dump({"rows": rows, "note": __doc__}, f, indent=2)
+        json.dump({"meta": machine(), "rows": rows, "note": __doc__}, f, indent=2)
+        f.write("\n")
     print(f"wrote {a.out}")
 
 
