@@ -219,7 +219,8 @@ def test_alternating_timing_takes_turns_and_reports_each_ways_rounds():
     calls = []
     ways = {name: (lambda name=name: calls.append(name) or len(calls)) for name in "abc"}
     timed = alternating(ways, rounds=4, warmup=1)
-    assert calls == list("abc" "bca" "cab" "abc" "bca")
+    rounds = ["abc", "bca", "cab", "abc", "bca"]  # the warm-up round, then the four timed
+    assert calls == [name for r in rounds for name in r]
     assert [len(timed[k].times) for k in "abc"] == [4, 4, 4]
     assert timed["c"].result == 14  # its last call was the 14th (b, c, a in the last round)
     for k in "abc":
