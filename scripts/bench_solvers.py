@@ -9,7 +9,7 @@ the lattice of a perception disc at several resolutions:
 * ``banded``: the library's own route, ``_ShiftedSolver.from_points``: the kernel's pairs row by
   row assembled into LAPACK's band storage, ``dpbtrf`` / ``dpbtrs`` (the factor time includes the
   kernel and the assembly);
-* ``superlu``: ``_ShiftedSolver`` given the truncated P' as a sparse matrix and made to take SuperLU
+* ``superlu``: ``_ShiftedSolver`` given the truncated P' as a sparse matrix: SuperLU
   (nested-dissection order; the factor time from the sparse matrix, without the kernel);
 * ``cholespy``: a sparse Cholesky (``cholespy.CholeskySolverD``, its own fill-reducing order),
   when the package is installed (it is not a dependency);
@@ -88,9 +88,7 @@ def measure(resolution: float, repeats: int) -> list[dict]:
 
     ways = {
         "banded": lambda: _ShiftedSolver.from_points(pts, sigma, shift)[0],
-        "superlu": lambda: _ShiftedSolver(
-            Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma), band_fraction=0.0
-        ),
+        "superlu": lambda: _ShiftedSolver(Pp, shift, pts, np.sqrt(KERNEL_CUTOFF * sigma)),
     }
     factors = alternating(ways, repeats)
     solves4 = alternating({k: (lambda s=f.result: s(B)) for k, f in factors.items()}, repeats)

@@ -156,8 +156,7 @@ def diffusion_map(
     else:
         with one_blas_thread(blas):
             if n <= SMALL_LIMIT:
-                lam, S, d = _dense_eigenpairs(pts, s, r, alpha)
-                lam, S = _negligible_dropped(lam, S, t)
+                lam, S, d = _dense_kept(pts, s, t, r, alpha)
             else:
                 lam, S, d = _krylov_eigenpairs(pts, s, t, r, alpha)
     V = S / np.sqrt(d)[:, None]
@@ -205,6 +204,12 @@ def _negligible_dropped(lam: np.ndarray, S: np.ndarray, t: int):
     return lam[:k], S[:, :k]
 
 
+def _dense_kept(pts: np.ndarray, sigma: float, t: int, r: int, alpha: float = 0.0):
+    """The dense method's eigenpairs with a non-negligible ``lambda^t``: (lambda, S, d)."""
+    lam, S, d = _dense_eigenpairs(pts, sigma, r, alpha)
+    return (*_negligible_dropped(lam, S, t), d)
+
+
 def nested_dissection_order(pts: np.ndarray, width: float, leaf: int = 64) -> np.ndarray:
     """A fill-reducing order for a matrix whose entries join points closer than ``width``.
 
@@ -239,17 +244,15 @@ def nested_dissection_order(pts: np.ndarray, width: float, leaf: int = 64) -> np
 
 
 class _ShiftedSolver:
-    """Solves ``(shift I - P') X = B`` for blocks B; P' given dense or sparse.
+    """Solves ``(shift I - P') X = B`` for blocks B.
 
-    Dense: LAPACK's Cholesky. Sparse (a truncated kernel): the points ordered row by row make the
-    matrix banded (a kernel entry joins points closer than the cutoff, so at most a strip of rows
-    apart), and LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the band;
-    where the band would be wide (an irregular point set), SuperLU in a nested-dissection order.
-    :meth:`from_points` assembles the band straight from the kernel's pairs."""
+    Built by :meth:`from_points`: the points ordered row by row make the truncated kernel banded (a
+    kernel entry joins points closer than the cutoff, so at most a strip of rows apart), and
+    LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the band. Where the band
+    would be wide (an irregular point set), P' is handed to the constructor: dense, a Cholesky;
+    sparse, SuperLU in a nested-dissection order."""
 
-    def __init__(
-        self, Pp, shift: float, pts: np.ndarray, width: float, band_fraction: float = BAND_FRACTION
-    ):
+    def __init__(self, Pp, shift: float, pts: np.ndarray, width: float):
         n = Pp.shape[0]
         self._chol = self._band = self._lu = None
         if not sp.issparse(Pp):
@@ -258,21 +261,17 @@ class _ShiftedSolver:
             self._chol = _checked(*sla.lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1))
             return
         A = shift * sp.identity(n, format="csr") - Pp
-        self._perm = np.lexsort((pts[:, 0], pts[:, 1]))  # row by row: y, then x
-        upper = sp.triu(A[self._perm][:, self._perm], format="coo")
-        band = int((upper.col - upper.row).max(initial=0))
-        if band <= band_fraction * n:
-            ab = np.zeros((band + 1, n), order="F")
-            ab[band + upper.row - upper.col, upper.col] = upper.data
-            self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
-        else:
-            self._perm = nested_dissection_order(pts, width)
-            A = A[self._perm][:, self._perm].tocsc()
-            self._lu = spla.splu(
-                A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
-            )
-        self._inv = np.empty_like(self._perm)
-        self._inv[self._perm] = np.arange(n)
+        self._order(nested_dissection_order(pts, width))
+        A = A[self._perm][:, self._perm].tocsc()
+        self._lu = spla.splu(
+            A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
+
+    def _order(self, perm: np.ndarray) -> None:
+        """The factor's order of the points (and its inverse)."""
+        self._perm = perm
+        self._inv = np.empty_like(perm)
+        self._inv[perm] = np.arange(perm.size)
 
     @classmethod
     def from_points(cls, pts: np.ndarray, sigma: float, shift: float, alpha: float = 0.0):
@@ -310,12 +309,10 @@ class _ShiftedSolver:
                 ),
                 shape=(n, n),
             )
-            return cls(Pp, shift, pts, width, band_fraction=0.0), d_out  # the sparse LU
+            return cls(Pp, shift, pts, width), d_out  # the sparse LU
         self = cls.__new__(cls)
         self._chol = self._lu = None
-        self._perm = kp.order
-        self._inv = np.empty_like(self._perm)
-        self._inv[self._perm] = np.arange(n)
+        self._order(kp.order)
         ab = np.zeros((band + 1, n), order="F")
         ab.reshape(-1, order="F")[band + lo - hi + (band + 1) * hi] = -off  # A[lo, hi]
         ab[band] = shift - diag * isd * isd
@@ -443,8 +440,7 @@ def _krylov_eigenpairs(
     b = min(BLOCK, n)
     max_dim = b * (min(n - b, max(MAX_BLOCKS * b, 2 * r + b)) // b)
     if max_dim < 2 * b:
-        lam, S, d = _dense_eigenpairs(pts, sigma, r, alpha)
-        return (*_negligible_dropped(lam, S, t), d)
+        return _dense_kept(pts, sigma, t, r, alpha)
     rng = np.random.default_rng(12345)  # fixed: results must not depend on any caller state
     # The basis W (column-major: W[:, :m] is contiguous) and T = W^T M W, preallocated.
     W = np.empty((n, max_dim + b), order="F")
@@ -503,8 +499,7 @@ def _krylov_eigenpairs(
             if not np.all(res <= RESIDUAL_TOL) and n <= 4 * DENSE_LIMIT:
                 # The Krylov space reached its cap unconverged: the exact method, where it is
                 # affordable.
-                lam, S, d = _dense_eigenpairs(pts, sigma, r, alpha)
-                return (*_negligible_dropped(lam, S, t), d)
+                return _dense_kept(pts, sigma, t, r, alpha)
             if not np.all(res <= 1e2 * RESIDUAL_TOL):
                 raise RuntimeError(
                     f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
