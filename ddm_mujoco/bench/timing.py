@@ -18,7 +18,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
-PACKAGES = ("mujoco", "numpy", "scipy")
+PACKAGES = ("mujoco", "numpy", "scipy", "numba")
 
 
 @dataclass(frozen=True)

@@ -14,10 +14,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
+from ddm_mujoco.nav.lattice import LINK, Lattice, seen_free_kernel
 from ddm_mujoco.world.lidar import Scan
 
 GOAL_ROUTE_WEIGHT = 1.0  # m of progress along the route worth 1 m of distance from it
@@ -83,43 +85,62 @@ class RouteTrack:
         keep = slice(lo, hi) if lo < hi else slice(None)
         ax, ay, abx, aby, L2 = (v[keep] for v in self._segments)
         s0 = self.s[:-1][keep]
-        # (N, M) arrays per coordinate: numpy broadcasts an (N, M, 2) array two elements at a time
-        x, y = xy[:, :1], xy[:, 1:]
-        u = np.clip(((x - ax) * abx + (y - ay) * aby) / L2, 0.0, 1.0)
-        d = np.hypot(x - (ax + u * abx), y - (ay + u * aby))
-        k = np.argmin(d, axis=1)
-        rows = np.arange(xy.shape[0])
-        return d[rows, k], s0[k] + u[rows, k] * np.sqrt(L2[k])
+        if not len(ax):
+            raise ValueError("a route of one point has no segments to project onto")
+        xy = np.ascontiguousarray(xy, dtype=float)
+        d, s = np.empty(len(xy)), np.empty(len(xy))
+        _project(xy, ax, ay, abx, aby, L2, s0, d, s)
+        return d, s
+
+
+@njit(cache=True)
+def _project(xy, ax, ay, abx, aby, L2, s0, d, s):
+    """RouteTrack.project's loop: for each point of ``xy`` its distance ``d`` to the nearest of
+    the segments (start ``ax``, ``ay``, extent ``abx``, ``aby``, squared length ``L2``, arc length
+    ``s0`` at the start) and its arc length ``s`` there; the first segment where distances tie.
+    Distances are ``hypot``'s, evaluated only on the segments whose squared distance is within a
+    relative 1e-9 of the least (no other can be nearest)."""
+    m = len(ax)
+    u, ex, ey, q = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for p in range(len(xy)):
+        x, y = xy[p, 0], xy[p, 1]
+        least = np.inf
+        for k in range(m):
+            t = ((x - ax[k]) * abx[k] + (y - ay[k]) * aby[k]) / L2[k]
+            t = min(max(t, 0.0), 1.0)
+            u[k] = t
+            ex[k] = x - (ax[k] + t * abx[k])
+            ey[k] = y - (ay[k] + t * aby[k])
+            q[k] = ex[k] * ex[k] + ey[k] * ey[k]
+            least = min(least, q[k])
+        best, h = 0, np.inf
+        for k in range(m):
+            if q[k] <= least * (1.0 + 1e-9):
+                hk = np.hypot(ex[k], ey[k])
+                if hk < h:
+                    best, h = k, hk
+        d[p] = h
+        s[p] = s0[best] + u[best] * np.sqrt(L2[best])
 
 
 def scan_points(scan: Scan) -> np.ndarray:
-    """World coordinates of the beam hits."""
-    x, y, yaw = scan.origin
-    a = yaw + scan.angles[scan.hit]
-    r = scan.ranges[scan.hit]
-    return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+    """World coordinates of the beam hits (the scan's own read-only array)."""
+    return scan.hit_points
 
 
-def seen_free(scan: Scan, xy: np.ndarray):
+def seen_free(scan: Scan, xy: np.ndarray, reach: float = np.inf):
     """For points ``xy`` (N, 2): their distance from the lidar, and how far the scan saw free
     space toward them (the shorter of the two beams around their bearing; -inf where a beam is
-    invalid or the bearing is outside the field of view)."""
+    invalid, the bearing is outside the field of view or the point is farther than ``reach``,
+    m)."""
     ox, oy, oyaw = scan.origin
-    dx, dy = xy[:, 0] - ox, xy[:, 1] - oy
-    dist = np.hypot(dx, dy)
     ang = scan.angles
-    step = ang[1] - ang[0]
-    lo = np.floor(np.mod(np.arctan2(dy, dx) - oyaw - ang[0], 2 * np.pi) / step).astype(int)
-    n = len(ang)
-    hi = lo + 1
-    if scan.full_ring:  # a full ring wraps around
-        lo, hi = lo % n, hi % n
-        inside = np.ones(len(xy), dtype=bool)
-    else:
-        inside = (lo >= 0) & (hi < n)
-        lo, hi = np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1)
-    r = np.where(scan.valid, scan.ranges, -np.inf)
-    return dist, np.where(inside, np.minimum(r[lo], r[hi]), -np.inf)
+    xy = np.ascontiguousarray(xy, dtype=float).reshape(-1, 2)
+    dist, free = np.empty(len(xy)), np.empty(len(xy))
+    step = float(ang[1] - ang[0])
+    args = (float(ox), float(oy), float(oyaw), float(ang[0]), step, scan.full_ring)
+    seen_free_kernel(xy, *args, scan.seen_ranges, float(reach), dist, free)
+    return dist, free
 
 
 def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarray:
@@ -182,44 +203,40 @@ def build_grid(
     obstacles), so that a gap the robot fits through keeps connected grid points."""
     x, y, _ = pose
     res = resolution
-    # World-aligned lattice points within the perception range (offset by half a cell).
-    i0, i1 = np.floor((x - perception) / res), np.ceil((x + perception) / res)
-    j0, j1 = np.floor((y - perception) / res), np.ceil((y + perception) / res)
-    gx = (np.arange(i0, i1 + 1) + 0.5) * res
-    gy = (np.arange(j0, j1 + 1) + 0.5) * res
-    P = np.column_stack([np.tile(gx, len(gy)), np.repeat(gy, len(gx))])  # row by row
-    dist, free = seen_free(scan, P)
-    P, dist, free = P[dist <= perception], dist[dist <= perception], free[dist <= perception]
-    visible = dist < free
-    P = P[visible]
+    lat = Lattice.around(x, y, res, perception)
+    keep = lat.in_sight(scan, perception)  # in range and in line of sight
     hits = scan_points(scan)
     if own is not None and own.any():
-        if len(P) and own_inflation > 0:
-            dmin, _ = cKDTree(hits[own]).query(P, k=1)
-            P = P[dmin > own_inflation]
+        if own_inflation > 0 and keep.any():
+            keep &= ~lat.near(hits[own], own_inflation)
         hits = hits[~own]
     blockers = hits if memory is None or not len(memory) else np.vstack([hits, memory])
-    if len(blockers) and len(P):
-        dmin, _ = cKDTree(blockers).query(P, k=1)
-        P = P[dmin > inflation]
-    refined = 0
+    if len(blockers) and keep.any():
+        keep &= ~lat.near(blockers, inflation)
+    refined, F = 0, np.zeros((0, 2))
     if refine > 0 and len(blockers):
         F = passage_points(blockers, (x, y), perception, res, res / 2**refine, inflation)
         if len(F):
             fd, ff = seen_free(scan, F)
-            refined = int(np.count_nonzero(fd < ff))
-            P = np.vstack([P, F[fd < ff]])
-    if moving_margin > 0 and before is not None and len(hits) and len(P):
+            F = F[fd < ff]
+            refined = len(F)
+    if moving_margin > 0 and before is not None and len(hits) and (keep.any() or len(F)):
         movers = hits[newly_occupied(hits, before)]  # moving hits no track accounts for
         if len(movers):
-            dmin, _ = cKDTree(movers).query(P, k=1)
-            P = P[dmin > inflation + moving_margin]
-    pts = np.vstack([[x, y], P])
+            keep &= ~lat.near(movers, inflation + moving_margin)
+            if len(F):
+                dmin, _ = cKDTree(movers).query(F, k=1)
+                F = F[dmin > inflation + moving_margin]
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).
-    if len(pts) > 1 and blocked is None:
-        pts = _connected(pts, res, on_lattice=refined == 0)
-    elif len(pts) > 1:  # the grid-path lengths give the connected component too (finite ones)
+    if blocked is None and refined == 0:
+        pts = lat.connected(keep, x, y)
+    else:
+        pts = lat.centres(np.flatnonzero(keep), head=(x, y))
+        pts = np.vstack([pts, F]) if len(F) else pts
+    if len(pts) > 1 and blocked is None and refined > 0:
+        pts = _connected(pts, res)
+    elif len(pts) > 1 and blocked is not None:  # the grid-path lengths give the component too
         tree = cKDTree(pts)
         A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
         length = dijkstra(A, directed=False, indices=0)
@@ -259,9 +276,12 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
     order = np.argsort(-score, kind="stable")
     on_route = np.flatnonzero(d_route[order] <= SIGHT_TOL)
     stop = int(on_route[0]) if len(on_route) else len(order)  # needs no sight test
-    tree = cKDTree(obstacles) if stop > 0 else None
+    trees = []  # the obstacles' KD-tree, built when a candidate is first tested
 
     def clear(ks):
+        if not trees:
+            trees.append(cKDTree(obstacles))
+        tree = trees[0]
         proj = route.point_at(s[ks])
         n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
         # np.linspace(0, 1, m) for each m of n, in one array: k x (1 / (m - 1)), the last 1
@@ -319,9 +339,6 @@ def passage_points(
     X, Y = np.meshgrid(gx, gy)
     pts = np.column_stack([X[keep], Y[keep]])
     return pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) <= radius]
-
-
-LINK = 1.5  # lattice cells: points closer than this are linked (a lattice's 8 neighbours)
 
 
 def _connected(pts: np.ndarray, res: float, on_lattice: bool = False) -> np.ndarray:

@@ -8,6 +8,7 @@ sensors on demand, from the current state.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -27,11 +28,29 @@ class Scan:
     time: float  # s, simulation time of the scan
     origin: tuple[float, float, float]  # world x, y (m) and yaw (rad) of the lidar
 
-    @property
+    @cached_property
     def full_ring(self) -> bool:
         """Whether the beams go all the way round (no blind sector)."""
         a = self.angles
         return len(a) > 1 and float(a[-1] - a[0]) + abs(float(a[1] - a[0])) >= 2 * np.pi - 1e-9
+
+    @cached_property
+    def hit_points(self) -> np.ndarray:
+        """(hits, 2): world x, y of the beam hits, m (computed once; read-only)."""
+        x, y, yaw = self.origin
+        a = yaw + self.angles[self.hit]
+        r = self.ranges[self.hit]
+        pts = np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+        pts.flags.writeable = False
+        return pts
+
+    @cached_property
+    def seen_ranges(self) -> np.ndarray:
+        """(beams,) m: the readings, -inf where a reading is invalid (unknown, never free; computed
+        once; read-only)."""
+        r = np.where(self.valid, self.ranges, -np.inf)
+        r.flags.writeable = False
+        return r
 
 
 def raw_to_scan(raw: np.ndarray, angles: np.ndarray, max_range: float, time: float, origin) -> Scan:
