@@ -106,3 +106,23 @@ def test_route_projection_is_the_nearest_segment_by_hypot_ties_to_the_first():
     assert np.all(d[-len(route.points) :] == 0.0)
     with pytest.raises(ValueError, match="one point"):
         RouteTrack.of(np.array([[0.0, 0.0]])).project(xy)
+
+
+def test_path_lengths_are_the_shortest_paths_of_the_links_graph():
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(13)
+    for res, (x, y) in ((1.0, (0.37, -0.21)), (0.25, (2.05, 1.1))):
+        lat = Lattice.around(x, y, res, 6.0 * res)
+        P = lat.centres()
+        keep = rng.random(len(P)) < 0.6
+        got, length = lat.path_lengths(keep, x, y)
+        pts = np.vstack([[x, y], P[keep]])
+        tree = cKDTree(pts)
+        A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
+        want = dijkstra(A, directed=False, indices=0)
+        reached = np.isfinite(want)
+        assert np.array_equal(got, pts[reached]) and np.array_equal(length, want[reached])
+        assert np.array_equal(got, lat.connected(keep, x, y))
+        # a path is at least the straight line to its end
+        assert np.all(length >= np.hypot(*(got - [x, y]).T) - 1e-12)

@@ -136,6 +136,90 @@ def _flood(keep, rows, cols, i0, j0, res, x, y, link):
     return np.flatnonzero(seen)
 
 
+@njit(cache=True)
+def _step_length(i0, j0, res, a_i, a_j, b_i, b_j):
+    """m between the centres of cells (a_i, a_j) and (b_i, b_j), as a KD-tree measures it."""
+    dx = ((i0 + a_i) + 0.5) * res - ((i0 + b_i) + 0.5) * res
+    dy = ((j0 + a_j) + 0.5) * res - ((j0 + b_j) + 0.5) * res
+    return np.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _heap_push(heap_d, heap_c, size, d, c):
+    k = size
+    heap_d[k], heap_c[k] = d, c
+    while k > 0:
+        up = (k - 1) // 2
+        if heap_d[up] <= heap_d[k]:
+            break
+        heap_d[up], heap_d[k] = heap_d[k], heap_d[up]
+        heap_c[up], heap_c[k] = heap_c[k], heap_c[up]
+        k = up
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(heap_d, heap_c, size):
+    d, c = heap_d[0], heap_c[0]
+    size -= 1
+    heap_d[0], heap_c[0] = heap_d[size], heap_c[size]
+    k = 0
+    while True:
+        a, b, m = 2 * k + 1, 2 * k + 2, k
+        if a < size and heap_d[a] < heap_d[m]:
+            m = a
+        if b < size and heap_d[b] < heap_d[m]:
+            m = b
+        if m == k:
+            break
+        heap_d[m], heap_d[k] = heap_d[k], heap_d[m]
+        heap_c[m], heap_c[k] = heap_c[k], heap_c[m]
+        k = m
+    return d, c, size
+
+
+@njit(cache=True)
+def _path_lengths(keep, rows, cols, i0, j0, res, x, y, link):
+    """Shortest path lengths (m) from (x, y) over the kept cells' 8-neighbour links, the robot
+    linked to the kept cells within ``link`` m of it (each link as long as a KD-tree measures
+    it; Dijkstra): (cells, lengths) of the cells reached, cells ascending."""
+    ncell = rows * cols
+    dist = np.full(ncell, np.inf)
+    done = np.zeros(ncell, dtype=np.bool_)
+    heap_d = np.empty(9 * ncell + 9)
+    heap_c = np.empty(9 * ncell + 9, dtype=np.int64)
+    size = 0
+    k = int(link // res) + 1
+    bi = int(np.floor(x / res - 0.5) - i0)
+    bj = int(np.floor(y / res - 0.5) - j0)
+    for j in range(max(bj - k, 0), min(bj + k + 2, rows)):
+        dy = ((j0 + j) + 0.5) * res - y
+        for i in range(max(bi - k, 0), min(bi + k + 2, cols)):
+            c = j * cols + i
+            if keep[c]:
+                dx = ((i0 + i) + 0.5) * res - x
+                d = np.sqrt(dx * dx + dy * dy)
+                if d <= link and d < dist[c]:
+                    dist[c] = d
+                    size = _heap_push(heap_d, heap_c, size, d, c)
+    while size > 0:
+        d, c, size = _heap_pop(heap_d, heap_c, size)
+        if done[c]:
+            continue
+        done[c] = True
+        j, i = divmod(c, cols)
+        for nj in range(max(j - 1, 0), min(j + 2, rows)):
+            for ni in range(max(i - 1, 0), min(i + 2, cols)):
+                e = nj * cols + ni
+                if keep[e] and not done[e]:
+                    de = d + _step_length(i0, j0, res, i, j, ni, nj)
+                    if de < dist[e]:
+                        dist[e] = de
+                        size = _heap_push(heap_d, heap_c, size, de, e)
+    cells = np.flatnonzero(done)
+    return cells, dist[cells]
+
+
 @dataclass(frozen=True)
 class Lattice:
     """The cells of the world-aligned lattice over a square around the robot, as an image (rows
@@ -191,6 +275,16 @@ class Lattice:
                 self.i0, self.j0, self.rows, self.cols, self.resolution, pts, float(radius), out
             )
         return out
+
+    def path_lengths(self, keep: np.ndarray, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
+        """The robot (x, y) (m) and the centres of the kept cells it reaches through the links
+        of :meth:`connected` (as :meth:`connected` gives them), and each one's shortest path
+        length from the robot along those links (m; 0 for the robot)."""
+        res = self.resolution
+        cells, length = _path_lengths(
+            keep, self.rows, self.cols, self.i0, self.j0, res, float(x), float(y), LINK * res
+        )
+        return self.centres(cells, head=(x, y)), np.concatenate([[0.0], length])
 
     def connected(self, keep: np.ndarray, x: float, y: float) -> np.ndarray:
         """The robot (x, y) (m) and the centres of the kept cells (``keep``: (cells,) bool)

@@ -231,17 +231,20 @@ def build_grid(
     # Keep the component connected to the robot (8-neighbour lattice links).
     if blocked is None and refined == 0:
         pts = lat.connected(keep, x, y)
+    elif refined == 0:  # the grid-path lengths give the component too (the cells reached)
+        pts, length = lat.path_lengths(keep, x, y)
     else:
         pts = lat.centres(np.flatnonzero(keep), head=(x, y))
         pts = np.vstack([pts, F]) if len(F) else pts
     if len(pts) > 1 and blocked is None and refined > 0:
         pts = _connected(pts, res)
-    elif len(pts) > 1 and blocked is not None:  # the grid-path lengths give the component too
-        tree = cKDTree(pts)
-        A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
-        length = dijkstra(A, directed=False, indices=0)
-        reached = np.isfinite(length)
-        pts, length = pts[reached], length[reached]
+    elif len(pts) > 1 and blocked is not None:
+        if refined > 0:  # a mixed lattice: the links' graph
+            tree = cKDTree(pts)
+            A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
+            length = dijkstra(A, directed=False, indices=0)
+            reached = np.isfinite(length)
+            pts, length = pts[reached], length[reached]
         drop = blocked(pts, length)
         drop[0] = False
         if drop.any():
