@@ -126,3 +126,25 @@ def test_path_lengths_are_the_shortest_paths_of_the_links_graph():
         assert np.array_equal(got, lat.connected(keep, x, y))
         # a path is at least the straight line to its end
         assert np.all(length >= np.hypot(*(got - [x, y]).T) - 1e-12)
+
+
+def test_sight_lines_are_clear_exactly_where_a_kd_tree_finds_no_obstacle_within_tol():
+    from ddm_mujoco.nav.localgrid import SIGHT_CELL, SIGHT_TOL, _buckets, _lines_clear
+
+    rng = np.random.default_rng(17)
+    obstacles = rng.uniform(-5.0, 5.0, (400, 2))
+    a = rng.uniform(-6.0, 6.0, (300, 2))
+    b = a + rng.normal(0.0, 1.5, (300, 2))
+    b[:5] = a[:5]  # lines of no length: the point itself
+    length = np.hypot(*(b - a).T)
+    got = _lines_clear(a, b, length, 0.5 * SIGHT_TOL, SIGHT_TOL, *_buckets(obstacles, SIGHT_CELL))
+    tree = cKDTree(obstacles)
+    for k in range(len(a)):
+        m = int(np.ceil(length[k] / (0.5 * SIGHT_TOL))) + 2
+        u = np.arange(m) * (1.0 / (m - 1))
+        u[-1] = 1.0
+        ax, ay, bx, by = a[k, 0], a[k, 1], b[k, 0], b[k, 1]
+        seg = np.column_stack([ax + u * (bx - ax), ay + u * (by - ay)])
+        d, _ = tree.query(seg, k=1)
+        assert got[k] == (d.min() > SIGHT_TOL)
+    assert got.any() and not got.all()

@@ -279,25 +279,15 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
     order = np.argsort(-score, kind="stable")
     on_route = np.flatnonzero(d_route[order] <= SIGHT_TOL)
     stop = int(on_route[0]) if len(on_route) else len(order)  # needs no sight test
-    trees = []  # the obstacles' KD-tree, built when a candidate is first tested
+    index = []  # the obstacles' buckets, built when a candidate is first tested
 
     def clear(ks):
-        if not trees:
-            trees.append(cKDTree(obstacles))
-        tree = trees[0]
+        if not index:
+            index.append(_buckets(np.ascontiguousarray(obstacles, dtype=float), SIGHT_CELL))
         proj = route.point_at(s[ks])
-        n = np.ceil(d_route[ks] / (0.5 * SIGHT_TOL)).astype(int) + 2  # samples along each line
-        # np.linspace(0, 1, m) for each m of n, in one array: k x (1 / (m - 1)), the last 1
-        ends = np.cumsum(n)
-        k = np.arange(ends[-1]) - np.repeat(ends - n, n)
-        u = k * (1.0 / np.repeat(n - 1, n))
-        u[ends - 1] = 1.0
-        who = np.repeat(np.arange(len(ks)), n)
-        # per coordinate (an (N, 2) array times an (N, 1) one is broadcast two elements at a time)
-        ax, ay = pts[ks[who], 0], pts[ks[who], 1]
-        seg = np.column_stack([ax + u * (proj[who, 0] - ax), ay + u * (proj[who, 1] - ay)])
-        d, _ = tree.query(seg, k=1)
-        return np.minimum.reduceat(d, ends - n) > SIGHT_TOL
+        return _lines_clear(
+            np.ascontiguousarray(pts[ks]), proj, d_route[ks], 0.5 * SIGHT_TOL, SIGHT_TOL, *index[0]
+        )
 
     first, size = 0, SIGHT_FIRST
     while first < stop:
@@ -307,6 +297,69 @@ def _goal_in_sight_of_route(pts, score, d_route, s, route: RouteTrack, obstacles
             return int(ks[np.argmax(ok)])
         first, size = first + len(ks), 4 * size
     return int(order[stop]) if stop < len(order) else int(order[0])
+
+
+SIGHT_CELL = 1.01 * SIGHT_TOL  # m: the obstacles' buckets (an obstacle within SIGHT_TOL of a
+# sample lies in the sample's bucket or one of its 8 neighbours)
+
+
+@njit(cache=True)
+def _buckets(obs, h):
+    """The obstacle points (N, 2) sorted into square buckets of side ``h`` (m): the first
+    bucket's indices, the grid's size, each bucket's start in the sorted points and those points'
+    x and y."""
+    n = len(obs)
+    bx = np.empty(n, dtype=np.int64)
+    by = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        bx[p] = int(np.floor(obs[p, 0] / h))
+        by[p] = int(np.floor(obs[p, 1] / h))
+    x0, y0 = bx.min(), by.min()
+    nx, ny = bx.max() - x0 + 1, by.max() - y0 + 1
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for p in range(n):
+        start[(bx[p] - x0) * ny + (by[p] - y0) + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    ox, oy = np.empty(n), np.empty(n)
+    for p in range(n):
+        c = (bx[p] - x0) * ny + (by[p] - y0)
+        ox[fill[c]], oy[fill[c]] = obs[p, 0], obs[p, 1]
+        fill[c] += 1
+    return h, x0, y0, nx, ny, start, ox, oy
+
+
+@njit(cache=True)
+def _lines_clear(a, b, length, spacing, tol, h, x0, y0, nx, ny, start, ox, oy):
+    """For each line from ``a[k]`` to ``b[k]`` (of ``length[k]`` m): whether every one of its
+    ``ceil(length / spacing) + 2`` evenly spaced samples (both ends included) is farther than
+    ``tol`` from every obstacle point of the buckets (distances as a KD-tree measures them)."""
+    out = np.ones(len(a), dtype=np.bool_)
+    for k in range(len(a)):
+        m = int(np.ceil(length[k] / spacing)) + 2
+        step = 1.0 / (m - 1)
+        for q in range(m):
+            u = 1.0 if q == m - 1 else q * step
+            sx = a[k, 0] + u * (b[k, 0] - a[k, 0])
+            sy = a[k, 1] + u * (b[k, 1] - a[k, 1])
+            cx = int(np.floor(sx / h)) - x0
+            cy = int(np.floor(sy / h)) - y0
+            for i in range(max(cx - 1, 0), min(cx + 2, nx)):
+                for j in range(max(cy - 1, 0), min(cy + 2, ny)):
+                    c = i * ny + j
+                    for p in range(start[c], start[c + 1]):
+                        dx, dy = sx - ox[p], sy - oy[p]
+                        if np.sqrt(dx * dx + dy * dy) <= tol:
+                            out[k] = False
+                            break
+                    if not out[k]:
+                        break
+                if not out[k]:
+                    break
+            if not out[k]:
+                break
+    return out
 
 
 def passage_points(
