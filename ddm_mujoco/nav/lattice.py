@@ -87,17 +87,25 @@ def _centres(i0, j0, cols, res, cells, out):
 
 
 @njit(cache=True)
+def _cells_around(x, y, reach, i0, j0, res, rows, cols):
+    """(j_lo, j_hi, i_lo, i_hi): the rows and columns (ranges, clipped to the image) holding
+    every cell whose centre lies within ``reach`` m of (x, y)."""
+    k = int(reach // res) + 1
+    bi = int(np.floor(x / res - 0.5) - i0)
+    bj = int(np.floor(y / res - 0.5) - j0)
+    return max(bj - k, 0), min(bj + k + 2, rows), max(bi - k, 0), min(bi + k + 2, cols)
+
+
+@njit(cache=True)
 def _mark_near(i0, j0, rows, cols, res, obstacles, radius, out):
     """Set ``out`` (flat cells) where a cell's centre is within ``radius`` (inclusive) of one of
     ``obstacles`` (N, 2), by ``sqrt(dx^2 + dy^2)`` as a KD-tree measures it."""
-    k = int(radius // res) + 1
     for p in range(len(obstacles)):
         ox, oy = obstacles[p, 0], obstacles[p, 1]
-        bi = int(np.floor(ox / res - 0.5) - i0)
-        bj = int(np.floor(oy / res - 0.5) - j0)
-        for cj in range(max(bj - k, 0), min(bj + k + 2, rows)):
+        j_lo, j_hi, i_lo, i_hi = _cells_around(ox, oy, radius, i0, j0, res, rows, cols)
+        for cj in range(j_lo, j_hi):
             dy = ((j0 + cj) + 0.5) * res - oy
-            for ci in range(max(bi - k, 0), min(bi + k + 2, cols)):
+            for ci in range(i_lo, i_hi):
                 dx = ((i0 + ci) + 0.5) * res - ox
                 if np.sqrt(dx * dx + dy * dy) <= radius:
                     out[cj * cols + ci] = True
@@ -110,12 +118,10 @@ def _flood(keep, rows, cols, i0, j0, res, x, y, link):
     seen = np.zeros(rows * cols, dtype=np.bool_)
     queue = np.empty(rows * cols, dtype=np.int64)
     tail = 0
-    k = int(link // res) + 1  # the robot's links lie within k cells of its own
-    bi = int(np.floor(x / res - 0.5) - i0)
-    bj = int(np.floor(y / res - 0.5) - j0)
-    for j in range(max(bj - k, 0), min(bj + k + 2, rows)):
+    j_lo, j_hi, i_lo, i_hi = _cells_around(x, y, link, i0, j0, res, rows, cols)
+    for j in range(j_lo, j_hi):
         dy = ((j0 + j) + 0.5) * res - y
-        for i in range(max(bi - k, 0), min(bi + k + 2, cols)):
+        for i in range(i_lo, i_hi):
             c = j * cols + i
             if keep[c] and np.hypot(((i0 + i) + 0.5) * res - x, dy) <= link:
                 seen[c] = True
@@ -189,12 +195,10 @@ def _path_lengths(keep, rows, cols, i0, j0, res, x, y, link):
     heap_d = np.empty(9 * ncell + 9)
     heap_c = np.empty(9 * ncell + 9, dtype=np.int64)
     size = 0
-    k = int(link // res) + 1
-    bi = int(np.floor(x / res - 0.5) - i0)
-    bj = int(np.floor(y / res - 0.5) - j0)
-    for j in range(max(bj - k, 0), min(bj + k + 2, rows)):
+    j_lo, j_hi, i_lo, i_hi = _cells_around(x, y, link, i0, j0, res, rows, cols)
+    for j in range(j_lo, j_hi):
         dy = ((j0 + j) + 0.5) * res - y
-        for i in range(max(bi - k, 0), min(bi + k + 2, cols)):
+        for i in range(i_lo, i_hi):
             c = j * cols + i
             if keep[c]:
                 dx = ((i0 + i) + 0.5) * res - x
