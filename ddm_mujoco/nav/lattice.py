@@ -224,6 +224,18 @@ def _path_lengths(keep, rows, cols, i0, j0, res, x, y, link):
     return cells, dist[cells]
 
 
+def beams(scan) -> tuple:
+    """What the compiled sight tests read of a :class:`~ddm_mujoco.world.lidar.Scan`: the lidar's
+    x, y (m) and yaw (rad), the first beam's angle and the step between beams (rad), whether
+    the beams go all the way round, and the readings (-inf where invalid)."""
+    ox, oy, oyaw = scan.origin
+    ang = scan.angles
+    return (
+        float(ox), float(oy), float(oyaw), float(ang[0]), float(ang[1] - ang[0]), scan.full_ring,
+        scan.seen_ranges,
+    )  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Lattice:
     """The cells of the world-aligned lattice over a square around the robot, as an image (rows
@@ -248,12 +260,9 @@ class Lattice:
         (a :class:`~ddm_mujoco.world.lidar.Scan`) and closer than both beams around its bearing
         (``localgrid.seen_free``'s test, cell by cell)."""
         keep = np.zeros(self.rows * self.cols, dtype=bool)
-        ox, oy, oyaw = scan.origin
-        ang = scan.angles
         _in_sight(
-            self.i0, self.j0, self.rows, self.cols, self.resolution, float(ox), float(oy),
-            float(oyaw), float(ang[0]), float(ang[1] - ang[0]), scan.full_ring,
-            scan.seen_ranges, float(reach), keep,
+            self.i0, self.j0, self.rows, self.cols, self.resolution, *beams(scan), float(reach),
+            keep,
         )  # fmt: skip
         return keep
 

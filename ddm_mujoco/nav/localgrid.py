@@ -19,7 +19,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from ddm_mujoco.nav.lattice import LINK, Lattice, seen_free_kernel
+from ddm_mujoco.nav.lattice import LINK, Lattice, beams, seen_free_kernel
 from ddm_mujoco.world.lidar import Scan
 
 GOAL_ROUTE_WEIGHT = 1.0  # m of progress along the route worth 1 m of distance from it
@@ -133,13 +133,9 @@ def seen_free(scan: Scan, xy: np.ndarray, reach: float = np.inf):
     space toward them (the shorter of the two beams around their bearing; -inf where a beam is
     invalid, the bearing is outside the field of view or the point is farther than ``reach``,
     m)."""
-    ox, oy, oyaw = scan.origin
-    ang = scan.angles
     xy = np.ascontiguousarray(xy, dtype=float).reshape(-1, 2)
     dist, free = np.empty(len(xy)), np.empty(len(xy))
-    step = float(ang[1] - ang[0])
-    args = (float(ox), float(oy), float(oyaw), float(ang[0]), step, scan.full_ring)
-    seen_free_kernel(xy, *args, scan.seen_ranges, float(reach), dist, free)
+    seen_free_kernel(xy, *beams(scan), float(reach), dist, free)
     return dist, free
 
 
@@ -229,22 +225,23 @@ def build_grid(
                 F = F[dmin > inflation + moving_margin]
     hits = hits if len(hits) else np.zeros((0, 2))
     # Keep the component connected to the robot (8-neighbour lattice links).
-    if blocked is None and refined == 0:
-        pts = lat.connected(keep, x, y)
-    elif refined == 0:  # the grid-path lengths give the component too (the cells reached)
-        pts, length = lat.path_lengths(keep, x, y)
-    else:
+    if refined == 0:  # the lattice image (the grid-path lengths give the component too)
+        if blocked is None:
+            pts = lat.connected(keep, x, y)
+        else:
+            pts, length = lat.path_lengths(keep, x, y)
+    else:  # a mixed lattice: the links' graph
         pts = lat.centres(np.flatnonzero(keep), head=(x, y))
         pts = np.vstack([pts, F]) if len(F) else pts
-    if len(pts) > 1 and blocked is None and refined > 0:
-        pts = _connected(pts, res)
-    elif len(pts) > 1 and blocked is not None:
-        if refined > 0:  # a mixed lattice: the links' graph
+        if len(pts) > 1 and blocked is None:
+            pts = _connected(pts, res)
+        elif len(pts) > 1:
             tree = cKDTree(pts)
             A = tree.sparse_distance_matrix(tree, LINK * res, output_type="coo_matrix").tocsr()
             length = dijkstra(A, directed=False, indices=0)
             reached = np.isfinite(length)
             pts, length = pts[reached], length[reached]
+    if len(pts) > 1 and blocked is not None:
         drop = blocked(pts, length)
         drop[0] = False
         if drop.any():
@@ -343,23 +340,26 @@ def _lines_clear(a, b, length, spacing, tol, h, x0, y0, nx, ny, start, ox, oy):
             u = 1.0 if q == m - 1 else q * step
             sx = a[k, 0] + u * (b[k, 0] - a[k, 0])
             sy = a[k, 1] + u * (b[k, 1] - a[k, 1])
-            cx = int(np.floor(sx / h)) - x0
-            cy = int(np.floor(sy / h)) - y0
-            for i in range(max(cx - 1, 0), min(cx + 2, nx)):
-                for j in range(max(cy - 1, 0), min(cy + 2, ny)):
-                    c = i * ny + j
-                    for p in range(start[c], start[c + 1]):
-                        dx, dy = sx - ox[p], sy - oy[p]
-                        if np.sqrt(dx * dx + dy * dy) <= tol:
-                            out[k] = False
-                            break
-                    if not out[k]:
-                        break
-                if not out[k]:
-                    break
-            if not out[k]:
+            if not _sample_clear(sx, sy, tol, h, x0, y0, nx, ny, start, ox, oy):
+                out[k] = False
                 break
     return out
+
+
+@njit(cache=True)
+def _sample_clear(sx, sy, tol, h, x0, y0, nx, ny, start, ox, oy):
+    """Whether the point (``sx``, ``sy``) is farther than ``tol`` from every obstacle point of its
+    bucket and the 8 around it (``_buckets``)."""
+    cx = int(np.floor(sx / h)) - x0
+    cy = int(np.floor(sy / h)) - y0
+    for i in range(max(cx - 1, 0), min(cx + 2, nx)):
+        for j in range(max(cy - 1, 0), min(cy + 2, ny)):
+            c = i * ny + j
+            for p in range(start[c], start[c + 1]):
+                dx, dy = sx - ox[p], sy - oy[p]
+                if np.sqrt(dx * dx + dy * dy) <= tol:
+                    return False
+    return True
 
 
 def passage_points(
