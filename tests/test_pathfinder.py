@@ -7,7 +7,7 @@ import pytest
 from helpers import disc_with_obstacle, index_of, lattice, u_shape
 
 from ddm_mujoco.core.diffusion import diffusion_coordinates
-from ddm_mujoco.core.pathfinder import PathNotFoundError, find_path, greedy_path
+from ddm_mujoco.core.pathfinder import TIE_REL, PathNotFoundError, find_path, greedy_path
 
 
 def _steps_ok(pts, path, radius):
@@ -17,16 +17,19 @@ def _steps_ok(pts, path, radius):
 
 def _is_table_one(pts, H, path, goal, radius):
     """Each step of ``path`` goes to the unvisited neighbour (within ``radius``) nearest the goal
-    in diffusion distance (Table I's argmin); how many steps went uphill."""
+    in diffusion distance (Table I's argmin; of the neighbours within the tie tolerance of the
+    nearest, the lowest index); how many steps went uphill."""
     d = np.sum((H - H[goal]) ** 2, axis=1)
+    tie = TIE_REL * d.max()
     seen, uphill = set(), 0
     for a, b in itertools.pairwise(path):
         seen.add(a)
         nb = [
             j for j in np.flatnonzero(np.hypot(*(pts - pts[a]).T) <= radius + 1e-9) if j not in seen
         ]
-        assert b == nb[int(np.argmin(d[nb]))]
-        uphill += int(d[b] > d[a])
+        nb = np.array(nb)
+        assert b == nb[d[nb] <= d[nb].min() + tie].min()
+        uphill += int(d[b] > d[a] + tie)
     return uphill
 
 
@@ -140,3 +143,19 @@ def test_backtracking_reports_a_disconnected_goal_with_the_closest_partial_path(
     assert not res.success and "not connected" in res.reason
     _valid_walk(pts, res.path, 1.5)
     assert np.allclose(pts[res.path[-1]], [3, 2])  # the reachable point closest to the goal
+
+
+def test_a_tie_in_distance_goes_to_the_lower_index_whatever_the_rounding():
+    # The grid is symmetric about y = 0, the goal on that line: the way round the disc above and
+    # the way below are equally far (their distances differ only by rounding).
+    pts = disc_with_obstacle(radius=10.0, obstacle=((3.0, 0.0), 2.5))
+    s, g = index_of(pts, (0, 0)), index_of(pts, (7, 0))
+    H = diffusion_coordinates(pts, sigma=1.0)
+    rng = np.random.default_rng(0)
+    for backtrack in (False, True):
+        ref = find_path(pts, H, s, g, 2.0, backtrack=backtrack).path
+        x, y = pts[ref[1]]
+        assert y != 0 and ref[1] < index_of(pts, (x, -y))  # of the mirror pair, the lower index
+        for _ in range(8):
+            noisy = H * (1.0 + 1e-13 * rng.standard_normal(H.shape))
+            assert find_path(pts, noisy, s, g, 2.0, backtrack=backtrack).path == ref

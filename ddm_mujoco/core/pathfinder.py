@@ -10,6 +10,12 @@ next point is the unvisited neighbour of *any* visited point that is closest to 
 path is read back through the points' parents. Where Table I's walk descends strictly it picks
 exactly the same points; where it would stall in a local minimum of the diffusion distance, the
 search backs out of it, so it finds a path whenever the goal is connected to the start.
+
+Distances closer than ``TIE_REL`` of the largest distance to the goal count as equal, and a tie
+goes to the lower point index. Symmetric grids (a goal straight ahead in open space) give exact
+ties, which the computed distances break at the level of rounding; the rule makes the path the
+same whichever eigensolver, BLAS build or order of summation produced the coordinates (they agree
+to ~1e-12 of the largest distance).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 DEFAULT_RADIUS = 2.0  # m, the paper's neighbour circle
+TIE_REL = 1e-9  # distances closer than this share of the largest are a tie (the lower index wins)
 
 
 class PathNotFoundError(RuntimeError):
@@ -73,9 +80,10 @@ def find_path(
     if not np.isfinite(radius) or radius <= 0:
         raise ValueError(f"neighbour radius must be > 0, got {radius!r}")
     dist = np.sum((H - H[g]) ** 2, axis=1)  # eq. (10) to the goal, for every point
+    tie = TIE_REL * float(dist.max())
     tree = cKDTree(pts) if tree is None else tree
     if backtrack:
-        return _best_first(pts, dist, s, g, radius, tree)
+        return _best_first(pts, dist, s, g, radius, tree, tie)
     visited = np.zeros(n, dtype=bool)
     visited[s] = True
     path = [s]
@@ -88,8 +96,9 @@ def find_path(
         nb = nb[~visited[nb]]
         if nb.size == 0:
             return PathResult(path, False, "dead end: every neighbour already visited", uphill)
-        j = int(nb[np.argmin(dist[nb])])
-        if dist[j] > dist[i]:
+        d = dist[nb]
+        j = int(nb[d <= d.min() + tie].min())
+        if dist[j] > dist[i] + tie:
             uphill += 1
         visited[j] = True
         path.append(j)
@@ -97,15 +106,32 @@ def find_path(
     return PathResult(path, True, "", uphill)
 
 
-def _best_first(pts, dist, s: int, g: int, radius: float, tree: cKDTree) -> PathResult:
+def _pop_lowest(heap: list[tuple[float, int]], tie: float) -> int:
+    """Take from ``heap`` the point nearest the goal, the lowest index among those within ``tie``
+    of the nearest."""
+    d0, i = heapq.heappop(heap)
+    if not heap or heap[0][0] > d0 + tie:
+        return i
+    near = [(d0, i)]
+    while heap and heap[0][0] <= d0 + tie:
+        near.append(heapq.heappop(heap))
+    near.sort(key=lambda e: e[1])
+    for e in near[1:]:
+        heapq.heappush(heap, e)
+    return near[0][1]
+
+
+def _best_first(
+    pts, dist, s: int, g: int, radius: float, tree: cKDTree, tie: float = 0.0
+) -> PathResult:
     parent = np.full(len(pts), -1, dtype=np.intp)
     seen = np.zeros(len(pts), dtype=bool)
     seen[s] = True
     heap = [(float(dist[s]), s)]
     best = s  # the visited point closest to the goal, for the partial path on failure
     while heap:
-        _, i = heapq.heappop(heap)
-        if dist[i] < dist[best]:
+        i = _pop_lowest(heap, tie)
+        if dist[i] < dist[best] - tie:
             best = i
         if i == g:
             break
@@ -120,7 +146,7 @@ def _best_first(pts, dist, s: int, g: int, radius: float, tree: cKDTree) -> Path
     while path[-1] != s:
         path.append(int(parent[path[-1]]))
     path.reverse()
-    uphill = int(np.sum(np.diff(dist[path]) > 0))
+    uphill = int(np.sum(np.diff(dist[path]) > tie))
     if end != g:
         return PathResult(path, False, "the goal is not connected to the start", uphill)
     return PathResult(path, True, "", uphill)
