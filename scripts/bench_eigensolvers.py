@@ -68,9 +68,9 @@ def basis_size(pts: np.ndarray, kw: dict, start: np.ndarray | None) -> tuple[int
     calls = {"n": 0}
     real = diffusion._ShiftedSolver.__call__
 
-    def counting(self, B):
+    def counting(self, *args, **kwargs):
         calls["n"] += 1
-        return real(self, B)
+        return real(self, *args, **kwargs)
 
     diffusion._ShiftedSolver.__call__ = counting
     try:
@@ -151,7 +151,7 @@ def lobpcg(resolutions: list[float]) -> list[dict]:
             {
                 "resolution": res,
                 "n": n,
-                "method": "library (Cholesky/SuperLU + block Krylov)",
+                "method": "library (banded Cholesky or SuperLU + block Krylov)",
                 "setup_ms": None,
                 "iterations": None,
                 "ms": 1e3 * t_lib,

@@ -72,9 +72,9 @@ def measure(resolution: float, repeats: int) -> list[dict]:
     calls = {"n": 0}
     real = _ShiftedSolver.__call__
 
-    def counting(self, Bk):
+    def counting(self, *args, **kwargs):
         calls["n"] += 1
-        return real(self, Bk)
+        return real(self, *args, **kwargs)
 
     _ShiftedSolver.__call__ = counting
     try:

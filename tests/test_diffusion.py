@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.distance import cdist
 
-from ddm_mujoco.core import diffusion
+from ddm_mujoco.core import diffusion, lanczos
 from ddm_mujoco.core.diffusion import diffusion_coordinates, diffusion_map
-from ddm_mujoco.core.kernel import dense_kernel, sparse_kernel
+from ddm_mujoco.core.kernel import dense_kernel, kernel_pairs, pairs_within, sparse_kernel
 
 
 def matrix_power_distances(points, sigma, t):
@@ -65,7 +65,7 @@ def test_defaults_follow_the_paper():
     "points,sigma",
     [
         (disc_with_obstacle(radius=10.0, res=1.0), 1.0),  # the paper's setting, n ~ 300
-        (disc_with_obstacle(radius=6.0, res=0.5), 0.25),  # dense Cholesky path
+        (disc_with_obstacle(radius=6.0, res=0.5), 0.25),  # band wide for n, banded all the same
         (disc_with_obstacle(radius=9.0, res=0.5), 0.25),  # sparse LU path (n > DENSE_LIMIT)
         (u_shape(0.5), 0.25),
         (lattice(0, 30, 0, 2, 1.0), 1.0),  # a thin corridor
@@ -81,31 +81,36 @@ def test_fast_matches_dense_to_1e_9(points, sigma):
 
 
 def test_every_fast_solver_is_exercised_and_matches_dense(monkeypatch):
-    """The grids reach the shifted solver banded (a large disc ordered row by row), dense (a strip
-    100 points long and 4 rows high: row by row its band would be most of n) and as a sparse LU
-    (the same strip twice as long); each gives the dense method's distances."""
+    """The grids reach the shifted solver banded row by row (a large disc), banded column by column
+    (a strip 100 m long and 4 points high: row by row its band would be all of n, column by
+    column it is a few columns) and as a sparse LU (a square of 0.4 m spacing under a kernel that
+    reaches 5.5 m: wide either way, n > DENSE_LIMIT); each gives the dense method's distances."""
     seen = []
     real = diffusion._ShiftedSolver.from_points
 
-    def spy(*args):
-        solver, d = real(*args)
-        seen.append(
-            "dense" if solver._chol is not None else "banded" if solver._band is not None else "lu"
-        )
+    def spy(pts, *args):
+        solver, d = real(pts, *args)
+        if solver._band is None:
+            seen.append("lu")
+        else:
+            by_x = np.array_equal(solver.order, np.lexsort((pts[:, 1], pts[:, 0])))
+            seen.append(f"banded by {'x' if by_x else 'y'}, band {solver._band.shape[0] - 1}")
         return solver, d
 
     monkeypatch.setattr(diffusion._ShiftedSolver, "from_points", spy)
     grids = [
-        disc_with_obstacle(radius=9.0, res=0.5),
-        lattice(0, 49.5, 0, 1.5, 0.5),
-        lattice(0, 99.5, 0, 1.5, 0.5),
+        (disc_with_obstacle(radius=9.0, res=0.5), 0.25),
+        (lattice(0, 99.5, 0, 1.5, 0.5), 0.25),
+        (lattice(0, 9.6, 0, 9.6, 0.4), 1.0),
     ]
-    for pts in grids:
-        fast = diffusion_coordinates(pts, sigma=0.25)
-        dense = diffusion_coordinates(pts, sigma=0.25, method="dense")
+    for pts, sigma in grids:
+        fast = diffusion_coordinates(pts, sigma=sigma)
+        dense = diffusion_coordinates(pts, sigma=sigma, method="dense")
         Df, Dd = cdist(fast, fast, "sqeuclidean"), cdist(dense, dense, "sqeuclidean")
         assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
-    assert seen == ["banded", "dense", "lu"]
+    assert seen[0].startswith("banded by y") and seen[2] == "lu"
+    # 4 points a column, the kernel reaching 5.5 columns: at most 6 columns of 4 points ahead.
+    assert seen[1].startswith("banded by x") and int(seen[1].split()[-1]) <= 24
 
 
 @pytest.mark.parametrize("alpha", [0.0, 0.5])
@@ -245,3 +250,39 @@ def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
     Df = cdist(fast.H, fast.H, "sqeuclidean")
     Dd = cdist(dense.H, dense.H, "sqeuclidean")
     assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
+
+
+def test_the_compiled_block_qr_is_a_qr_also_of_a_dependent_block():
+    rng = np.random.default_rng(0)
+    X = np.asfortranarray(rng.standard_normal((50, 4)))
+    X[:, 2] = X[:, 0] - 2.0 * X[:, 1]  # a column in the span of the others
+    Q, R = lanczos.qr(X)
+    assert np.abs(Q.T @ Q - np.eye(4)).max() < 1e-14
+    assert np.abs(Q @ R - X).max() < 1e-13
+    assert np.all(np.tril(R, -1) == 0.0)
+    assert abs(R[2, 2]) < 1e-13 and abs(R[3, 3]) > 0.1
+
+
+@pytest.mark.parametrize("reach", [0.5, 1.0, 2.0])
+def test_pairs_within_a_reach_are_every_pair_that_close_once(reach):
+    rng = np.random.default_rng(1)
+    pts = np.vstack([lattice(0, 5, 0, 3, 0.5), rng.uniform(-1, 6, size=(80, 2))])
+    i, j = pairs_within(pts, reach)
+    D = cdist(pts, pts)
+    want = {(a, b) for a, b in zip(*np.nonzero(D <= reach), strict=True) if a < b}
+    got = {(min(a, b), max(a, b)) for a, b in zip(i.tolist(), j.tolist(), strict=True)}
+    assert got == want and len(got) == i.size  # each pair once
+
+
+def test_kernel_pairs_column_by_column_give_the_same_kernel():
+    pts = lattice(0, 20, 0, 2, 0.5)  # a corridor along x
+    by_row, by_column = kernel_pairs(pts, 0.25), kernel_pairs(pts, 0.25, axis=0)
+    assert by_column.band < by_row.band / 4
+
+    def dense(kp):
+        K = np.eye(len(pts))
+        i, j = kp.order[kp.lo], kp.order[kp.hi]
+        K[i, j] = K[j, i] = kp.values
+        return K
+
+    assert np.array_equal(dense(by_row), dense(by_column))

@@ -159,3 +159,41 @@ def test_a_tie_in_distance_goes_to_the_lower_index_whatever_the_rounding():
         for _ in range(8):
             noisy = H * (1.0 + 1e-13 * rng.standard_normal(H.shape))
             assert find_path(pts, noisy, s, g, 2.0, backtrack=backtrack).path == ref
+
+
+def _reference_best_first(pts, dist, s, g, radius, tie):
+    """Best-first search written plainly (a KD-tree's ball query, a scan of the open points)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(pts)
+    parent, seen, frontier, best = {s: s}, {s}, [s], s
+    while frontier:
+        dmin = min(dist[v] for v in frontier)
+        i = min(v for v in frontier if dist[v] <= dmin + tie)
+        frontier.remove(i)
+        if dist[i] < dist[best] - tie:
+            best = i
+        if i == g:
+            break
+        for v in tree.query_ball_point(pts[i], radius):
+            if v not in seen:
+                seen.add(v)
+                parent[v] = i
+                frontier.append(v)
+    end = g if g in seen else best
+    path = [end]
+    while path[-1] != s:
+        path.append(parent[path[-1]])
+    return path[::-1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_search_finds_the_plain_searchs_path(seed):
+    rng = np.random.default_rng(seed)
+    pts = lattice(0, 10, 0, 6, 0.5)
+    pts = pts[rng.random(len(pts)) > 0.25]  # holes: dead ends and detours
+    H = rng.standard_normal((len(pts), 3))
+    s, g = 0, len(pts) - 1
+    res = find_path(pts, H, s, g, 0.75, backtrack=True)
+    dist = np.sum((H - H[g]) ** 2, axis=1)
+    assert res.path == _reference_best_first(pts, dist, s, g, 0.75, TIE_REL * dist.max())

@@ -13,9 +13,10 @@ Two methods give the same distances:
   shift-inverted operator ``(sigma_s I - P')^-1`` with ``sigma_s = 1 + 1/t`` just above the top
   eigenvalue (plain Lanczos on P' converges badly because the top eigenvalues crowd against 1).
   The shifted matrix is SPD, so it is factored once: the kernel truncated where it is below 1e-13,
-  the points ordered row by row, is banded, and LAPACK's banded Cholesky factors it; where the band
-  would be wide (an irregular point set), a dense Cholesky of the full kernel for small n and a
-  sparse LU in a geometric nested-dissection order for large n. Up to ``SMALL_LIMIT`` points a
+  the points ordered row by row (or column by column, whichever gives the narrower band), is
+  banded, and LAPACK's banded Cholesky factors it; where the band would be wide (an irregular
+  point set) and n large, a sparse LU in a geometric nested-dissection order. The block Lanczos
+  steps are compiled (:mod:`ddm_mujoco.core.lanczos`). Up to ``SMALL_LIMIT`` points a
   full ``eigh`` is faster and is used. Pairs are kept while ``|lambda_k|^t >= COORD_REL *
   lambda_2^t``; the dropped ones change squared distances by < 1e-10 relative to the largest
   distance.
@@ -30,6 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ddm_mujoco.core import lanczos
 from ddm_mujoco.core.kernel import (
     KERNEL_CUTOFF,
     check_points,
@@ -39,9 +41,10 @@ from ddm_mujoco.core.kernel import (
 )
 
 COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
-# The fast method's factor is banded while the band (points ordered row by row; bounded by the
-# points within the kernel's reach in y) is at most this share of n; wider, a dense Cholesky up to
-# DENSE_LIMIT points and a sparse LU in nested-dissection order above.
+# The fast method's factor is banded while the band (points ordered row by row or column by
+# column; bounded by the points within the kernel's reach along that axis) is at most this share of
+# n, or n is at most DENSE_LIMIT (there a band as wide as n costs what a dense Cholesky does, from
+# the kernel's pairs instead of the full kernel); wider, a sparse LU in nested-dissection order.
 BAND_FRACTION = 0.4
 DENSE_LIMIT = 500
 SMALL_LIMIT = 160  # up to this many points the fast method is a full dense eigh (it is faster)
@@ -246,20 +249,16 @@ def nested_dissection_order(pts: np.ndarray, width: float, leaf: int = 64) -> np
 class _ShiftedSolver:
     """Solves ``(shift I - P') X = B`` for blocks B.
 
-    Built by :meth:`from_points`: the points ordered row by row make the truncated kernel banded (a
-    kernel entry joins points closer than the cutoff, so at most a strip of rows apart), and
-    LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the band. Where the band
-    would be wide (an irregular point set), P' is handed to the constructor: dense, a Cholesky;
-    sparse, SuperLU in a nested-dissection order."""
+    Built by :meth:`from_points`: the points ordered row by row (or column by column) make the
+    truncated kernel banded (a kernel entry joins points closer than the cutoff, so at most a strip
+    of rows apart), and LAPACK's banded Cholesky factors it in O(n b^2) without fill-in beyond the
+    band. Where the band would be wide (an irregular point set) and n large, the sparse P' is
+    handed to the constructor: SuperLU in a nested-dissection order."""
 
     def __init__(self, Pp, shift: float, pts: np.ndarray, width: float):
         n = Pp.shape[0]
-        self._chol = self._band = self._lu = None
-        if not sp.issparse(Pp):
-            A = np.negative(Pp)
-            A.flat[:: n + 1] += shift
-            self._chol = _checked(*sla.lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1))
-            return
+        self._band = None
+        self.order = None  # the order of the rows the solver works in (None: the points' own)
         A = shift * sp.identity(n, format="csr") - Pp
         self._order(nested_dissection_order(pts, width))
         A = A[self._perm][:, self._perm].tocsc()
@@ -277,17 +276,16 @@ class _ShiftedSolver:
     def from_points(cls, pts: np.ndarray, sigma: float, shift: float, alpha: float = 0.0):
         """The solver of ``pts``' own P' and its degrees ``d``: (solver, d).
 
-        The kernel truncated at ``KERNEL_CUTOFF * sigma``; where its band (points row by row) is
-        at most ``BAND_FRACTION`` of n, the shifted matrix is assembled in LAPACK's band storage
-        straight from the kernel's pairs (no sparse matrix is built). Otherwise the full kernel
-        up to ``DENSE_LIMIT`` points, a sparse LU above."""
+        The kernel truncated at ``KERNEL_CUTOFF * sigma``, the points row by row or column by
+        column (the narrower band); where that band is at most ``BAND_FRACTION`` of n or n at most
+        ``DENSE_LIMIT``, the shifted matrix is assembled in LAPACK's band storage straight from
+        the kernel's pairs (no sparse matrix is built). Otherwise a sparse LU."""
         n = pts.shape[0]
         width = np.sqrt(KERNEL_CUTOFF * sigma)
-        wide = _band_bound(pts, width) > BAND_FRACTION * n
-        if wide and n <= DENSE_LIMIT:
-            Pp, d = _normalized_dense(pts, sigma, alpha)
-            return cls(Pp, shift, pts, width), d
-        kp = kernel_pairs(pts, sigma)
+        bounds = (_band_bound(pts[:, ::-1], width), _band_bound(pts, width))  # by x, by y
+        axis = int(bounds[1] <= bounds[0])
+        wide = bounds[axis] > BAND_FRACTION * n and n > DENSE_LIMIT
+        kp = kernel_pairs(pts, sigma, axis=axis)
         lo, hi, w = kp.lo, kp.hi, kp.values
         band = kp.band
         diag = np.ones(n)
@@ -311,19 +309,20 @@ class _ShiftedSolver:
             )
             return cls(Pp, shift, pts, width), d_out  # the sparse LU
         self = cls.__new__(cls)
-        self._chol = self._lu = None
+        self._lu = None
         self._order(kp.order)
+        self.order = kp.order
         ab = np.zeros((band + 1, n), order="F")
         ab.reshape(-1, order="F")[band + lo - hi + (band + 1) * hi] = -off  # A[lo, hi]
         ab[band] = shift - diag * isd * isd
         self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
         return self, d_out
 
-    def __call__(self, B: np.ndarray) -> np.ndarray:
-        if self._chol is not None:
-            x, _ = sla.lapack.dpotrs(self._chol, B, lower=0)
-            return x
+    def __call__(self, B: np.ndarray, ordered: bool = False) -> np.ndarray:
+        """X with ``(shift I - P') X = B``; ``ordered``: B's rows (and X's) in :attr:`order`."""
         if self._band is not None:
+            if ordered:
+                return sla.lapack.dpbtrs(self._band, B, lower=0)[0]
             x, _ = sla.lapack.dpbtrs(self._band, B[self._perm], lower=0)
             return x[self._inv]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
@@ -332,7 +331,7 @@ class _ShiftedSolver:
 def _band_bound(pts: np.ndarray, width: float) -> int:
     """An upper bound of the band of the points ordered row by row under a kernel of reach
     ``width``: the most points that follow one within ``width`` in y (within 20 % of the band on
-    lattices), without finding the pairs."""
+    lattices), without finding the pairs. Of ``pts[:, ::-1]``: column by column."""
     y = np.sort(pts[:, 1])
     return int((np.searchsorted(y, y + width, side="right") - np.arange(1, y.size + 1)).max())
 
@@ -362,38 +361,13 @@ def _start_block(pts: np.ndarray, d: np.ndarray, b: int) -> np.ndarray:
         lambda: x * y * y,
     )
     cols = [f() for f in polys[:b]]
-    # Deterministic pseudo-random columns break any symmetry the polynomials share with the grid.
-    rng = np.random.default_rng(12345)
-    while len(cols) < b:
-        cols.append(rng.standard_normal(x.size))
+    if len(cols) < b:
+        # Deterministic pseudo-random columns break any symmetry the polynomials share with the
+        # grid.
+        rng = np.random.default_rng(12345)
+        while len(cols) < b:
+            cols.append(rng.standard_normal(x.size))
     return np.column_stack(cols) * np.sqrt(d)[:, None]
-
-
-def _orthonormal(X: np.ndarray) -> np.ndarray:
-    """An orthonormal basis of X's columns."""
-    return _qr(X)[0]
-
-
-def _qr(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``X = Q R``: Q with orthonormal columns, R upper triangular (Householder QR, LAPACK called
-    directly: numpy's ``qr`` costs 4x as much on these n x 4 blocks)."""
-    qr, tau, _, _ = sla.lapack.dgeqrf(X)
-    R = qr[: X.shape[1]].copy()
-    for j in range(1, R.shape[0]):  # np.triu costs 6x this on a 4 x 4 block
-        R[j, :j] = 0.0
-    return sla.lapack.dorgqr(qr, tau)[0], R
-
-
-def _orthogonalize(X: np.ndarray, W: np.ndarray) -> None:
-    """Remove from X (in place) its components in the orthonormal basis W (Gram-Schmidt, twice)."""
-    for _ in range(2):
-        X -= W @ (W.T @ X)
-
-
-def _column_norms(X: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(X, axis=0)`` of a real matrix, computed as it does (the same numbers)
-    without its argument handling, a third of its cost on these n x 4 blocks."""
-    return np.sqrt(np.add.reduce(X * X, axis=0))
 
 
 def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) -> int:
@@ -441,60 +415,51 @@ def _krylov_eigenpairs(
     max_dim = b * (min(n - b, max(MAX_BLOCKS * b, 2 * r + b)) // b)
     if max_dim < 2 * b:
         return _dense_kept(pts, sigma, t, r, alpha)
-    rng = np.random.default_rng(12345)  # fixed: results must not depend on any caller state
-    # The basis W (column-major: W[:, :m] is contiguous) and T = W^T M W, preallocated.
+    rng = None  # drawn from (seeded, fixed: results must not depend on any caller state) only
+    # where a block has an invariant direction
+    # The iteration runs in the solver's order of the points (no gathers per solve). The basis W
+    # (column-major: W[:, :m] is contiguous) and the block tridiagonal part of T = W^T M W in
+    # LAPACK's upper band storage (``band[b + i - j, j] = T[i, j]``, ``j - b <= i <= j``),
+    # preallocated.
+    order = solve.order
+    if start is None:
+        start = _start_block(pts, d, b)
+    X0 = np.asfortranarray(start[:, :b] if order is None else start[order, :b])
     W = np.empty((n, max_dim + b), order="F")
-    T = np.zeros((max_dim + b, max_dim + b))
-    W[:, :b] = _orthonormal(_start_block(pts, d, b) if start is None else start[:, :b])
+    band = np.zeros((b + 1, max_dim + b), order="F")
+    dropped_sq = 0.0  # sum of squares of T's computed entries above the band (zero exactly)
+    W[:, :b] = lanczos.qr(X0)[0]
     m = 0  # the blocks W[:, :m] have their images in T[:m + b, :m]
+    Bn = None  # the last QR's B: M W_m = W_m T_m + W_{m+1} B E_m^T
     check_at = min(max_dim, RR_FROM * b)  # too small to hold the answer before
     last = None
     dropped = np.zeros(max_dim + b)  # per column of W: the norm its image left out of the relation
     while True:
-        X = solve(W[:, m : m + b])
-        scale = _column_norms(X)
-        Wk = W[:, : m + b]
-        C = Wk.T @ X
-        X -= Wk @ C
-        C2 = Wk.T @ X
-        X -= Wk @ C2
-        C += C2
-        rest = _column_norms(X)
+        X = np.asfortranarray(solve(W[:, m : m + b], ordered=True))
+        scale = lanczos.column_norms(X)
+        k = m + b
+        Wk = W[:, :k]
+        C = lanczos.orthogonalize(Wk, X)
+        rest = lanczos.column_norms(X)
         dead = rest <= 1e-8 * scale
         if dead.any():  # an invariant direction: continue with a fresh one instead
-            dropped[m : m + b][dead] = rest[dead]
+            dropped[m:k][dead] = rest[dead]
+            if rng is None:
+                rng = np.random.default_rng(12345)
             X[:, dead] = rng.standard_normal((n, int(dead.sum())))
-            _orthogonalize(X, Wk)
-        Q, Bn = _qr(X)
-        Bn[:, dead] = 0.0  # the fresh directions are no part of M's image
-        if dead.any() or (np.abs(np.diagonal(Bn)) < SMALL_REST * scale).any():
-            # Little was left of a column beside the basis and the block's other columns:
-            # normalised, its rounding against the basis grew by scale / what was left.
-            # Orthogonalise once more and carry the change into the relation:
-            # Q = Wk G + Q2 R2, so M W_j = Wk (C + G B) + Q2 (R2 B).
-            G = Wk.T @ Q
-            Q -= Wk @ G
-            Q, R2 = _qr(Q)
-            C += G @ Bn
-            Bn = R2 @ Bn
-        T[: m + b, m : m + b] = C
-        T[m + b : m + 2 * b, m : m + b] = Bn
-        W[:, m + b : m + 2 * b] = Q
-        m += b
+            lanczos.orthogonalize(Wk, X)
+        Bn, more = lanczos.advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, SMALL_REST)
+        dropped_sq += more
+        m = k
         if m < check_at:
             continue
-        # The upper triangle holds W^T M W as computed (the lower one the QR's B blocks).
-        mu, Z = np.linalg.eigh(T[:m, :m], UPLO="U")
-        mu, Z = mu[::-1], Z[:, ::-1]
-        theta = shift - 1.0 / mu
-        k = min(_wanted(theta, t), r)
-        check = min(k + 1, theta.size)
-        e = _column_norms(T[m : m + b, m - b : m] @ Z[m - b : m, :check])
-        e += dropped[:m] @ np.abs(Z[:, :check])
-        res = shift * e / mu[:check]
-        # A pair's error moves distances in proportion to its weight |theta|^t / theta_2^t.
-        weight = np.abs(np.power(theta[:check], t)) / max(abs(theta[1] ** t), 1e-300)
-        res *= np.minimum(weight, 1.0)
+        # Rayleigh-Ritz on the block tridiagonal part of W^T M W (a banded eigensolver); what
+        # rounding left above the band is added to the residuals (its 2-norm, at most sqrt(2) its
+        # Frobenius norm).
+        mu, Z, info = sla.lapack.dsbevd(band[:, :m], lower=0, overwrite_ab=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded Rayleigh-Ritz eigensolver failed ({info})")
+        k, res = lanczos.ritz_residuals(mu, Z, Bn, dropped, dropped_sq, shift, t, r, COORD_REL)
         if np.all(res <= RESIDUAL_TOL) or m >= max_dim:
             if not np.all(res <= RESIDUAL_TOL) and n <= 4 * DENSE_LIMIT:
                 # The Krylov space reached its cap unconverged: the exact method, where it is
@@ -504,7 +469,10 @@ def _krylov_eigenpairs(
                 raise RuntimeError(
                     f"diffusion eigenpairs did not converge (n={n}, residual {res.max():.2e})"
                 )
-            return theta[:k], W[:, :m] @ Z[:, :k], d
+            S = W[:, :m] @ Z[:, : -k - 1 : -1]
+            if order is not None:
+                S[order] = S.copy()
+            return shift - 1.0 / mu[: -k - 1 : -1], S, d
         worst = float(res.max())
         check_at = min(max_dim, _next_check(m, worst, last, b))
         last = (m, worst)

@@ -20,11 +20,12 @@ to ~1e-12 of the largest distance).
 
 from __future__ import annotations
 
-import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from numba import njit
+
+from ddm_mujoco.core.kernel import pairs_within
 
 DEFAULT_RADIUS = 2.0  # m, the paper's neighbour circle
 TIE_REL = 1e-9  # distances closer than this share of the largest are a tie (the lower index wins)
@@ -64,7 +65,6 @@ def find_path(
     goal: int,
     radius: float = DEFAULT_RADIUS,
     *,
-    tree: cKDTree | None = None,
     backtrack: bool = False,
 ) -> PathResult:
     """Greedy diffusion-distance descent from ``start`` to ``goal``; never raises on failure."""
@@ -81,75 +81,123 @@ def find_path(
         raise ValueError(f"neighbour radius must be > 0, got {radius!r}")
     dist = np.sum((H - H[g]) ** 2, axis=1)  # eq. (10) to the goal, for every point
     tie = TIE_REL * float(dist.max())
-    tree = cKDTree(pts) if tree is None else tree
+    if n == 1:
+        return PathResult([s], True, "", 0)
+    indptr, nbrs = _links(n, *pairs_within(pts, radius))
     if backtrack:
-        return _best_first(pts, dist, s, g, radius, tree, tie)
-    visited = np.zeros(n, dtype=bool)
+        path, reached = _best_first(indptr, nbrs, dist, s, g, tie)
+        reason = "" if reached else "the goal is not connected to the start"
+    else:
+        path, status = _descend(indptr, nbrs, dist, s, g, tie)
+        reached = status == 0
+        reason = ("", "dead end: every neighbour already visited", "step limit reached")[status]
+    uphill = int(np.sum(np.diff(dist[path]) > tie))
+    return PathResult(path.tolist(), reached, reason, uphill)
+
+
+@njit(cache=True)
+def _links(n: int, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The neighbours of every point (both ways of each pair) in compressed rows: point p's are
+    ``nbrs[indptr[p] : indptr[p + 1]]``."""
+    indptr = np.zeros(n + 1, dtype=np.intp)
+    for k in range(i.size):
+        indptr[i[k] + 1] += 1
+        indptr[j[k] + 1] += 1
+    for p in range(n):
+        indptr[p + 1] += indptr[p]
+    fill = indptr[:-1].copy()
+    nbrs = np.empty(2 * i.size, dtype=np.intp)
+    for k in range(i.size):
+        nbrs[fill[i[k]]] = j[k]
+        fill[i[k]] += 1
+        nbrs[fill[j[k]]] = i[k]
+        fill[j[k]] += 1
+    return indptr, nbrs
+
+
+@njit(cache=True)
+def _descend(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray, int]:
+    """Table I's walk: (the path, 0 reached / 1 dead end / 2 step limit)."""
+    n = dist.size
+    visited = np.zeros(n, dtype=np.bool_)
     visited[s] = True
-    path = [s]
-    uphill = 0
+    path = np.empty(n, dtype=np.intp)
+    path[0] = s
+    steps = 1
     i = s
     while i != g:
-        if len(path) > n:  # cannot happen without revisits; kept as a hard bound
-            return PathResult(path, False, "step limit reached", uphill)
-        nb = np.asarray(tree.query_ball_point(pts[i], radius), dtype=np.intp)
-        nb = nb[~visited[nb]]
-        if nb.size == 0:
-            return PathResult(path, False, "dead end: every neighbour already visited", uphill)
-        d = dist[nb]
-        j = int(nb[d <= d.min() + tie].min())
-        if dist[j] > dist[i] + tie:
-            uphill += 1
+        best = np.inf
+        for q in range(indptr[i], indptr[i + 1]):
+            v = nbrs[q]
+            if not visited[v] and dist[v] < best:
+                best = dist[v]
+        if best == np.inf:
+            return path[:steps], 1
+        j = n
+        for q in range(indptr[i], indptr[i + 1]):  # the lowest index within the tie
+            v = nbrs[q]
+            if not visited[v] and dist[v] <= best + tie and v < j:
+                j = v
         visited[j] = True
-        path.append(j)
+        path[steps] = j
+        steps += 1
         i = j
-    return PathResult(path, True, "", uphill)
+        if steps >= n and i != g:  # cannot happen without revisits; kept as a hard bound
+            return path[:steps], 2
+    return path[:steps], 0
 
 
-def _pop_lowest(heap: list[tuple[float, int]], tie: float) -> int:
-    """Take from ``heap`` the point nearest the goal, the lowest index among those within ``tie``
-    of the nearest."""
-    d0, i = heapq.heappop(heap)
-    if not heap or heap[0][0] > d0 + tie:
-        return i
-    near = [(d0, i)]
-    while heap and heap[0][0] <= d0 + tie:
-        near.append(heapq.heappop(heap))
-    near.sort(key=lambda e: e[1])
-    for e in near[1:]:
-        heapq.heappush(heap, e)
-    return near[0][1]
-
-
-def _best_first(
-    pts, dist, s: int, g: int, radius: float, tree: cKDTree, tie: float = 0.0
-) -> PathResult:
-    parent = np.full(len(pts), -1, dtype=np.intp)
-    seen = np.zeros(len(pts), dtype=bool)
+@njit(cache=True)
+def _best_first(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray, bool]:
+    """Greedy best-first search on the distance: (the path, whether it reached the goal). The
+    next point is the open one nearest the goal, the lowest index among those within ``tie`` of
+    the nearest; a point's parent is the point it was first seen from."""
+    n = dist.size
+    parent = np.full(n, -1, dtype=np.intp)
+    seen = np.zeros(n, dtype=np.bool_)
     seen[s] = True
-    heap = [(float(dist[s]), s)]
+    frontier = np.empty(n, dtype=np.intp)  # the open points
+    frontier[0] = s
+    size = 1
     best = s  # the visited point closest to the goal, for the partial path on failure
-    while heap:
-        i = _pop_lowest(heap, tie)
+    reached = False
+    while size:
+        dmin = np.inf
+        for q in range(size):
+            if dist[frontier[q]] < dmin:
+                dmin = dist[frontier[q]]
+        at = -1
+        for q in range(size):
+            v = frontier[q]
+            if dist[v] <= dmin + tie and (at < 0 or v < frontier[at]):
+                at = q
+        i = frontier[at]
+        size -= 1
+        frontier[at] = frontier[size]
         if dist[i] < dist[best] - tie:
             best = i
         if i == g:
+            reached = True
             break
-        nb = np.asarray(tree.query_ball_point(pts[i], radius), dtype=np.intp)
-        nb = nb[~seen[nb]]
-        seen[nb] = True
-        parent[nb] = i
-        for j in nb:
-            heapq.heappush(heap, (float(dist[j]), int(j)))
-    end = g if seen[g] else best
-    path = [end]
-    while path[-1] != s:
-        path.append(int(parent[path[-1]]))
-    path.reverse()
-    uphill = int(np.sum(np.diff(dist[path]) > tie))
-    if end != g:
-        return PathResult(path, False, "the goal is not connected to the start", uphill)
-    return PathResult(path, True, "", uphill)
+        for q in range(indptr[i], indptr[i + 1]):
+            v = nbrs[q]
+            if not seen[v]:
+                seen[v] = True
+                parent[v] = i
+                frontier[size] = v
+                size += 1
+    end = g if reached else best
+    count = 1
+    v = end
+    while v != s:
+        v = parent[v]
+        count += 1
+    path = np.empty(count, dtype=np.intp)
+    v = end
+    for q in range(count - 1, -1, -1):
+        path[q] = v
+        v = parent[v]
+    return path, reached
 
 
 def greedy_path(

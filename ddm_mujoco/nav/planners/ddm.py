@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 from threadpoolctl import ThreadpoolController
 
 from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
@@ -330,9 +329,7 @@ class DDMPlanner:
             alpha=alpha,
             blas=self._blas,
         )
-        res = find_path(
-            pts, H, 0, goal, lv.neighbour_radius, tree=cKDTree(pts), backtrack=c.backtrack
-        )
+        res = find_path(pts, H, 0, goal, lv.neighbour_radius, backtrack=c.backtrack)
         return res.path, res.success, res.reason
 
     def plan(self, obs: Observation) -> Plan:

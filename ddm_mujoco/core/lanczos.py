@@ -1,0 +1,215 @@
+"""The block Lanczos iteration's steps, compiled (numba), for :mod:`ddm_mujoco.core.diffusion`.
+
+One step of the iteration is a handful of small dense operations on blocks of four columns: the
+products with the basis of Gram-Schmidt (twice), the norms, a QR of the new block and the copy of
+its coefficients into the banded storage of ``T = W^T M W``; the Rayleigh-Ritz test computes the
+Ritz values' residual bounds from the eigenvectors of ``T``. As numpy calls each of them costs
+more in call overhead than in arithmetic (a few microseconds against one for a 300 x 4 block), so
+they are compiled once per machine (``numba.njit(cache=True)``): the products with the basis are
+numba's ``np.dot`` (the BLAS that SciPy ships, dgemm), the QR of a block Householder reflections
+written out (a 300 x 4 block is too small for LAPACK's blocking to pay). The shifted
+solves and the banded eigensolver of ``T`` stay one LAPACK call each, from
+:mod:`ddm_mujoco.core.diffusion`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def column_norms(X: np.ndarray) -> np.ndarray:
+    """The 2-norms of X's columns."""
+    out = np.empty(X.shape[1])
+    for c in range(X.shape[1]):
+        s = 0.0
+        for i in range(X.shape[0]):
+            s += X[i, c] * X[i, c]
+        out[c] = np.sqrt(s)
+    return out
+
+
+@njit(cache=True)
+def orthogonalize(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Remove from the ``n x b`` block X (in place) its components in the orthonormal columns of
+    ``Wk`` (Gram-Schmidt twice); returns the coefficients, summed (``k x b``)."""
+    C = np.dot(Wk.T, X)
+    X -= np.dot(Wk, C)
+    C2 = np.dot(Wk.T, X)
+    X -= np.dot(Wk, C2)
+    return C + C2
+
+
+@njit(cache=True)
+def _reflect(V: np.ndarray, j: int, tau: float, A: np.ndarray, c: int) -> None:
+    """Apply the reflector ``I - tau v v^T`` (``v = V[j:, j]``) to ``A[j:, c]``."""
+    s = 0.0
+    for i in range(j, A.shape[0]):
+        s += V[i, j] * A[i, c]
+    s *= tau
+    for i in range(j, A.shape[0]):
+        A[i, c] -= s * V[i, j]
+
+
+@njit(cache=True)
+def qr(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``X = Q R`` for a tall block X (``n x b``) by Householder reflections: Q (F-ordered) with
+    orthonormal columns, R upper triangular (``b x b``). A column with nothing left gets a zero
+    on R's diagonal and a unit column of Q orthogonal to the others."""
+    n, b = X.shape
+    A = X.copy()
+    V = np.zeros((n, b))
+    tau = np.zeros(b)
+    for j in range(b):
+        norm = 0.0
+        for i in range(j, n):
+            norm += A[i, j] * A[i, j]
+        norm = np.sqrt(norm)
+        if norm == 0.0:
+            continue
+        alpha = A[j, j]
+        beta = -norm if alpha >= 0.0 else norm
+        vv = 0.0
+        for i in range(j, n):
+            V[i, j] = A[i, j]
+        V[j, j] = alpha - beta
+        for i in range(j, n):
+            vv += V[i, j] * V[i, j]
+        tau[j] = 2.0 / vv
+        A[j, j] = beta
+        for i in range(j + 1, n):
+            A[i, j] = 0.0
+        for c in range(j + 1, b):
+            _reflect(V, j, tau[j], A, c)
+    R = np.zeros((b, b))
+    for j in range(b):
+        for i in range(j + 1):
+            R[i, j] = A[i, j]
+    Q = np.zeros((b, n)).T  # Q = H_0 ... H_{b-1} I[:, :b], F-ordered
+    for c in range(b):
+        Q[c, c] = 1.0
+    for j in range(b - 1, -1, -1):
+        if tau[j] == 0.0:
+            continue
+        for c in range(b):
+            _reflect(V, j, tau[j], Q, c)
+    return Q, R
+
+
+@njit(cache=True)
+def _times(G: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """G B for a small square B (the products of the block's coefficients)."""
+    out = np.zeros((G.shape[0], B.shape[1]))
+    for i in range(G.shape[0]):
+        for c in range(B.shape[1]):
+            s = 0.0
+            for q in range(B.shape[0]):
+                s += G[i, q] * B[q, c]
+            out[i, c] = s
+    return out
+
+
+@njit(cache=True)
+def advance(
+    Wk: np.ndarray,
+    Wnext: np.ndarray,
+    m: int,
+    X: np.ndarray,
+    C: np.ndarray,
+    scale: np.ndarray,
+    dead: np.ndarray,
+    band: np.ndarray,
+    small_rest: float,
+) -> tuple[np.ndarray, float]:
+    """Append the orthogonalised image X of the basis' last block (``Wk = W[:, :m + b]``, its
+    coefficients C) to the basis: its QR ``X = Q B`` (the columns in ``dead`` are fresh directions,
+    no part of M's image: their B columns are zero); once more against the basis where little was
+    left of a column (``Q = Wk G + Q2 R2``: the coefficients become ``C + G B``, B becomes
+    ``R2 B``); Q into ``Wnext = W[:, m + b : m + 2 b]``, the block's column of T into ``band``.
+    Returns (B, the sum of squares of the coefficients above the band)."""
+    n, b = X.shape
+    Q, B = qr(X)
+    again = False
+    for c in range(b):
+        if dead[c]:
+            for i in range(b):
+                B[i, c] = 0.0
+            again = True
+        elif abs(B[c, c]) < small_rest * scale[c]:
+            again = True
+    if again:
+        G = orthogonalize(Wk, Q)
+        Q, R2 = qr(Q)
+        GB = _times(G, B)
+        for c in range(b):
+            for i in range(GB.shape[0]):
+                C[i, c] += GB[i, c]
+        B = _times(R2, B)
+    dropped = 0.0
+    bw = band.shape[0] - 1
+    for c in range(b):
+        j = m + c
+        i0 = max(0, j - bw)
+        for i in range(i0, j + 1):
+            band[bw + i - j, j] = C[i, c]
+        for i in range(i0):
+            dropped += C[i, c] * C[i, c]
+    for c in range(b):
+        for i in range(n):
+            Wnext[i, c] = Q[i, c]
+    return B, dropped
+
+
+@njit(cache=True)
+def ritz_residuals(
+    mu: np.ndarray,
+    Z: np.ndarray,
+    B: np.ndarray,
+    dropped: np.ndarray,
+    dropped_sq: float,
+    shift: float,
+    t: int,
+    r: int,
+    coord_rel: float,
+) -> tuple[int, np.ndarray]:
+    """The Rayleigh-Ritz test of the basis' ``m`` columns: ``mu`` ascending with eigenvectors
+    ``Z`` (``m x m``) of the block tridiagonal part of ``W^T M W``, B the last QR's. Ritz pair j
+    (descending) is the pair ``theta = shift - 1/mu`` of P'. Returns (how many pairs are kept:
+    those with ``|theta|^t >= coord_rel * theta_2^t``, at most r; the weighted residual bounds of
+    those pairs and the next): ``shift ||e|| / mu`` with ``||e|| <= ||B z_m||`` + the norms the
+    relation left out (``dropped`` per column, times the pair's weight on it; what rounding left
+    above T's band, at most ``sqrt(2 dropped_sq)``), weighted by ``min(1, |theta|^t /
+    theta_2^t)`` (a pair's error moves distances in proportion)."""
+    m = mu.size
+    b = B.shape[0]
+    theta = np.empty(m)
+    for j in range(m):
+        theta[j] = shift - 1.0 / mu[m - 1 - j]
+    ref = abs(theta[1] ** t) if m > 1 else 1.0
+    k = 2
+    if m < 2:
+        k = m
+    elif ref != 0.0:
+        k = 0
+        for j in range(m):
+            if abs(theta[j] ** t) >= coord_rel * ref:
+                k += 1
+        k = max(2, k)
+    k = min(k, r)
+    check = min(k + 1, m)
+    above = np.sqrt(2.0 * dropped_sq)
+    res = np.empty(check)
+    for j in range(check):
+        col = m - 1 - j
+        e = 0.0
+        for i in range(b):
+            s = 0.0
+            for c in range(b):
+                s += B[i, c] * Z[m - b + c, col]
+            e += s * s
+        e = np.sqrt(e) + above
+        for i in range(m):
+            e += dropped[i] * abs(Z[i, col])
+        res[j] = shift * e / mu[col] * min(abs(theta[j] ** t) / max(ref, 1e-300), 1.0)
+    return k, res
