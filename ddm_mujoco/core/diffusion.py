@@ -407,6 +407,9 @@ def _krylov_eigenpairs(
     block holds P''s top eigenvector ``sqrt(d)`` itself; a small component of the grid is exhausted)
     that direction is continued with a fresh one and what little was left of it is dropped from
     the relation: its norm, times the Ritz vector's weight on that column, is added to ``||e||``.
+    T is block tridiagonal (M is symmetric): its band is kept and diagonalised by a banded
+    eigensolver, and what rounding left above the band is added to ``||e||`` too. The steps'
+    small operations are compiled (:mod:`ddm_mujoco.core.lanczos`).
     """
     n = pts.shape[0]
     shift = 1.0 + 1.0 / t
@@ -415,8 +418,9 @@ def _krylov_eigenpairs(
     max_dim = b * (min(n - b, max(MAX_BLOCKS * b, 2 * r + b)) // b)
     if max_dim < 2 * b:
         return _dense_kept(pts, sigma, t, r, alpha)
-    rng = None  # drawn from (seeded, fixed: results must not depend on any caller state) only
-    # where a block has an invariant direction
+    # Fresh directions for a block with an invariant one, from a fixed seed (results must not
+    # depend on any caller state), made only when needed.
+    rng = None
     # The iteration runs in the solver's order of the points (no gathers per solve). The basis W
     # (column-major: W[:, :m] is contiguous) and the block tridiagonal part of T = W^T M W in
     # LAPACK's upper band storage (``band[b + i - j, j] = T[i, j]``, ``j - b <= i <= j``),
