@@ -258,7 +258,6 @@ class _ShiftedSolver:
     def __init__(self, Pp, shift: float, pts: np.ndarray, width: float):
         n = Pp.shape[0]
         self._band = None
-        self.order = None  # the order of the rows the solver works in (None: the points' own)
         A = shift * sp.identity(n, format="csr") - Pp
         self._order(nested_dissection_order(pts, width))
         A = A[self._perm][:, self._perm].tocsc()
@@ -311,12 +310,17 @@ class _ShiftedSolver:
         self = cls.__new__(cls)
         self._lu = None
         self._order(kp.order)
-        self.order = kp.order
         ab = np.zeros((band + 1, n), order="F")
         ab.reshape(-1, order="F")[band + lo - hi + (band + 1) * hi] = -off  # A[lo, hi]
         ab[band] = shift - diag * isd * isd
         self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
         return self, d_out
+
+    @property
+    def order(self) -> np.ndarray | None:
+        """The order of the rows the solver works in: the banded factor's; None for the sparse
+        LU (its own order stays inside the solve)."""
+        return self._perm if self._band is not None else None
 
     def __call__(self, B: np.ndarray, ordered: bool = False) -> np.ndarray:
         """X with ``(shift I - P') X = B``; ``ordered``: B's rows (and X's) in :attr:`order`."""

@@ -82,18 +82,8 @@ def _pairs_within(x: np.ndarray, y: np.ndarray, reach2: float) -> tuple[np.ndarr
     within the reach (a binary search per row), so a lattice costs about the pairs it has."""
     n = x.size
     reach = np.sqrt(reach2)
-    count = 1
-    for i in range(1, n):
-        if y[i] != y[i - 1]:
-            count += 1
-    rows = np.empty(count + 1, dtype=np.intp)  # the first point of each row, then n
-    rows[0] = 0
-    count = 1
-    for i in range(1, n):
-        if y[i] != y[i - 1]:
-            rows[count] = i
-            count += 1
-    rows[count] = n
+    starts = np.flatnonzero(y[1:] != y[:-1]) + 1
+    rows = np.concatenate((np.zeros(1, np.intp), starts, np.full(1, n, np.intp)))  # row starts, n
     out = np.empty((2, 0), dtype=np.intp)
     d2 = np.empty(0)
     for fill in range(2):  # count, then fill

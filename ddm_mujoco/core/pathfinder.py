@@ -88,9 +88,8 @@ def find_path(
         path, reached = _best_first(indptr, nbrs, dist, s, g, tie)
         reason = "" if reached else "the goal is not connected to the start"
     else:
-        path, status = _descend(indptr, nbrs, dist, s, g, tie)
-        reached = status == 0
-        reason = ("", "dead end: every neighbour already visited", "step limit reached")[status]
+        path, reached = _descend(indptr, nbrs, dist, s, g, tie)
+        reason = "" if reached else "dead end: every neighbour already visited"
     uphill = int(np.sum(np.diff(dist[path]) > tie))
     return PathResult(path.tolist(), reached, reason, uphill)
 
@@ -116,8 +115,9 @@ def _links(n: int, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 @njit(cache=True)
-def _descend(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray, int]:
-    """Table I's walk: (the path, 0 reached / 1 dead end / 2 step limit)."""
+def _descend(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray, bool]:
+    """Table I's walk: (the path, whether it reached the goal; else it met a dead end). It never
+    revisits a point, so it ends within n steps."""
     n = dist.size
     visited = np.zeros(n, dtype=np.bool_)
     visited[s] = True
@@ -132,7 +132,7 @@ def _descend(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray
             if not visited[v] and dist[v] < best:
                 best = dist[v]
         if best == np.inf:
-            return path[:steps], 1
+            return path[:steps], False
         j = n
         for q in range(indptr[i], indptr[i + 1]):  # the lowest index within the tie
             v = nbrs[q]
@@ -142,9 +142,7 @@ def _descend(indptr, nbrs, dist, s: int, g: int, tie: float) -> tuple[np.ndarray
         path[steps] = j
         steps += 1
         i = j
-        if steps >= n and i != g:  # cannot happen without revisits; kept as a hard bound
-            return path[:steps], 2
-    return path[:steps], 0
+    return path[:steps], True
 
 
 @njit(cache=True)
