@@ -69,22 +69,25 @@ def _check_planners(names) -> None:
             raise UsageError(str(e)) from e
 
 
-def _planner_set(items) -> dict:
-    """``--set planner.KEY=VALUE`` items of a sweep as planner parameters."""
-    from ddm_mujoco.scenario import ScenarioError, check_planner_keys, parse_overrides
+def _planner_set(items, tracking: bool = False) -> dict:
+    """``--set planner.KEY=VALUE`` items of a sweep as planner parameters; with ``tracking``,
+    ``tracking.KEY=VALUE`` items too (kept as ``tracking.KEY``)."""
+    from ddm_mujoco.scenario import ScenarioError, parse_overrides, sweep_settings
 
     try:
         pairs = parse_overrides(items)
     except ScenarioError as e:
         raise UsageError(str(e)) from e
-    bad = [k for k in pairs if not k.startswith("planner.")]
+    tables = ("planner.", "tracking.") if tracking else ("planner.",)
+    bad = [k for k in pairs if not k.startswith(tables)]
     if bad:
-        raise UsageError(f"--set takes planner.KEY=VALUE here, got {bad[0]!r}")
-    params = {k[len("planner.") :]: v for k, v in pairs.items()}
+        wanted = " or ".join(f"{t}KEY=VALUE" for t in tables)
+        raise UsageError(f"--set takes {wanted} here, got {bad[0]!r}")
+    params = {k.removeprefix("planner."): v for k, v in pairs.items()}
     try:
-        check_planner_keys(params)
+        sweep_settings(params)
     except ScenarioError as e:
-        raise UsageError(f"--set: {e}") from e
+        raise UsageError(str(e)) from e
     return params
 
 
@@ -163,7 +166,7 @@ def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
         seeds = parse_seeds(args.seeds)
     except ValueError as e:
         raise UsageError(str(e)) from e
-    params = _planner_set(args.set)
+    params = _planner_set(args.set, tracking=True)
     for f in args.scenario_file or []:
         try:
             load_scenario(f)
@@ -570,7 +573,8 @@ def _add_bench(sub) -> None:
         "--set",
         action="append",
         metavar="planner.KEY=VALUE",
-        help="planner parameter for every episode (repeatable)",
+        help="planner parameter, or tracking.KEY=VALUE (tracking.oracle=true: the movers' true "
+        "states, an oracle), for every episode (repeatable)",
     )
     b.add_argument("--out", default="bench_out")
     _sweep_args(b)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 
@@ -134,6 +134,35 @@ def check_planner_keys(params: dict) -> None:
             f"unknown planner parameter(s) {', '.join(bad)}; "
             f"valid: {', '.join(sorted(PLANNER.names))}"
         )
+
+
+def sweep_settings(params: dict) -> tuple[dict, dict]:
+    """A sweep's ``--set`` parameters split into planner parameters (``check_planner_keys``) and
+    ``[tracking]`` keys (given as ``tracking.KEY``), each read as the schema says and checked; a
+    ScenarioError names the bad key."""
+    pre = f"{TRACKING.name}."
+    tracking = {k[len(pre) :]: v for k, v in params.items() if k.startswith(pre)}
+    planner = {k: v for k, v in params.items() if not k.startswith(pre)}
+    try:
+        check_planner_keys(planner)
+    except ScenarioError as e:
+        raise ScenarioError(f"--set: {e}") from None
+    read = _read(tracking, TRACKING, pre, "--set")
+    _build(TrackerConfig, "--set", **read)
+    return planner, read
+
+
+def with_settings(scenario: Scenario, params: dict | None) -> Scenario:
+    """``scenario`` with a sweep's ``--set`` parameters (see :func:`sweep_settings`): the planner
+    parameters on top of its ``[planner]`` table, the tracking keys on its ``[tracking]``."""
+    if not params:
+        return scenario
+    planner, tracking = sweep_settings(params)
+    return replace(
+        scenario,
+        planner_params={**scenario.planner_params, **planner},
+        tracking=replace(scenario.tracking, **tracking),
+    )
 
 
 def _check_keys(table: dict, valid: set, where: str, src: str) -> None:

@@ -34,6 +34,7 @@ from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.plugins import PlannerContext
 from ddm_mujoco.nav.route import line_of_sight, path_length, plan_fitted_route, rejoin_route
 from ddm_mujoco.nav.tracking import Tracker
+from ddm_mujoco.oracle import OracleTracker
 from ddm_mujoco.output.watcher import EpisodeStopped, WatcherError
 from ddm_mujoco.scenario import Scenario, builtin_path, load_scenario
 from ddm_mujoco.world.build import LidarConfig, WorldSpec, build_world
@@ -128,7 +129,7 @@ class Simulation:
         self.mapper = None  # the mapping route (route mode ``mapping``), else None
         self._route_first: RouteTrack | None = None  # the mapping route's first plan
         self._walls: np.ndarray | None = None  # points along the prior map's walls
-        self.tracker: Tracker | None = None
+        self.tracker: Tracker | OracleTracker | None = None  # OracleTracker: tracking.oracle
         self.faults: SensorFaults | None = None
         self.recorder = None  # the video's VideoRecorder, or None
         self._steps = self._sub = 1  # physics steps per period, and per trajectory sample
@@ -246,7 +247,11 @@ class Simulation:
             if scenario.map is not None and not scenario.mapping
             else None
         )
-        self.tracker = Tracker(scenario.tracking)
+        self.tracker = (
+            OracleTracker(scenario.tracking)
+            if scenario.tracking.oracle
+            else Tracker(scenario.tracking)
+        )
         self.faults = (
             SensorFaults(scenario.faults, np.random.default_rng([self.seed, 1]))
             if scenario.faults.active
@@ -318,7 +323,11 @@ class Simulation:
         scan = physics.scan()
         if self.faults is not None:
             scan = self.faults.apply(scan)
-        seen = self.tracker.update(scan)  # perception: from this scan and earlier ones only
+        if isinstance(self.tracker, OracleTracker):  # the oracle: the movers' true state
+            s = physics.scripts
+            seen = self.tracker.update(scan, s.pos, s.vel, s.radius)
+        else:  # perception: from this scan and earlier ones only
+            seen = self.tracker.update(scan)
         memory, mapped, walls = self._update_map(scan, pose)
         if self._s_next is None:
             _, s_p = self.route.project(

@@ -83,12 +83,13 @@ def run_case(
 ) -> dict:
     """One episode as a flat row (never raises). ``family``: a family name, or ``file:PATH`` of a
     scenario file (run with ``seed``: what the scenario randomises varies with it). ``params``:
-    planner parameters on top of the case's (keys of a scenario's ``[planner]``). ``log_dir``:
+    planner parameters on top of the case's (keys of a scenario's ``[planner]``) and ``[tracking]``
+    keys as ``tracking.KEY`` (:func:`ddm_mujoco.scenario.with_settings`). ``log_dir``:
     write the episode to ``LOG_DIR/FAMILY_PLANNER_seedN.mcap``."""
     from dataclasses import replace
 
     from ddm_mujoco.bench.families import generate_case
-    from ddm_mujoco.scenario import load_scenario
+    from ddm_mujoco.scenario import load_scenario, with_settings
     from ddm_mujoco.simulation import run_episode
 
     row = {"family": case_family(family), "planner": planner, "seed": seed}
@@ -100,8 +101,7 @@ def run_case(
             rejected = 0
         else:
             scenario, rejected = generate_case(family, seed, planner)
-        if params:
-            scenario = replace(scenario, planner_params={**scenario.planner_params, **params})
+        scenario = with_settings(scenario, params)
         row["rejected_draws"] = rejected
         m = run_episode(
             scenario, watchers=log_watchers(log_dir, case_family(family), planner, f"seed{seed}")

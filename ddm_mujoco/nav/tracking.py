@@ -61,6 +61,9 @@ class TrackerConfig:
     # weight of each scan's turn of the velocity in the turn-rate estimate
     turn_smoothing: float = 0.3
     max_turn_rate: float = 1.5  # rad/s, the turn-rate estimate is clipped to this
+    # The planners get the true state of every moving obstacle the scan shows instead of these
+    # tracks: an oracle for measuring what perception costs, never a robot's (ddm_mujoco.oracle)
+    oracle: bool = False
 
     def __post_init__(self):
         for k in (

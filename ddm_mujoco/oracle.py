@@ -1,0 +1,98 @@
+"""Ground-truth tracks: an oracle that measures what perception costs (``[tracking] oracle``).
+
+The planners normally know moving obstacles only through :mod:`ddm_mujoco.nav.tracking`, from the
+scans. With ``tracking.oracle = true`` the loop gives them instead, every cycle, the true state of
+every moving obstacle the scan shows: at least ``tracking.min_points`` beams of the scan end on its
+disc, so the lidar's range, field of view and occlusion apply as they do to the tracker. Each such
+track has the obstacle's exact centre, velocity, radius and turn rate and no uncertainty (a zero
+covariance: the predictions grow by no std); it is moving when faster than ``tracking.min_speed``;
+its age counts from when it came into view. Detection, association and estimation are perfect;
+the future motion is still unknown (the planners predict it as they predict any track's).
+
+It is an oracle, for benchmarks (a planner with and without it: how much of the outcome is the
+planner's and how much the perception's); a robot never has it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ddm_mujoco.nav.tracking import Track, TrackerConfig
+from ddm_mujoco.world.lidar import Scan
+
+ON_DISC = 0.02  # m: a beam whose hit lies within the disc's radius plus this ends on the disc
+
+
+def beams_on_discs(scan: Scan, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(k,) int: how many of ``scan``'s hits lie on each disc (``centres`` (k, 2), ``radii``
+    (k,), m), i.e. within its radius + ON_DISC of its centre."""
+    ok = scan.hit & scan.valid
+    if not ok.any() or not len(centres):
+        return np.zeros(len(centres), dtype=int)
+    x, y, yaw = scan.origin
+    a = yaw + scan.angles[ok]
+    r = scan.ranges[ok]
+    hx, hy = x + r * np.cos(a), y + r * np.sin(a)
+    d = np.hypot(hx[None, :] - centres[:, :1], hy[None, :] - centres[:, 1:])
+    return (d <= radii[:, None] + ON_DISC).sum(axis=1)
+
+
+class OracleTracker:
+    """The true tracks of the moving obstacles a scan shows (see the module's docstring).
+    ``update(scan, positions, velocities, radii)`` with the obstacles' true state at the scan's
+    time returns the tracks, as :meth:`ddm_mujoco.nav.tracking.Tracker.update` does."""
+
+    def __init__(self, config: TrackerConfig | None = None):
+        self.config = config or TrackerConfig()
+        self._since: dict[int, float] = {}  # obstacle index -> time it came into view
+        self._last: dict[int, tuple[float, float]] = {}  # index -> (time, heading) when fast
+        self.tracks: tuple[Track, ...] = ()
+
+    def update(
+        self, scan: Scan, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray
+    ) -> tuple[Track, ...]:
+        """The tracks at ``scan.time`` of the obstacles at ``positions`` (k, 2, m) moving at
+        ``velocities`` (k, 2, m/s) with ``radii`` (k, m) that the scan shows."""
+        c, t = self.config, float(scan.time)
+        shown = beams_on_discs(scan, positions, radii) >= c.min_points
+        out = []
+        for i in np.flatnonzero(shown):
+            i = int(i)
+            since = self._since.setdefault(i, t)
+            v = np.array(velocities[i], dtype=float)
+            speed = float(np.hypot(*v))
+            moving = speed > c.min_speed
+            out.append(
+                Track(
+                    id=i,
+                    position=np.array(positions[i], dtype=float),
+                    velocity=v if moving else np.zeros(2),
+                    radius=float(radii[i]),
+                    covariance=np.zeros((4, 4)),
+                    age=t - since,
+                    moving=moving,
+                    seen=t,
+                    filter_velocity=v,
+                    turn_rate=self._turn_rate(i, t, v, speed) if moving else 0.0,
+                )
+            )
+        for i in np.flatnonzero(~shown):
+            self._since.pop(int(i), None)
+            self._last.pop(int(i), None)
+        self.tracks = tuple(out)
+        return self.tracks
+
+    def _turn_rate(self, i: int, t: float, v: np.ndarray, speed: float) -> float:
+        """rad/s the velocity of obstacle ``i`` turned since the last scan it was fast in (as the
+        tracker estimates it: only above twice ``min_speed``; clipped to ``max_turn_rate``)."""
+        c = self.config
+        if speed <= 2 * c.min_speed:
+            self._last.pop(i, None)
+            return 0.0
+        h = float(np.arctan2(v[1], v[0]))
+        before = self._last.get(i)
+        self._last[i] = (t, h)
+        if before is None or t <= before[0]:
+            return 0.0
+        turned = float(np.arctan2(np.sin(h - before[1]), np.cos(h - before[1])))
+        return float(np.clip(turned / (t - before[0]), -c.max_turn_rate, c.max_turn_rate))
