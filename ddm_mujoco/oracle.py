@@ -4,10 +4,13 @@ The planners normally know moving obstacles only through :mod:`ddm_mujoco.nav.tr
 scans. With ``tracking.oracle = true`` the loop gives them instead, every cycle, the true state of
 every moving obstacle the scan shows: at least ``tracking.min_points`` beams of the scan end on its
 disc, so the lidar's range, field of view and occlusion apply as they do to the tracker. Each such
-track has the obstacle's exact centre, velocity, radius and turn rate and no uncertainty (a zero
-covariance: the predictions grow by no std); it is moving when faster than ``tracking.min_speed``;
-its age counts from when it came into view. Detection, association and estimation are perfect;
-the future motion is still unknown (the planners predict it as they predict any track's).
+track has the obstacle's exact centre, velocity, radius and turn rate; it is moving when faster
+than ``tracking.min_speed``; its age counts from when it came into view. Detection, association
+and estimation are perfect, and no track is new: each states the uncertainty the tracker's filter
+states for a target it has followed for long (:func:`~ddm_mujoco.nav.tracking.steady_covariance`,
+with the scans' period), so the predictions the planners make from it grow as from a well-tracked
+person's: the future motion is as unknown as to the tracker. What the oracle removes is the
+tracker's error: late or missed detections, wrong associations, the estimates' lag and noise.
 
 It is an oracle, for benchmarks (a planner with and without it: how much of the outcome is the
 planner's and how much the perception's); a robot never has it.
@@ -17,10 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ddm_mujoco.nav.tracking import Track, TrackerConfig
+from ddm_mujoco.nav.tracking import Track, TrackerConfig, steady_covariance
 from ddm_mujoco.world.lidar import Scan
 
 ON_DISC = 0.02  # m: a beam whose hit lies within the disc's radius plus this ends on the disc
+DEFAULT_PERIOD = 0.25  # s between scans assumed at the first scan (the planners' usual period)
 
 
 def beams_on_discs(scan: Scan, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -46,6 +50,8 @@ class OracleTracker:
         self.config = config or TrackerConfig()
         self._since: dict[int, float] = {}  # obstacle index -> time it came into view
         self._last: dict[int, tuple[float, float]] = {}  # index -> (time, heading) when fast
+        self._time: float | None = None  # s, the last scan's
+        self._cov: tuple[float, np.ndarray] | None = None  # (scan period, steady covariance)
         self.tracks: tuple[Track, ...] = ()
 
     def update(
@@ -54,6 +60,7 @@ class OracleTracker:
         """The tracks at ``scan.time`` of the obstacles at ``positions`` (k, 2, m) moving at
         ``velocities`` (k, 2, m/s) with ``radii`` (k, m) that the scan shows."""
         c, t = self.config, float(scan.time)
+        cov = self._covariance(t)
         shown = beams_on_discs(scan, positions, radii) >= c.min_points
         out = []
         for i in np.flatnonzero(shown):
@@ -68,7 +75,7 @@ class OracleTracker:
                     position=np.array(positions[i], dtype=float),
                     velocity=v if moving else np.zeros(2),
                     radius=float(radii[i]),
-                    covariance=np.zeros((4, 4)),
+                    covariance=cov.copy(),
                     age=t - since,
                     moving=moving,
                     seen=t,
@@ -81,6 +88,16 @@ class OracleTracker:
             self._last.pop(int(i), None)
         self.tracks = tuple(out)
         return self.tracks
+
+    def _covariance(self, t: float) -> np.ndarray:
+        """The tracks' covariance at a scan at ``t`` s: the tracker's steady one for the period
+        since the last scan (the first scan: for the period to come, unknown yet, taken as the
+        planners' 0.25 s until the second scan says)."""
+        dt = DEFAULT_PERIOD if self._time is None or t <= self._time else t - self._time
+        self._time = t
+        if self._cov is None or abs(self._cov[0] - dt) > 1e-9:
+            self._cov = (dt, steady_covariance(self.config, dt))
+        return self._cov[1]
 
     def _turn_rate(self, i: int, t: float, v: np.ndarray, speed: float) -> float:
         """rad/s the velocity of obstacle ``i`` turned since the last scan it was fast in (as the

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ddm_mujoco.bench.families import generate_case
-from ddm_mujoco.nav.tracking import TrackerConfig
+from ddm_mujoco.nav.tracking import Tracker, TrackerConfig, steady_covariance
 from ddm_mujoco.oracle import OracleTracker, beams_on_discs
 from ddm_mujoco.scenario import ScenarioError, sweep_settings, with_settings
 from ddm_mujoco.simulation import Simulation
@@ -31,9 +31,9 @@ def _scans(obstacles, seconds):
 
 def test_the_oracle_gives_each_mover_in_view_its_true_state_and_none_to_a_hidden_one():
     """A disc crossing in the open at 1 m/s is a track with its true centre and velocity, exactly,
-    and no uncertainty; a disc walking behind a static pillar (in its shadow all the time) is no
-    track; a disc creeping slower than ``min_speed`` is a track that does not count as moving.
-    The beams that end on the open disc are as many as its angular width holds."""
+    and the tracker's steady uncertainty; a disc walking behind a static pillar (in its shadow all
+    the time) is no track; a disc creeping slower than ``min_speed`` is a track that does not count
+    as moving. The beams that end on the open disc are as many as its angular width holds."""
     walker = ObstacleSpec("w", (-4.0, 3.0), radius=0.4, motion="linear", speed=1.0, heading=0.0)
     pillar = ObstacleSpec("p", (5.0, 0.0), radius=1.0)
     hidden = ObstacleSpec(
@@ -48,7 +48,7 @@ def test_the_oracle_gives_each_mover_in_view_its_true_state_and_none_to_a_hidden
         w = tracks[0]
         assert np.array_equal(w.position, pos[0]) and np.array_equal(w.velocity, vel[0])
         assert np.allclose(w.velocity, (1.0, 0.0)) and w.moving and w.radius == 0.4
-        assert not w.covariance.any() and w.sigma([0.0, 2.0]).max() == 0.0
+        assert np.array_equal(w.covariance, steady_covariance(TrackerConfig(), PERIOD))
         assert w.age == pytest.approx(scan.time)
         assert not tracks[2].moving and not tracks[2].velocity.any()
         d = float(np.hypot(*pos[0]))
@@ -58,6 +58,27 @@ def test_the_oracle_gives_each_mover_in_view_its_true_state_and_none_to_a_hidden
         assert abs(n - width) <= 2, (n, width)
         checked += 1
     assert checked == 12
+
+
+def test_the_steady_covariance_is_the_filters_fixed_point_and_what_a_long_track_holds():
+    """Predicting a scan ahead and updating with a match leaves the steady covariance as it is; a
+    disc the tracker has followed in the open for 6 s holds it (within 1 %)."""
+    c = TrackerConfig()
+    P = steady_covariance(c, PERIOD)
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = PERIOD
+    g = np.array([[PERIOD**3 / 3, PERIOD**2 / 2], [PERIOD**2 / 2, PERIOD]]) * c.process_noise**2
+    Q = np.kron(g, np.eye(2))  # x, y, vx, vy: each axis its own white-acceleration block
+    H = np.eye(2, 4)
+    prior = F @ P @ F.T + Q
+    K = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + np.eye(2) * c.measurement_noise**2)
+    assert np.allclose((np.eye(4) - K @ H) @ prior, P, rtol=1e-9, atol=1e-15)
+    ob = ObstacleSpec("w", (-6.0, 3.0), radius=0.4, motion="linear", speed=1.0, heading=0.0)
+    tracker = Tracker(c)
+    for scan, *_ in _scans([ob], 6.0):
+        tracks = tracker.update(scan)
+    (tr,) = tracks
+    assert np.allclose(tr.covariance, P, rtol=0.01, atol=1e-6)
 
 
 def test_the_oracles_turn_rate_is_the_circling_discs():

@@ -62,7 +62,8 @@ class TrackerConfig:
     turn_smoothing: float = 0.3
     max_turn_rate: float = 1.5  # rad/s, the turn-rate estimate is clipped to this
     # The planners get the true state of every moving obstacle the scan shows instead of these
-    # tracks: an oracle for measuring what perception costs, never a robot's (ddm_mujoco.oracle)
+    # tracks: an oracle for measuring what the tracker's errors cost, never a robot's perception
+    # (ddm_mujoco.oracle)
     oracle: bool = False
 
     def __post_init__(self):
@@ -265,6 +266,23 @@ def _cv(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
 
 _H = np.eye(2, 4)
 _I4 = np.eye(4)
+
+
+def steady_covariance(config: TrackerConfig, dt: float, iterations: int = 500) -> np.ndarray:
+    """(4, 4): the covariance of x, y, vx, vy (m, m/s) the tracker's filter holds after a match
+    with scans ``dt`` s apart once it has followed a target for long: the fixed point of the
+    filter's predict-update recursion (its process and measurement noise)."""
+    F, Q = _cv(dt, config.process_noise)
+    R = np.eye(2) * config.measurement_noise**2
+    P = np.diag([config.measurement_noise**2] * 2 + [1.5**2] * 2)
+    for _ in range(iterations):
+        prior = F @ P @ F.T + Q
+        K = prior @ _H.T @ np.linalg.inv(_H @ prior @ _H.T + R)
+        nxt = (_I4 - K @ _H) @ prior
+        if np.allclose(nxt, P, rtol=1e-12, atol=0.0):
+            return nxt
+        P = nxt
+    return P
 
 
 class Tracker:
