@@ -5,6 +5,10 @@ matched with the nearest moving track (within its radius + 0.5 m). Reported: how
 obstacle has a moving track (recall), position and velocity errors of matched tracks, the velocity
 error once an obstacle has been in view for 1 s, identity switches, and "false movers": moving
 tracks with no moving obstacle near them, and the fastest track (of any kind) away from movers.
+And the predictions the planners make from the matched tracks (constant speed and turn rate, as
+the speed control predicts): their error 1 s and 2 s ahead against where the obstacle is then,
+the predictions' std (per axis, the one the margins grow by) and the share of errors beyond
+twice it (0.135 for a calibrated 2-D Gaussian).
 
     python scripts/bench_tracking.py [--scenario paper-dynamic --family patrol ...] [--seeds 0-4]
 
@@ -33,6 +37,8 @@ from ddm_mujoco.nav.localgrid import scan_points
 from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
 
+PREDICT_AHEAD = (1.0, 2.0)  # s ahead the predictions are checked
+
 
 def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
     truth = []
@@ -52,6 +58,8 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
     first_seen: dict[int, float] = {}
     last_id: dict[int, int] = {}
     vel_err, pos_err, vel_err_1s, recall = [], [], [], []
+    times = np.array([t for t, _ in ep.tracks])
+    pred = {h: ([], []) for h in PREDICT_AHEAD}  # s ahead -> (errors m, stds m)
     switches = 0
     false_movers = 0
     static_speed = 0.0
@@ -75,6 +83,11 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
             pos_err.append(float(np.hypot(*(tr.position - pos[k]))))
             if t - first_seen[k] >= 1.0 - 1e-9:
                 vel_err_1s.append(e)
+            for h, (errs, sds) in pred.items():
+                j = int(np.searchsorted(times, t + h - 1e-9))
+                if j < len(truth) and abs(times[j] - t - h) < 1e-6:
+                    errs.append(float(np.hypot(*(tr.predict(h, turn=True)[0] - truth[j][1][k]))))
+                    sds.append(float(tr.sigma(h)[0]))
             if k in last_id and last_id[k] != tr.id:
                 switches += 1
             last_id[k] = tr.id
@@ -101,6 +114,19 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
         "id_switches": switches,
         "false_moving_track_cycles": false_movers,
         "max_speed_away_from_movers": static_speed,
+        **{
+            key: value
+            for h, (errs, sds) in pred.items()
+            for key, value in (
+                (f"pred_err_{h:g}s_p50", q(errs, 50)),
+                (f"pred_err_{h:g}s_p90", q(errs, 90)),
+                (f"pred_sd_{h:g}s_p50", q(sds, 50)),
+                (
+                    f"pred_beyond_2sd_{h:g}s",
+                    float(np.mean(np.array(errs) > 2 * np.array(sds))) if errs else None,
+                ),
+            )
+        },
     }
 
 
@@ -148,6 +174,11 @@ def main() -> None:
         "id_switches",
         "false_moving_track_cycles",
         "max_speed_away_from_movers",
+        *[
+            f"pred_{k}_{h:g}s{p}"
+            for h in PREDICT_AHEAD
+            for k, p in (("err", "_p50"), ("err", "_p90"), ("sd", "_p50"), ("beyond_2sd", ""))
+        ],
     ]
     print("| " + " | ".join(cols) + " |")
     print("|" + " --- |" * len(cols))
@@ -161,7 +192,17 @@ def main() -> None:
     for r in rows:
         groups.setdefault(r["scenario"].split("#")[0], []).append(r)
     if any(len(g) > 1 for g in groups.values()):  # several seeds: the mean over episodes
-        agg = ["recall", "vel_err_p50", "vel_err_p95", "vel_err_1s_p95"]
+        agg = [
+            "recall",
+            "vel_err_p50",
+            "vel_err_p95",
+            "vel_err_1s_p95",
+            *[
+                f"pred_{k}_{h:g}s{p}"
+                for h in PREDICT_AHEAD
+                for k, p in (("err", "_p50"), ("sd", "_p50"))
+            ],
+        ]
         print(
             "\n| scenario | episodes | "
             + " | ".join(f"mean {c}" for c in agg)
