@@ -83,25 +83,6 @@ def test_velocity_error_within_a_second_of_coming_into_view(radius, speed, start
     assert max(errors) <= 0.15, errors
 
 
-def test_a_person_walking_at_the_robot_from_the_start_is_moving_within_half_a_second():
-    """A disc 2 m away at the start walking at the robot at 1 m/s (contact within 1.5 s): the
-    first scans give motion evidence against the first one from half a motion window on, so its
-    track moves from the third scan (0.5 s) with about its velocity; a scan whose first scan is
-    younger than that gives none."""
-    ob = ObstacleSpec("p", (2.3, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
-    ph = _standing_robot([ob])
-    tracker = Tracker()
-    moving = []
-    for t, scan, _, vel in _scans(ph, 1.0):
-        tracks = tracker.update(scan)  # none at the first scan: a track shows from its second
-        assert len(tracks) == (t > 0)
-        moving.append(any(tr.moving for tr in tracks))
-        for tr in tracks:
-            if tr.moving:
-                assert np.hypot(*(tr.velocity - vel[0])) < 0.3, (t, tr.velocity)
-    assert moving == [False, False, True, True], moving
-
-
 def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
     """A disc driven round a 3 m circle at 1.2 m/s (0.4 rad/s): the tracker's turn rate matches
     within 0.1 rad/s once it has been tracked for 2 s, and the turning prediction 1 s ahead is

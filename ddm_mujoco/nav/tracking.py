@@ -11,8 +11,6 @@ Every scan:
 3. **Motion evidence**: a segment counts as moving in this scan when enough of its hits lie where
    an earlier scan (``motion_window`` older) saw free space: walls and static obstacles stay where
    they were, and surfaces that newly come into view were hidden before, so neither gives evidence.
-   At the start of an episode, until a scan is that old, the first scan serves from half a
-   ``motion_window`` on (a person starting a metre away walks into the robot within a second).
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
@@ -54,8 +52,7 @@ class TrackerConfig:
     measurement_noise: float = 0.05  # m, std of a disc centre measurement
     max_unseen: float = 1.5  # s of scans that look toward a track without a match before it dies
     max_hidden: float = 3.0  # s without a match in all (out of view included) before a track dies
-    # s, age of the earlier scan for motion evidence (the first scans: half of it)
-    motion_window: float = 0.5
+    motion_window: float = 0.5  # s, age of the earlier scan for motion evidence
     motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
     motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
@@ -307,8 +304,7 @@ class Tracker:
         self._matched = np.zeros(0)  # s, time of the last match (for the turn rate)
         self._blind = np.zeros(0)  # s since the last match that no scan could have seen the track
         self._next_id = 0
-        # the first scans of an episode compare with the first one from half a window on
-        self._history = ScanHistory(self.config.motion_window, early=self.config.motion_window / 2)
+        self._history = ScanHistory(self.config.motion_window)
         self._time: float | None = None
         self._model = None  # (dt, F, Q) of the last prediction step
         self.tracks: tuple[Track, ...] = ()
