@@ -69,7 +69,7 @@ def _check_planners(names) -> None:
             raise UsageError(str(e)) from e
 
 
-def _planner_set(items, tracking: bool = False) -> dict:
+def _sweep_set(items, tracking: bool = False) -> dict:
     """``--set planner.KEY=VALUE`` items of a sweep as planner parameters; with ``tracking``,
     ``tracking.KEY=VALUE`` items too (kept as ``tracking.KEY``)."""
     from ddm_mujoco.scenario import ScenarioError, parse_overrides, sweep_settings
@@ -166,7 +166,7 @@ def _bench_inputs(args: argparse.Namespace) -> tuple[list, list, list, dict]:
         seeds = parse_seeds(args.seeds)
     except ValueError as e:
         raise UsageError(str(e)) from e
-    params = _planner_set(args.set, tracking=True)
+    params = _sweep_set(args.set, tracking=True)
     for f in args.scenario_file or []:
         try:
             load_scenario(f)
@@ -234,7 +234,7 @@ def _barn_inputs(args: argparse.Namespace) -> tuple[list, list, dict]:
         files = world_files(args.data, args.worlds)
     except BarnError as e:
         raise UsageError(str(e)) from e
-    return planners, files, _planner_set(args.set)
+    return planners, files, _sweep_set(args.set)
 
 
 def _barn_sweep(args: argparse.Namespace):

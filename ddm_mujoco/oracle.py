@@ -18,6 +18,8 @@ planner's and how much the perception's); a robot never has it.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from ddm_mujoco.nav.tracking import Track, TrackerConfig, steady_covariance
@@ -27,26 +29,32 @@ ON_DISC = 0.02  # m: a beam whose hit lies within the disc's radius plus this en
 DEFAULT_PERIOD = 0.25  # s between scans assumed at the first scan (the planners' usual period)
 
 
+class Truth(Protocol):
+    """Where the moving obstacles are (the obstacle scripts, :class:`~ddm_mujoco.world.obstacles.
+    MotionScripts`, have these)."""
+
+    pos: np.ndarray  # (k, 2) m, centres
+    vel: np.ndarray  # (k, 2) m/s
+    radius: np.ndarray  # (k,) m
+
+
 def beams_on_discs(scan: Scan, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """(k,) int: how many of ``scan``'s hits lie on each disc (``centres`` (k, 2), ``radii``
     (k,), m), i.e. within its radius + ON_DISC of its centre."""
-    ok = scan.hit & scan.valid
-    if not ok.any() or not len(centres):
+    hits = scan.hit_points
+    if not len(hits) or not len(centres):
         return np.zeros(len(centres), dtype=int)
-    x, y, yaw = scan.origin
-    a = yaw + scan.angles[ok]
-    r = scan.ranges[ok]
-    hx, hy = x + r * np.cos(a), y + r * np.sin(a)
-    d = np.hypot(hx[None, :] - centres[:, :1], hy[None, :] - centres[:, 1:])
+    d = np.hypot(hits[None, :, 0] - centres[:, :1], hits[None, :, 1] - centres[:, 1:])
     return (d <= radii[:, None] + ON_DISC).sum(axis=1)
 
 
 class OracleTracker:
-    """The true tracks of the moving obstacles a scan shows (see the module's docstring).
-    ``update(scan, positions, velocities, radii)`` with the obstacles' true state at the scan's
-    time returns the tracks, as :meth:`ddm_mujoco.nav.tracking.Tracker.update` does."""
+    """The true tracks of the moving obstacles a scan shows (see the module's docstring), read
+    from ``truth`` at each scan's time: ``update(scan)`` returns them, as
+    :meth:`ddm_mujoco.nav.tracking.Tracker.update` returns its own."""
 
-    def __init__(self, config: TrackerConfig | None = None):
+    def __init__(self, truth: Truth, config: TrackerConfig | None = None):
+        self.truth = truth
         self.config = config or TrackerConfig()
         self._since: dict[int, float] = {}  # obstacle index -> time it came into view
         self._last: dict[int, tuple[float, float]] = {}  # index -> (time, heading) when fast
@@ -54,12 +62,11 @@ class OracleTracker:
         self._cov: tuple[float, np.ndarray] | None = None  # (scan period, steady covariance)
         self.tracks: tuple[Track, ...] = ()
 
-    def update(
-        self, scan: Scan, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray
-    ) -> tuple[Track, ...]:
-        """The tracks at ``scan.time`` of the obstacles at ``positions`` (k, 2, m) moving at
-        ``velocities`` (k, 2, m/s) with ``radii`` (k, m) that the scan shows."""
+    def update(self, scan: Scan) -> tuple[Track, ...]:
+        """The tracks at ``scan.time`` of the obstacles the scan shows, where ``truth`` has them
+        now."""
         c, t = self.config, float(scan.time)
+        positions, velocities, radii = self.truth.pos, self.truth.vel, self.truth.radius
         cov = self._covariance(t)
         shown = beams_on_discs(scan, positions, radii) >= c.min_points
         out = []

@@ -247,8 +247,8 @@ class Simulation:
             if scenario.map is not None and not scenario.mapping
             else None
         )
-        self.tracker = (
-            OracleTracker(scenario.tracking)
+        self.tracker = (  # the oracle reads the obstacle scripts' true state
+            OracleTracker(self.physics.scripts, scenario.tracking)
             if scenario.tracking.oracle
             else Tracker(scenario.tracking)
         )
@@ -323,11 +323,8 @@ class Simulation:
         scan = physics.scan()
         if self.faults is not None:
             scan = self.faults.apply(scan)
-        if isinstance(self.tracker, OracleTracker):  # the oracle: the movers' true state
-            s = physics.scripts
-            seen = self.tracker.update(scan, s.pos, s.vel, s.radius)
-        else:  # perception: from this scan and earlier ones only
-            seen = self.tracker.update(scan)
+        # the tracks: the tracker's, from this scan and earlier ones; the oracle's, true states
+        seen = self.tracker.update(scan)
         memory, mapped, walls = self._update_map(scan, pose)
         if self._s_next is None:
             _, s_p = self.route.project(

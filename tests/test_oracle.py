@@ -1,6 +1,8 @@
 """The ground-truth tracks (``tracking.oracle``): exact states of the movers the scan shows, none of
 those it does not, and the sweep setting that turns them on."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -40,10 +42,12 @@ def test_the_oracle_gives_each_mover_in_view_its_true_state_and_none_to_a_hidden
         "h", (8.0, -0.3), radius=0.3, motion="linear", speed=0.3, heading=np.pi / 2
     )
     creeper = ObstacleSpec("s", (0.0, -4.0), radius=0.5, motion="linear", speed=0.1, heading=0.0)
-    oracle = OracleTracker()
+    truth = SimpleNamespace()
+    oracle = OracleTracker(truth)
     checked = 0
     for scan, pos, vel, rad in _scans([walker, pillar, hidden, creeper], 3.0):
-        tracks = {t.id: t for t in oracle.update(scan, pos, vel, rad)}
+        truth.pos, truth.vel, truth.radius = pos, vel, rad
+        tracks = {t.id: t for t in oracle.update(scan)}
         assert set(tracks) == {0, 2}, scan.time  # the movers' order: w, h, s
         w = tracks[0]
         assert np.array_equal(w.position, pos[0]) and np.array_equal(w.velocity, vel[0])
@@ -88,8 +92,12 @@ def test_the_oracles_turn_rate_is_the_circling_discs():
     ang = np.linspace(0.0, 1.5 * np.pi, 49)
     way = tuple((R * np.cos(a), R * np.sin(a)) for a in ang[1:])
     ob = ObstacleSpec("c", (R, 0.0), radius=0.3, motion="patrol", speed=v, waypoints=way)
-    oracle = OracleTracker()
-    rates = [oracle.update(*s)[0].turn_rate for s in _scans([ob], 8.0)]
+    truth = SimpleNamespace()
+    oracle = OracleTracker(truth)
+    rates = []
+    for scan, pos, vel, rad in _scans([ob], 8.0):
+        truth.pos, truth.vel, truth.radius = pos, vel, rad
+        rates.append(oracle.update(scan)[0].turn_rate)
     assert rates[0] == 0.0
     assert np.allclose(rates[2:], v / R, atol=0.05), rates
 
