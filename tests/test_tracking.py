@@ -111,6 +111,44 @@ def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
     assert checked >= 20
 
 
+def _corner_run(config: TrackerConfig):
+    """A disc at 1.4 m/s that turns 75 degrees at a corner and goes on straight: per scan from 1 s
+    after the corner, the turn rate of its track and its turning prediction's miss 1 s ahead."""
+    v, corner = 1.4, np.array([-1.0, -4.0])
+    turn = np.radians(75.0)
+    way = (tuple(corner), tuple(corner + 8.0 * np.array([np.cos(turn), np.sin(turn)])))
+    ob = ObstacleSpec("k", (-7.0, -4.0), radius=0.3, motion="patrol", speed=v, waypoints=way)
+    ph = _standing_robot([ob])
+    tracker = Tracker(config)
+    scans = _scans(ph, 9.0)
+    t_corner = 6.0 / v
+    horizon = round(1.0 / PERIOD)
+    out = []
+    for k, (t, scan, pos, _) in enumerate(scans[:-horizon]):
+        tracks = tracker.update(scan)
+        if t < t_corner + 1.0:
+            continue
+        tr = min(tracks, key=lambda c: np.hypot(*(c.position - pos[0])))
+        assert tr.moving
+        miss = np.hypot(*(tr.predict(1.0, turn=True)[0] - scans[k + horizon][2][0]))
+        out.append((t, tr.turn_rate, float(miss)))
+    return out
+
+
+def test_turn_rate_of_a_disc_that_changes_direction_once_settles_to_a_straight_line():
+    """A disc that turns 75 degrees at a corner and goes on straight (as the ``random`` and
+    ``patrol`` scripts do): the filter's velocity swings round over a few scans, which reads as a
+    turn; 1 s after the corner the turn rate is back within 0.15 rad/s of zero and the turning
+    prediction 1 s ahead within 0.2 m of the truth. With the smoothing alone
+    (``turn_settle = 0``) the estimate still holds a third of a rad/s or more then."""
+    run = _corner_run(TrackerConfig())
+    assert len(run) >= 8
+    for t, w, miss in run:
+        assert abs(w) <= 0.15 and miss < 0.2, (t, w, miss)
+    smoothed = _corner_run(TrackerConfig(turn_settle=0.0))
+    assert abs(smoothed[0][1]) >= 0.3, smoothed[0]
+
+
 def test_static_hall_gives_no_moving_track():
     """paper-static: walls and static obstacles of the hall map, the robot driving 180 s."""
     sc = load_scenario(builtin_path("paper-static"))

@@ -61,6 +61,9 @@ class TrackerConfig:
     # weight of each scan's turn of the velocity in the turn-rate estimate
     turn_smoothing: float = 0.3
     max_turn_rate: float = 1.5  # rad/s, the turn-rate estimate is clipped to this
+    # a scan whose velocity turned by less than this share of the estimate replaces it (a turn
+    # that ends is dropped at once; the filter's lag after a corner reads as a turn); 0: never
+    turn_settle: float = 0.5
     # The planners get the true state of every moving obstacle the scan shows instead of these
     # tracks: an oracle for measuring what the tracker's errors cost, never a robot's perception
     # (ddm_mujoco.oracle)
@@ -88,6 +91,8 @@ class TrackerConfig:
             raise ValueError(
                 f"tracking.turn_smoothing must be in (0, 1], got {self.turn_smoothing!r}"
             )
+        if not 0 <= self.turn_settle <= 1:
+            raise ValueError(f"tracking.turn_settle must be in [0, 1], got {self.turn_settle!r}")
         if not 0 < self.motion_fraction <= 1:
             raise ValueError(
                 f"tracking.motion_fraction must be in (0, 1], got {self.motion_fraction!r}"
@@ -431,7 +436,9 @@ class Tracker:
     def _turn(self, j: np.ndarray, t: float) -> None:
         """Update the turn-rate estimates of the tracks ``j`` (matched at ``t``) from how far each
         one's velocity turned since its last match (only while it moves clearly faster than its
-        velocity uncertainty; a restarted or slow track starts over)."""
+        velocity uncertainty; a restarted or slow track starts over): smoothed, except that a turn
+        below ``turn_settle`` of the estimate replaces it (a disc that went straight on after a
+        corner is predicted straight again within a scan or two)."""
         c = self.config
         v = self._x[j, 2:]
         sv = np.sqrt(np.maximum(self._P[j, 2, 2] + self._P[j, 3, 3], 0.0) / 2)
@@ -442,6 +449,7 @@ class Tracker:
         turned = np.arctan2(np.sin(h - self._heading[j]), np.cos(h - self._heading[j]))
         raw = np.where(ok, turned / np.where(dt > 0, dt, 1.0), 0.0)
         w = (1 - c.turn_smoothing) * self._omega[j] + c.turn_smoothing * raw
+        w = np.where(np.abs(raw) < c.turn_settle * np.abs(self._omega[j]), raw, w)
         self._omega[j] = np.where(
             ok, np.clip(w, -c.max_turn_rate, c.max_turn_rate), np.where(fast, self._omega[j], 0.0)
         )
