@@ -38,6 +38,13 @@ from ddm_mujoco.scenario import builtin_path, load_scenario
 from ddm_mujoco.simulation import run_episode
 
 PREDICT_AHEAD = (1.0, 2.0)  # s ahead the predictions are checked
+# the predictions' statistics per horizon: (quantity, suffix) of each column
+PRED_STATS = (("err", "_p50"), ("err", "_p90"), ("sd", "_p50"), ("beyond_2sd", ""))
+
+
+def pred_columns(stats=PRED_STATS) -> list[str]:
+    """The names of the predictions' ``stats`` columns, for every horizon of PREDICT_AHEAD."""
+    return [f"pred_{k}_{h:g}s{p}" for h in PREDICT_AHEAD for k, p in stats]
 
 
 def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
@@ -114,19 +121,22 @@ def evaluate(sc, seed: int, planner: str = "ddm") -> dict:
         "id_switches": switches,
         "false_moving_track_cycles": false_movers,
         "max_speed_away_from_movers": static_speed,
-        **{
-            key: value
-            for h, (errs, sds) in pred.items()
-            for key, value in (
-                (f"pred_err_{h:g}s_p50", q(errs, 50)),
-                (f"pred_err_{h:g}s_p90", q(errs, 90)),
-                (f"pred_sd_{h:g}s_p50", q(sds, 50)),
-                (
-                    f"pred_beyond_2sd_{h:g}s",
-                    float(np.mean(np.array(errs) > 2 * np.array(sds))) if errs else None,
-                ),
+        **dict(
+            zip(
+                pred_columns(),
+                [
+                    v
+                    for errs, sds in pred.values()
+                    for v in (
+                        q(errs, 50),
+                        q(errs, 90),
+                        q(sds, 50),
+                        float(np.mean(np.array(errs) > 2 * np.array(sds))) if errs else None,
+                    )
+                ],
+                strict=True,
             )
-        },
+        ),
     }
 
 
@@ -174,11 +184,7 @@ def main() -> None:
         "id_switches",
         "false_moving_track_cycles",
         "max_speed_away_from_movers",
-        *[
-            f"pred_{k}_{h:g}s{p}"
-            for h in PREDICT_AHEAD
-            for k, p in (("err", "_p50"), ("err", "_p90"), ("sd", "_p50"), ("beyond_2sd", ""))
-        ],
+        *pred_columns(),
     ]
     print("| " + " | ".join(cols) + " |")
     print("|" + " --- |" * len(cols))
@@ -197,11 +203,7 @@ def main() -> None:
             "vel_err_p50",
             "vel_err_p95",
             "vel_err_1s_p95",
-            *[
-                f"pred_{k}_{h:g}s{p}"
-                for h in PREDICT_AHEAD
-                for k, p in (("err", "_p50"), ("sd", "_p50"))
-            ],
+            *pred_columns((("err", "_p50"), ("sd", "_p50"))),
         ]
         print(
             "\n| scenario | episodes | "

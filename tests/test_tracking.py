@@ -83,6 +83,23 @@ def test_velocity_error_within_a_second_of_coming_into_view(radius, speed, start
     assert max(errors) <= 0.15, errors
 
 
+def _tracked_ahead(ob: ObstacleSpec, seconds: float, t_from: float, config=None):
+    """The robot standing, ``ob`` tracked for ``seconds``: per scan from ``t_from`` s, (time, the
+    track nearest the obstacle, the obstacle's true centre 1 s later)."""
+    ph = _standing_robot([ob])
+    tracker = Tracker(config)
+    scans = _scans(ph, seconds)
+    horizon = round(1.0 / PERIOD)
+    out = []
+    for k, (t, scan, pos, _) in enumerate(scans[:-horizon]):
+        tracks = tracker.update(scan)
+        if t < t_from:
+            continue
+        tr = min(tracks, key=lambda c: np.hypot(*(c.position - pos[0])))
+        out.append((t, tr, scans[k + horizon][2][0]))
+    return out
+
+
 def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
     """A disc driven round a 3 m circle at 1.2 m/s (0.4 rad/s): the tracker's turn rate matches
     within 0.1 rad/s once it has been tracked for 2 s, and the turning prediction 1 s ahead is
@@ -91,24 +108,14 @@ def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
     ang = np.linspace(0.0, 1.5 * np.pi, 49)
     way = tuple((R * np.cos(a), R * np.sin(a)) for a in ang[1:])
     ob = ObstacleSpec("c", (R, 0.0), radius=0.3, motion="patrol", speed=v, waypoints=way)
-    ph = _standing_robot([ob])
-    tracker = Tracker()
-    scans = _scans(ph, 10.0)
-    horizon = round(1.0 / PERIOD)
-    checked = 0
-    for k, (t, scan, pos, _) in enumerate(scans[:-horizon]):
-        tracks = tracker.update(scan)
-        if t < 2.5:
-            continue
-        tr = min(tracks, key=lambda c: np.hypot(*(c.position - pos[0])))
+    run = _tracked_ahead(ob, 10.0, 2.5)
+    for t, tr, truth in run:
         assert tr.moving
         assert abs(tr.turn_rate - v / R) <= 0.1, (t, tr.turn_rate)
-        truth = scans[k + horizon][2][0]
         turned = np.hypot(*(tr.predict(1.0, turn=True)[0] - truth))
         straight = np.hypot(*(tr.predict(1.0)[0] - truth))
         assert turned < straight and turned < 0.15, (t, turned, straight)
-        checked += 1
-    assert checked >= 20
+    assert len(run) >= 20
 
 
 def _corner_run(config: TrackerConfig):
@@ -118,20 +125,10 @@ def _corner_run(config: TrackerConfig):
     turn = np.radians(75.0)
     way = (tuple(corner), tuple(corner + 8.0 * np.array([np.cos(turn), np.sin(turn)])))
     ob = ObstacleSpec("k", (-7.0, -4.0), radius=0.3, motion="patrol", speed=v, waypoints=way)
-    ph = _standing_robot([ob])
-    tracker = Tracker(config)
-    scans = _scans(ph, 9.0)
-    t_corner = 6.0 / v
-    horizon = round(1.0 / PERIOD)
     out = []
-    for k, (t, scan, pos, _) in enumerate(scans[:-horizon]):
-        tracks = tracker.update(scan)
-        if t < t_corner + 1.0:
-            continue
-        tr = min(tracks, key=lambda c: np.hypot(*(c.position - pos[0])))
+    for t, tr, truth in _tracked_ahead(ob, 9.0, 6.0 / v + 1.0, config):
         assert tr.moving
-        miss = np.hypot(*(tr.predict(1.0, turn=True)[0] - scans[k + horizon][2][0]))
-        out.append((t, tr.turn_rate, float(miss)))
+        out.append((t, tr.turn_rate, float(np.hypot(*(tr.predict(1.0, turn=True)[0] - truth)))))
     return out
 
 
