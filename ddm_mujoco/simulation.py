@@ -718,7 +718,8 @@ def _drive(
     sim: Simulation, keep_plans: bool, on_cycle, plans: list, track_log: list, ctrl_c
 ) -> None:
     """Reset ``sim`` and step it with its planner's timed plans to the episode's end; a Ctrl-C
-    that a library swallowed (``ctrl_c()`` true) is raised again at the next cycle."""
+    that a library swallowed (``ctrl_c()`` true) is raised again at the next cycle, and one that
+    came out of ``plan()`` as another exception is the Ctrl-C, not a planner crash."""
     obs = sim.reset()
     planner = sim.planner
     while obs is not None:
@@ -728,6 +729,8 @@ def _drive(
         try:
             plan = planner.plan(obs)
         except Exception as e:
+            if ctrl_c():  # a Ctrl-C inside plan() that a compiled call turned into another error
+                raise KeyboardInterrupt from e
             raise PlannerCrashed(
                 f"planner {sim.planner_name!r} raised in plan() at t = {obs.time:.2f} s: "
                 f"{type(e).__name__}: {e}"

@@ -320,3 +320,37 @@ def _swallowed_ctrl_c_is_remembered(interrupts) -> None:
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     with interrupts.remembered() as fresh:
         assert not fresh()
+
+
+def test_a_ctrl_c_that_comes_out_of_plan_as_another_error_is_a_ctrl_c_not_a_crash(monkeypatch):
+    """SIGINT inside a compiled call comes back as ``SystemError`` ("a result with an exception
+    set"): the episode ends interrupted, without a planner error, as on any Ctrl-C."""
+    import os
+    import signal
+    import time
+
+    from ddm_mujoco.nav.planners.ddm import DDMPlanner
+
+    plan = DDMPlanner.plan
+    calls = []
+
+    def interrupted_plan(self, obs):
+        calls.append(obs.time)
+        if len(calls) < 5:
+            return plan(self, obs)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler runs here
+        except KeyboardInterrupt as e:
+            raise SystemError("<built-in function> returned a result with an exception set") from e
+        raise AssertionError("no KeyboardInterrupt")
+
+    monkeypatch.setattr(DDMPlanner, "plan", interrupted_plan)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+    try:
+        ep = run_episode(load_scenario(builtin_path("empty")))
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert len(calls) == 5
+    assert ep.metrics["complete"] is False and ep.metrics["outcome"] == "incomplete"
+    assert ep.metrics["error"] is None, ep.metrics["error"]
