@@ -100,6 +100,41 @@ def _tracked_ahead(ob: ObstacleSpec, seconds: float, t_from: float, config=None)
     return out
 
 
+def _moving_per_scan(ob, seconds, config=None):
+    """Whether the tracker has a moving track at each scan of a standing robot, checking that a
+    moving track has about the disc's true velocity."""
+    ph = _standing_robot([ob])
+    tracker = Tracker(config or TrackerConfig())
+    moving = []
+    for t, scan, _, vel in _scans(ph, seconds):
+        tracks = tracker.update(scan)  # none at the first scan: a track shows from its second
+        assert len(tracks) == (t > 0)
+        moving.append(any(tr.moving for tr in tracks))
+        for tr in tracks:
+            if tr.moving:
+                assert np.hypot(*(tr.velocity - vel[0])) < 0.3, (t, tr.velocity)
+    return moving
+
+
+def test_a_person_walking_at_the_robot_from_the_start_is_moving_within_half_a_second():
+    """A disc whose surface is 2 m away at the start, walking at the robot at 1 m/s (contact within
+    1.5 s): it is within ``early_reach`` when the second scan tests it against the first, so its
+    track moves from the third scan (0.5 s) with about its velocity; with ``early_reach = 0`` it
+    waits for a full motion window (0.75 s)."""
+    ob = ObstacleSpec("p", (2.3, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
+    assert _moving_per_scan(ob, 1.0) == [False, False, True, True]
+    late = _moving_per_scan(ob, 1.0, TrackerConfig(early_reach=0.0))
+    assert late == [False, False, False, True]
+
+
+def test_a_far_person_at_the_start_waits_for_a_full_motion_window():
+    """The same walk from 4 m (surface 3.7 m from the lidar, beyond ``early_reach``): no early
+    evidence, the track moves from a full motion window on (0.75 s), as it does without it."""
+    ob = ObstacleSpec("p", (4.0, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
+    assert _moving_per_scan(ob, 1.0) == [False, False, False, True]
+    assert _moving_per_scan(ob, 1.0, TrackerConfig(early_reach=5.0)) == [False, False, True, True]
+
+
 def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():
     """A disc driven round a 3 m circle at 1.2 m/s (0.4 rad/s): the tracker's turn rate matches
     within 0.1 rad/s once it has been tracked for 2 s, and the turning prediction 1 s ahead is

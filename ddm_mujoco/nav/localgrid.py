@@ -151,19 +151,25 @@ def newly_occupied(hits: np.ndarray, before: Scan, tol: float = 0.3) -> np.ndarr
 
 class ScanHistory:
     """Earlier scans, for telling moving hits apart: ``push(scan)`` keeps it and returns the newest
-    scan at least ``window`` seconds older (None until there is one)."""
+    scan at least ``window`` seconds older (None until there is one). With ``early`` (s): until
+    there is one, the oldest scan at least ``early`` s older (the first scans of an episode)."""
 
-    def __init__(self, window: float):
+    def __init__(self, window: float, early: float | None = None):
         self.window = window
+        self.early = early
         self._scans: deque[Scan] = deque()  # oldest first
 
     def push(self, scan: Scan) -> Scan | None:
-        """Keep ``scan``; the scan of about one motion window earlier (None before there is one)."""
+        """Keep ``scan``; the scan of about one motion window earlier (None before there is one,
+        or, with ``early``, before there is one that old)."""
         h = self._scans
         h.append(scan)
         while len(h) > 1 and scan.time - h[1].time >= self.window:
             h.popleft()
-        return h[0] if scan.time - h[0].time >= self.window else None
+        age = scan.time - h[0].time
+        if age >= self.window or (self.early is not None and age >= self.early - 1e-9):
+            return h[0]
+        return None
 
 
 def build_grid(

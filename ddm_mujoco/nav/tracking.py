@@ -11,6 +11,9 @@ Every scan:
 3. **Motion evidence**: a segment counts as moving in this scan when enough of its hits lie where
    an earlier scan (``motion_window`` older) saw free space: walls and static obstacles stay where
    they were, and surfaces that newly come into view were hidden before, so neither gives evidence.
+   At the start of an episode, before any scan is that old, a segment whose surface is within
+   ``early_reach`` of the lidar is tested against the first scan from half a ``motion_window`` on
+   (a person starting a metre away walks into the robot within a second; farther ones wait).
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
@@ -53,6 +56,9 @@ class TrackerConfig:
     max_unseen: float = 1.5  # s of scans that look toward a track without a match before it dies
     max_hidden: float = 3.0  # s without a match in all (out of view included) before a track dies
     motion_window: float = 0.5  # s, age of the earlier scan for motion evidence
+    # m: at the start of an episode, segments whose surface is this close to the lidar get motion
+    # evidence against the first scan from half a motion window on; 0: none before a full window
+    early_reach: float = 2.0
     motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
     motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
@@ -102,6 +108,8 @@ class TrackerConfig:
                 raise ValueError(f"tracking.{k} must be >= 1, got {getattr(self, k)!r}")
         if self.min_speed < 0:
             raise ValueError(f"tracking.min_speed must be >= 0, got {self.min_speed!r}")
+        if not self.early_reach >= 0:
+            raise ValueError(f"tracking.early_reach must be >= 0, got {self.early_reach!r}")
         if self.max_hidden < self.max_unseen:
             raise ValueError(
                 f"tracking.max_hidden must be >= tracking.max_unseen "
@@ -309,7 +317,9 @@ class Tracker:
         self._matched = np.zeros(0)  # s, time of the last match (for the turn rate)
         self._blind = np.zeros(0)  # s since the last match that no scan could have seen the track
         self._next_id = 0
-        self._history = ScanHistory(self.config.motion_window)
+        # the first scans of an episode: near segments compare with the first from half a window
+        early = self.config.motion_window / 2 if self.config.early_reach > 0 else None
+        self._history = ScanHistory(self.config.motion_window, early=early)
         self._time: float | None = None
         self._model = None  # (dt, F, Q) of the last prediction step
         self.tracks: tuple[Track, ...] = ()
@@ -335,6 +345,10 @@ class Tracker:
             n = np.array([len(p) for p, _ in kept])
             starts = np.concatenate([[0], np.cumsum(n)[:-1]])
             ev = np.add.reduceat(new.astype(int), starts) / n >= c.motion_fraction
+            if scan.time - before.time < c.motion_window - 1e-9:  # early: only the near ones
+                o = np.asarray(scan.origin, dtype=float)[:2]
+                gap = np.array([np.hypot(*(d[0] - o)) - d[1] for _, d in kept])
+                ev &= gap < c.early_reach
         return [Segment(p, d[0], d[1], bool(e)) for (p, d), e in zip(kept, ev, strict=True)]
 
     def update(self, scan: Scan) -> tuple[Track, ...]:
