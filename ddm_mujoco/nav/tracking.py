@@ -345,9 +345,9 @@ class Tracker:
             n = np.array([len(p) for p, _ in kept])
             starts = np.concatenate([[0], np.cumsum(n)[:-1]])
             ev = np.add.reduceat(new.astype(int), starts) / n >= c.motion_fraction
-            if scan.time - before.time < c.motion_window - 1e-9:  # early: only the near ones
-                o = np.asarray(scan.origin, dtype=float)[:2]
-                gap = np.array([np.hypot(*(d[0] - o)) - d[1] for _, d in kept])
+            if scan.time - before.time < self._history.window:  # an early scan: the near ones
+                x, y, _ = scan.origin
+                gap = np.array([np.hypot(d[0][0] - x, d[0][1] - y) - d[1] for _, d in kept])
                 ev &= gap < c.early_reach
         return [Segment(p, d[0], d[1], bool(e)) for (p, d), e in zip(kept, ev, strict=True)]
 
