@@ -605,3 +605,46 @@ def test_a_track_out_of_view_coasts_to_max_hidden_and_one_in_view_dies_at_max_un
                 alive_until = t
         limit = cfg.max_hidden if case == "turned away" else cfg.max_unseen
         assert limit - dt - 1e-9 <= alive_until - t_last <= limit + 1e-9, (case, alive_until)
+
+
+def test_a_movers_shadow_is_in_the_grid_only_when_the_grid_sees_past_movers():
+    """A person 3 m ahead casts a shadow the lidar cannot see into: with ``sight`` (the scan read
+    past the person's own hits, :func:`past_movers`) the shadow's cells are grid points as far as
+    the beams beside the person reach (a wall 6 m ahead), and no farther; without it, none."""
+    from helpers import scan_of_points
+
+    from ddm_mujoco.nav.localgrid import RouteTrack, build_grid, past_movers, scan_points
+
+    ang = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    person = np.column_stack([3.0 + 0.3 * np.cos(ang), 0.3 * np.sin(ang)])
+    wall = np.column_stack([np.full(121, 6.0), np.linspace(-6.0, 6.0, 121)])
+    scan = scan_of_points(np.vstack([person, wall]), 360.0, 0.0)
+    hits = scan_points(scan)
+    own = np.hypot(hits[:, 0] - 3.0, hits[:, 1]) < 0.6
+    seen = past_movers(scan, own)
+    behind = np.flatnonzero(scan.hit)[own]
+    # the person's beams read as far as the nearer of the wall's beams either side of them
+    others = np.setdiff1d(np.arange(len(scan.ranges)), behind)
+    a = np.angle(np.exp(1j * scan.angles[others]))
+    flanks = (
+        scan.ranges[others[a > 0][np.argmin(a[a > 0])]],
+        scan.ranges[others[a < 0][np.argmax(a[a < 0])]],
+    )
+    assert 6.0 < min(flanks) < 6.1
+    np.testing.assert_array_equal(seen.ranges[behind], min(flanks))
+    assert np.array_equal(seen.ranges[others], scan.ranges[others])
+    route = RouteTrack.of(np.array([[0.0, 0.0], [8.0, 0.0]]))
+    kw = dict(resolution=0.25, perception=8.0, inflation=0.35, own=own, own_inflation=0.35)
+    plain = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), **kw)
+    past = build_grid(scan, (0.0, 0.0, 0.0), route, 0.0, (8.0, 0.0), sight=seen, **kw)
+
+    def shadow(g):  # grid points straight behind the person
+        p = g.points[1:]
+        return p[(np.abs(p[:, 1]) < 0.2) & (p[:, 0] > 3.5)]
+
+    assert len(shadow(plain)) == 0
+    # the shadow reaches as far as the beams beside it, never through the wall behind
+    assert len(shadow(past)) > 0 and shadow(past)[:, 0].max() < min(flanks)
+    assert past.points[:, 0].max() < 6.0
+    # every grid point of the plain grid is one of the other's (only the shadow is added)
+    assert {tuple(p) for p in plain.points} <= {tuple(p) for p in past.points}

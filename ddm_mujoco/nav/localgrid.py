@@ -10,7 +10,7 @@ component connected to it is kept.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -128,6 +128,33 @@ def scan_points(scan: Scan) -> np.ndarray:
     return scan.hit_points
 
 
+def past_movers(scan: Scan, own: np.ndarray) -> Scan:
+    """``scan`` as the grid's sight test reads it when the hits ``own`` (a bool per hit) are
+    tracked movers': each of their beams reads as far as the nearer of the first beams on either
+    side that hit no mover (never shorter than its own reading), so that the shadow a person casts
+    counts as seen where the space around it is. An invalid neighbour keeps the beam's own
+    reading."""
+    through = np.zeros(len(scan.ranges), dtype=bool)
+    through[np.flatnonzero(scan.hit)[own]] = True
+    clear = np.flatnonzero(~through)
+    if not through.any() or not len(clear):
+        return scan
+    seen = scan.seen_ranges
+    b = np.flatnonzero(through)
+    k = np.searchsorted(clear, b)  # the first clear beam after each shadowed one
+    if scan.full_ring:
+        right, left = clear[k % len(clear)], clear[k - 1]  # wrapping round the ring
+    else:
+        right = clear[np.minimum(k, len(clear) - 1)]
+        left = clear[np.maximum(k - 1, 0)]
+        right = np.where(right < b, left, right)  # no clear beam after: the one before only
+        left = np.where(left > b, right, left)
+    reach = np.minimum(seen[left], seen[right])
+    ranges = scan.ranges.copy()
+    ranges[b] = np.maximum(ranges[b], reach)
+    return replace(scan, ranges=ranges)
+
+
 def seen_free(scan: Scan, xy: np.ndarray, reach: float = np.inf):
     """For points ``xy`` (N, 2): their distance from the lidar, and how far the scan saw free
     space toward them (the shorter of the two beams around their bearing; -inf where a beam is
@@ -190,6 +217,7 @@ def build_grid(
     refine: int = 0,
     own: np.ndarray | None = None,
     own_inflation: float = 0.0,
+    sight: Scan | None = None,
 ) -> LocalGrid:
     """The local grid and goal. With ``before`` (an earlier scan) and ``moving_margin`` > 0, hits
     where ``before`` saw free space (moving obstacles) are kept ``moving_margin`` m farther away.
@@ -202,11 +230,13 @@ def build_grid(
     its route point crosses one of them is progress measured through a wall and is passed over.
     ``refine`` > 0 adds the points of a lattice ``2^refine`` times finer along the middle of every
     passage narrower than the lattice can follow (:func:`passage_points`: doorways, gaps between
-    obstacles), so that a gap the robot fits through keeps connected grid points."""
+    obstacles), so that a gap the robot fits through keeps connected grid points. ``sight``: the
+    scan as the line-of-sight test reads it (:func:`past_movers`; default ``scan``)."""
     x, y, _ = pose
     res = resolution
     lat = Lattice.around(x, y, res, perception)
-    keep = lat.in_sight(scan, perception)  # in range and in line of sight
+    # in range and in line of sight (of ``sight``, the scan as the sight test reads it, if given)
+    keep = lat.in_sight(scan if sight is None else sight, perception)
     hits = scan_points(scan)
     if own is not None and own.any():
         if own_inflation > 0 and keep.any():
@@ -219,7 +249,7 @@ def build_grid(
     if refine > 0 and len(blockers):
         F = passage_points(blockers, (x, y), perception, res, res / 2**refine, inflation)
         if len(F):
-            fd, ff = seen_free(scan, F)
+            fd, ff = seen_free(scan if sight is None else sight, F)
             F = F[fd < ff]
             refined = len(F)
     if moving_margin > 0 and before is not None and len(hits) and (keep.any() or len(F)):

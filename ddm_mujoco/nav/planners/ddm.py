@@ -15,6 +15,7 @@ from ddm_mujoco.nav.localgrid import (
     RouteTrack,
     ScanHistory,
     build_grid,
+    past_movers,
     scan_points,
 )
 from ddm_mujoco.nav.planners.base import (
@@ -85,6 +86,11 @@ class DDMConfig:
     # predicted to be when the robot would get there (in space and time), not inflated by the
     # margins as standing obstacles are (paper: every hit inflated alike)
     movers_in_time: bool = False
+    # With ``movers_in_time``: the grid's sight test looks past the moving tracks' own hits (the
+    # shadow a person casts counts as seen as far as the beams beside it reach; off: unseen, no
+    # grid points there, as in the paper). Off for ``ddm`` too: faster among people, but twice the
+    # collisions on DynaBARN's fast discs (docs/obstacles.md)
+    see_past_movers: bool = False
     # With ``speed_control``: when the path at full speed is not clear of the predictions, also
     # try sidesteps of 15 degrees up to this many either side of it at full speed and take the
     # clear one that gets closest to the path's end (0: slow down along the path, the paper's V)
@@ -267,9 +273,11 @@ class DDMPlanner:
             before = self._history.push(obs.scan) if c.moving_margin > 0 else None
         built = {} if built is None else built
         movers = obs.movers if c.predict else ()
-        blocked = own = None
+        blocked = own = sight = None
         if movers and c.movers_in_time:
             own = mover_hits(scan_points(obs.scan), movers)
+            if c.see_past_movers and own.any():
+                sight = past_movers(obs.scan, own)
         if movers:
 
             def blocked(pts, length):
@@ -295,6 +303,7 @@ class DDMPlanner:
                 refine=lv.refine,
                 own=own,
                 own_inflation=self.robot_radius + lv.min_margin,
+                sight=sight,
             )
 
         def grid_on(lv: GridLevel):
