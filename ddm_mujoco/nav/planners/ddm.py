@@ -88,8 +88,8 @@ class DDMConfig:
     movers_in_time: bool = False
     # With ``movers_in_time``: the grid's sight test looks past the moving tracks' own hits (the
     # shadow a person casts counts as seen as far as the beams beside it reach; off: unseen, no
-    # grid points there, as in the paper). Off for ``ddm`` too: faster among people, but twice the
-    # collisions on DynaBARN's fast discs (docs/obstacles.md)
+    # grid points there, as in the paper). Off for ``ddm`` too: faster among people, but more
+    # collisions among DynaBARN's fast discs (docs/obstacles.md)
     see_past_movers: bool = False
     # With ``speed_control``: when the path at full speed is not clear of the predictions, also
     # try sidesteps of 15 degrees up to this many either side of it at full speed and take the
