@@ -648,3 +648,29 @@ def test_a_movers_shadow_is_in_the_grid_only_when_the_grid_sees_past_movers():
     assert past.points[:, 0].max() < 6.0
     # every grid point of the plain grid is one of the other's (only the shadow is added)
     assert {tuple(p) for p in plain.points} <= {tuple(p) for p in past.points}
+
+
+def test_past_movers_on_a_lidar_with_a_blind_sector_reads_the_one_clear_side():
+    """A 270-degree lidar (its beams do not wrap round): a person at the edge of the field of view
+    has a clear beam on one side only, and its beams read that one; a beam with an invalid
+    neighbour keeps its own reading; beams of no mover are untouched."""
+    from ddm_mujoco.nav.localgrid import past_movers
+
+    angles = np.deg2rad(np.arange(-135.0, 135.0 + 1e-9, 1.0))
+    n = len(angles)
+    raw = np.full(n, 8.0)
+    raw[-4:] = 2.0  # a person at the left edge of the field of view: the last four beams
+    raw[10:13] = 3.0  # another person: beams 10-12, its left neighbour invalid
+    raw[13] = np.nan
+    raw[9] = 5.0
+    raw[0] = 6.0  # the first beam: what a ring that wrapped round would read for the last ones
+    scan = raw_to_scan(raw, angles, 10.0, 0.0, (0.0, 0.0, 0.0))
+    assert not scan.full_ring
+    own = np.zeros(int(scan.hit.sum()), dtype=bool)
+    beam = np.flatnonzero(scan.hit)
+    own[np.isin(beam, [*range(n - 4, n), 10, 11, 12])] = True
+    seen = past_movers(scan, own)
+    assert np.all(seen.ranges[-4:] == 8.0)  # the clear beam before them (none after)
+    assert np.all(seen.ranges[10:13] == 3.0)  # the invalid beam after them keeps their reading
+    rest = np.setdiff1d(np.arange(n), [*range(n - 4, n), 10, 11, 12])
+    np.testing.assert_array_equal(seen.ranges[rest], scan.ranges[rest])
