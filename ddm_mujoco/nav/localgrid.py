@@ -235,8 +235,8 @@ def build_grid(
     x, y, _ = pose
     res = resolution
     lat = Lattice.around(x, y, res, perception)
-    # in range and in line of sight (of ``sight``, the scan as the sight test reads it, if given)
-    keep = lat.in_sight(scan if sight is None else sight, perception)
+    sight = scan if sight is None else sight  # what the line-of-sight tests read
+    keep = lat.in_sight(sight, perception)  # in range and in line of sight
     hits = scan_points(scan)
     if own is not None and own.any():
         if own_inflation > 0 and keep.any():
@@ -249,7 +249,7 @@ def build_grid(
     if refine > 0 and len(blockers):
         F = passage_points(blockers, (x, y), perception, res, res / 2**refine, inflation)
         if len(F):
-            fd, ff = seen_free(scan if sight is None else sight, F)
+            fd, ff = seen_free(sight, F)
             F = F[fd < ff]
             refined = len(F)
     if moving_margin > 0 and before is not None and len(hits) and (keep.any() or len(F)):
