@@ -39,6 +39,7 @@ from ddm_mujoco.nav.prediction import (
     choose_speed,
     mover_hits,
 )
+from ddm_mujoco.nav.taut import taut
 from ddm_mujoco.world.lidar import Scan
 
 EVADE_AHEAD = 2.0  # m: an evasion makes for the route this far beyond the robot's progress
@@ -95,6 +96,11 @@ class DDMConfig:
     # try sidesteps of 15 degrees up to this many either side of it at full speed and take the
     # clear one that gets closest to the path's end (0: slow down along the path, the paper's V)
     sidesteps: int = 0
+    # The Path Finder's walk pulled taut within the grid (nav/taut.py): each vertex joined straight
+    # to the farthest later one the segment to which stays inside the grid and the robot radius +
+    # ``min_margin`` (of the level) from every standing hit (paper: the walk from lattice point to
+    # lattice point)
+    taut: bool = False
     # Passages narrower than the lattice can follow (doorways) get the points of a lattice 2^refine
     # times finer along their middle (localgrid.passage_points; 0: none, the paper's lattice)
     refine: int = 0
@@ -428,6 +434,10 @@ class DDMPlanner:
         if len(path_idx) < 2:
             return self._fallback(obs, pts, f"{self.name}: {reason}")
         path = pts[path_idx]
+        if self.config.taut:
+            path = taut(
+                path, pts, lv.resolution, self._standing(obs), self.robot_radius + lv.min_margin
+            )
         goal = (float(pts[grid.goal][0]), float(pts[grid.goal][1]))
         along = self._steers_along(obs)
         q, s_q = self._carrot(path, obs, along)
