@@ -21,6 +21,15 @@ INSIDE = 0.75
 SAMPLE = 0.25  # cells between the samples of a segment
 
 
+def fan_clearance(p0: np.ndarray, ends: np.ndarray, hits: np.ndarray) -> np.ndarray:
+    """(K,): m from the nearest of ``hits`` (M >= 1, 2) to each segment from ``p0`` to ``ends``
+    (K, 2)."""
+    rel, d = hits - p0, ends - p0  # (M, 2), (K, 2)
+    u = np.clip((rel @ d.T) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)  # (M, K)
+    gap = np.hypot(rel[:, None, 0] - u * d[None, :, 0], rel[:, None, 1] - u * d[None, :, 1])
+    return gap.min(axis=0)
+
+
 def _segments_inside(
     a: np.ndarray,
     ends: np.ndarray,
@@ -41,10 +50,7 @@ def _segments_inside(
     gap, _ = tree.query(samples, k=1, distance_upper_bound=INSIDE * cell)
     ok = ~np.logical_or.reduceat(~np.isfinite(gap), first)
     if len(hits) and ok.any():
-        rel_x, rel_y = hits[:, :1] - a[0], hits[:, 1:] - a[1]  # (M, 1)
-        dx, dy = d[:, 0], d[:, 1]
-        w = np.clip((rel_x * dx + rel_y * dy) / np.maximum(length * length, 1e-12), 0.0, 1.0)
-        ok &= np.hypot(rel_x - w * dx, rel_y - w * dy).min(axis=0) >= clearance
+        ok &= fan_clearance(a, ends, hits) >= clearance
     return ok
 
 

@@ -39,7 +39,7 @@ from ddm_mujoco.nav.prediction import (
     choose_speed,
     mover_hits,
 )
-from ddm_mujoco.nav.taut import taut
+from ddm_mujoco.nav.taut import fan_clearance, taut
 from ddm_mujoco.world.lidar import Scan
 
 EVADE_AHEAD = 2.0  # m: an evasion makes for the route this far beyond the robot's progress
@@ -595,10 +595,7 @@ class DDMPlanner:
         near = hits[np.hypot(*(hits - p0).T) < reach + self.robot_radius] if len(hits) else hits
         if not len(near):
             return 0
-        rel, d = near - p0, targets - p0  # (M, 2), (K, 2)
-        u = np.clip((rel @ d.T) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)  # (M, K)
-        gap = np.hypot(rel[:, None, 0] - u * d[None, :, 0], rel[:, None, 1] - u * d[None, :, 1])
-        clear = np.flatnonzero(gap.min(axis=0) > self.robot_radius)
+        clear = np.flatnonzero(fan_clearance(p0, targets, near) > self.robot_radius)
         return int(clear[0]) if len(clear) else None
 
     def _fallback(self, obs: Observation, pts, why: str) -> Plan:
