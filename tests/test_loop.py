@@ -101,6 +101,11 @@ def test_unknown_key_suggests_the_closest(tmp_path):
             'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\nresolution = 0\n',
             "resolution must be > 0",
         ),
+        (
+            'name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\n[planner]\n'
+            "predict_speed_horizon = 0\n",
+            "predict_speed_horizon must be > 0",
+        ),
         ('name = "x"\nstart = [0, 0, 0]\ndestination = [5, 0]\nmap = "nope"\n', "not found"),
         ('name = "x"\nstart = [0, 0, 0\n', "malformed TOML"),
         (

@@ -1,5 +1,7 @@
 """Tracking from scans against MuJoCo's ground truth, and planning against the predictions."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -362,6 +364,55 @@ def test_speed_choice_yields_to_a_crosser_and_evades_a_rammer():
     assert ch2.evading and ch2.command[0] < 0  # it backs away from the rammer, never into the wall
     traj = _evasion(ch2)
     assert np.min(np.hypot(traj[:, None, 0] - wall[:, 0], traj[:, None, 1] - wall[:, 1])) > 0.25
+
+
+def test_a_longer_speed_horizon_slows_for_a_crosser_met_after_two_seconds():
+    """A person 2.8 m to the side of the robot's way at x = 3 m walks across it at 1 m/s: at full
+    speed the robot is 0.32 m clear of the margin for the first 2 s and in contact at 2.9 s. The
+    speed control that looks 2 s ahead drives on at V; the one that looks 3 s ahead slows to a
+    speed whose 3 s roll-out keeps the margin."""
+    path = np.array([[0.0, 0.0], [6.0, 0.0]])
+    crosser = _track((3.0, -2.8), (0.0, 1.0), r=0.3)
+    need = 0.25 + PredictionConfig().margin
+    times = np.arange(1, 31) * 0.1
+    full = follow(path, (0.0, 0.0, 0.0), np.array([1.0]), times)
+    clear = dynamic_clearance(full, times, [crosser], PredictionConfig())[0] - need
+    assert clear[:20].min() > 0.3 and clear.min() < -PredictionConfig().margin  # contact at 2.9 s
+    two = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), PredictionConfig())
+    assert two.factor == 1.0 and not two.evading
+    c3 = PredictionConfig(speed_horizon=3.0)
+    three = choose_speed(path, 1.0, [crosser], 0.25, np.zeros((0, 2)), c3)
+    assert not three.evading and three.factor < 1.0
+    slow = follow(path, (0.0, 0.0, 0.0), np.array([three.factor]), times)
+    assert dynamic_clearance(slow, times, [crosser], c3).min() - need == pytest.approx(
+        three.clearance
+    )
+    assert three.clearance >= 0.0
+
+
+def test_the_speed_control_looks_past_the_horizon_only_within_a_tracks_reach():
+    """Beyond ``horizon`` (2 s) a prediction counts while its track has travelled at most ``reach``
+    (3 m): a person at 1 m/s who meets the robot's way at 2.9 s slows it; a disc at 2 m/s that
+    meets it at 2.9 s has travelled 5.8 m by then, and the robot drives on at V."""
+    path = np.array([[0.0, 0.0], [6.0, 0.0]])
+    c = PredictionConfig(speed_horizon=3.0, reach=3.0)
+    walker = _track((3.0, -2.8), (0.0, 1.0), r=0.3)
+    disc = _track((3.0, -5.6), (0.0, 2.0), r=0.3)
+    times = np.arange(1, 31) * 0.1
+    full = follow(path, (0.0, 0.0, 0.0), np.array([1.0]), times)
+    for tr in (walker, disc):  # both in contact with the robot at full speed near 2.9 s ...
+        assert dynamic_clearance(full, times, [tr], PredictionConfig())[0].min() < 0.25
+    # ... and clear of it for the first 2 s
+    assert dynamic_clearance(full[:, :20], times[:20], [disc], c).min() > 0.6
+    seen = dynamic_clearance(full, times, [disc], c)[0]
+    assert np.all(np.isinf(seen[20:])) and np.all(np.isfinite(seen[:20]))
+    assert np.all(np.isfinite(dynamic_clearance(full, times, [walker], c)))
+    slowed = choose_speed(path, 1.0, [walker], 0.25, np.zeros((0, 2)), c)
+    assert not slowed.evading and slowed.factor < 1.0
+    on = choose_speed(path, 1.0, [disc], 0.25, np.zeros((0, 2)), c)
+    assert on.factor == 1.0 and not on.evading
+    no_reach = choose_speed(path, 1.0, [disc], 0.25, np.zeros((0, 2)), replace(c, reach=0.0))
+    assert no_reach.factor < 1.0 or no_reach.evading
 
 
 def test_an_evasion_outruns_a_chaser_faster_than_v_only_with_the_sprint():

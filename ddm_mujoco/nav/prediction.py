@@ -40,6 +40,10 @@ class PredictionConfig:
     sigmas: float = 1.0  # the margin grows by this many prediction stds (the filter's covariance)
     accel: float = 0.0  # m/s^2, extra white-acceleration growth of the prediction's std
     speed_horizon: float = 2.0  # s, how far ahead the speed choice looks
+    # m: beyond ``horizon`` s the speed choice uses a track's prediction only while the track has
+    # travelled at most this far along it (0: every track's up to ``speed_horizon``); how far a
+    # prediction holds is a distance: a fast disc on a curve leaves its line sooner in time
+    reach: float = 0.0
     speeds: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.0)  # fractions of V tried, fastest first
     backoff: float = 1.0  # m an evasion in reverse may drive (the robot may not see behind)
     dt: float = 0.1  # s, time step of the speed check
@@ -53,7 +57,7 @@ class PredictionConfig:
         for k in ("horizon", "speed_horizon", "dt", "backoff"):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.predict_{k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("window_before", "window_after", "margin", "sigmas", "accel"):
+        for k in ("window_before", "window_after", "margin", "sigmas", "accel", "reach"):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.predict_{k} must be >= 0, got {getattr(self, k)!r}")
         if not 0 <= self.sidesteps <= 12:
@@ -136,7 +140,9 @@ def dynamic_clearance(
     traj: np.ndarray, times: np.ndarray, tracks, c: PredictionConfig
 ) -> np.ndarray:
     """(K, T): distance from trajectory points (K, T, 2) at ``times`` (T,) to the nearest predicted
-    obstacle surface, less ``sigmas`` prediction stds (inf without tracks)."""
+    obstacle surface, less ``sigmas`` prediction stds (inf without tracks). With ``c.reach``, a
+    track's prediction counts beyond ``c.horizon`` only while the track has travelled at most
+    ``c.reach`` m."""
     if not tracks:
         return np.full(traj.shape[:2], np.inf)
     centres, r = predicted_discs(tracks, times, c.turn)
@@ -144,7 +150,14 @@ def dynamic_clearance(
     d = np.hypot(
         traj[:, :, None, 0] - centres[None, :, :, 0], traj[:, :, None, 1] - centres[None, :, :, 1]
     )
-    return (d - r[None, None, :] - c.sigmas * sig[None]).min(axis=2)
+    out = d - r[None, None, :] - c.sigmas * sig[None]
+    if c.reach > 0:
+        speed = np.array([float(np.hypot(*tr.velocity)) for tr in tracks])
+        t = np.asarray(times, dtype=float)[:, None]
+        # beyond the horizon (to rounding: times are multiples of dt) and beyond the reach
+        beyond = (t > c.horizon + 1e-9) & (t * speed[None, :] > c.reach)
+        out = np.where(beyond[None], np.inf, out)
+    return out.min(axis=2)
 
 
 def along(path: np.ndarray, s: np.ndarray, arc: np.ndarray | None = None) -> np.ndarray:

@@ -51,6 +51,9 @@ DDM_PRODUCT = {
     "alpha": 1.0,
     "movers_in_time": True,
     "sidesteps": 6,
+    "predict_speed_horizon": 3.0,
+    "predict_reach": 3.0,
+    "taut": True,
 }
 # The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its one uniform lattice and
 # alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm

@@ -83,6 +83,14 @@ class DDMConfig:
     predict_horizon: float = 2.0  # s, how far ahead the grid uses predictions
     predict_margin: float = 0.3  # m between the robot's circle and a predicted obstacle's disc
     predict_turn: bool = True  # the speed control predicts tracks turning at their turn rate
+    # s, how far ahead the speed control rolls out the path's speeds and the evasions against the
+    # predictions (``ddm``: 3 s, so that it slows before a crowd converges on its way)
+    predict_speed_horizon: float = 2.0
+    # m: beyond ``predict_horizon`` the speed control uses a track's prediction only while the
+    # track has travelled at most this far along it (0: every track's up to
+    # ``predict_speed_horizon``; ``ddm``: 3 m, a person walking at 1 m/s is looked at 3 s ahead, a
+    # disc at 1.5 m/s 2 s ahead)
+    predict_reach: float = 0.0
     # With ``predict``: the hits of moving tracks keep the grid off only where the tracks are
     # predicted to be when the robot would get there (in space and time), not inflated by the
     # margins as standing obstacles are (paper: every hit inflated alike)
@@ -129,6 +137,7 @@ class DDMConfig:
             "t_factor",
             "r_factor",
             "predict_horizon",
+            "predict_speed_horizon",
         ):
             if not getattr(self, k) > 0:
                 raise ValueError(f"planner.{k} must be > 0, got {getattr(self, k)!r}")
@@ -141,6 +150,7 @@ class DDMConfig:
             "lookahead",
             "backup_after",
             "predict_margin",
+            "predict_reach",
             "evade_speed",
             "finest",
             "min_perception",
@@ -202,6 +212,8 @@ class DDMPlanner:
             margin=config.predict_margin,
             turn=config.predict_turn,
             sidesteps=config.sidesteps,
+            speed_horizon=config.predict_speed_horizon,
+            reach=config.predict_reach,
         )
         # the last cycle's evasion (prediction.SpeedChoice), held while it is good
         self._evasion = None
