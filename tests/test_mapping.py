@@ -249,8 +249,9 @@ def test_a_kept_out_spot_sends_the_route_through_another_gap_and_is_passable_whe
 def test_barn_283_the_pocket_the_box_backs_out_of_is_kept_out_of_the_route():
     """BARN world 283 on one fixed 0.15 m lattice within 3 m (R 0.3 m, margin 0.05 m): the mapped
     route leads into a pocket wide enough for the planning circle but not for the Jackal's box;
-    ``ddm`` backs out, marks the spot, and the route goes the other way to the goal, without a
-    contact. The fitted grid (the default) passes the world without a contact too."""
+    ``ddm`` following the Path Finder's walk (``taut`` off) backs out, marks the spot, and the
+    route goes the other way to the goal, without a contact. The fitted grid (the default)
+    passes the world without a contact too."""
     world = load_barn_world(SHARED / "world_283.json")
     fixed = {
         "adapt": False,
@@ -261,6 +262,7 @@ def test_barn_283_the_pocket_the_box_backs_out_of_is_kept_out_of_the_route():
         "neighbour_radius": 0.3,
         "margin": 0.05,
         "moving_margin": 0.0,
+        "taut": False,
     }
     ep = run_episode(barn_scenario(world, "ddm", params=fixed), keep_plans=True)
     assert ep.metrics["outcome"] == "success" and ep.metrics["collisions"] == 0

@@ -86,16 +86,16 @@ def test_bad_cell_or_clearance_is_refused():
 
 def test_ddm_with_taut_drives_the_walk_pulled_straight():
     """In the open, toward a route off the lattice's axes: the Path Finder's walk on the 1 m
-    lattice bends from row to row; with ``taut`` the plan's path is its first and last point
-    joined straight, and the heading points along it."""
+    lattice bends from row to row (``taut`` off); ``ddm``'s plan (``taut`` on) is its first and
+    last point joined straight, and the heading points along it."""
     from ddm_mujoco.nav.planners import Observation, make_planner
 
     route = RouteTrack.of(np.array([[0.0, 0.0], [20.0, 7.0]]))
     obs = Observation(
         disc_scan((0.0, 0.0, 0.0), (50.0, 50.0), 1.0), (0.0, 0.0, 0.0), route, 0.0, (20.0, 7.0), 0.0
     )
-    walk = make_planner("ddm", {}, 0.3, 1.0).plan(obs)
-    pulled = make_planner("ddm", {"taut": True}, 0.3, 1.0).plan(obs)
+    walk = make_planner("ddm", {"taut": False}, 0.3, 1.0).plan(obs)
+    pulled = make_planner("ddm", {}, 0.3, 1.0).plan(obs)  # ``ddm`` pulls its walk taut
     assert len(walk.path) > 2 and len(pulled.path) == 2
     assert np.array_equal(pulled.path[0], walk.path[0]) and np.array_equal(
         pulled.path[-1], walk.path[-1]
