@@ -152,10 +152,10 @@ def dynamic_clearance(
     )
     out = d - r[None, None, :] - c.sigmas * sig[None]
     if c.reach > 0:
-        speed = np.array([float(np.hypot(*tr.velocity)) for tr in tracks])
-        t = np.asarray(times, dtype=float)[:, None]
+        v = _arrays(tracks)[1]
+        t = times[:, None]
         # beyond the horizon (to rounding: times are multiples of dt) and beyond the reach
-        beyond = (t > c.horizon + 1e-9) & (t * speed[None, :] > c.reach)
+        beyond = (t > c.horizon + 1e-9) & (t * np.hypot(v[:, 0], v[:, 1])[None, :] > c.reach)
         out = np.where(beyond[None], np.inf, out)
     return out.min(axis=2)
 
