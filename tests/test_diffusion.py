@@ -2,13 +2,14 @@
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.sparse as sp
 from helpers import disc_with_obstacle, lattice, u_shape
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.distance import cdist
 
-from ddm_mujoco.core import diffusion, lanczos
+from ddm_mujoco.core import banded, diffusion, lanczos
 from ddm_mujoco.core.diffusion import diffusion_coordinates, diffusion_map
 from ddm_mujoco.core.kernel import dense_kernel, kernel_pairs, pairs_within, sparse_kernel
 
@@ -250,6 +251,32 @@ def test_an_unconverged_krylov_space_never_costs_accuracy(monkeypatch):
     Df = cdist(fast.H, fast.H, "sqeuclidean")
     Dd = cdist(dense.H, dense.H, "sqeuclidean")
     assert np.abs(Df - Dd).max() <= 1e-9 * Dd.max()
+
+
+@pytest.mark.parametrize("n, kd", [(2, 1), (7, 1), (8, 2), (9, 5), (30, 40), (301, 23), (400, 97)])
+def test_the_compiled_four_column_band_solve_solves_the_factored_system(n, kd):
+    """``banded.solve4`` with ``dpbtrf``'s upper band factor of an SPD band matrix A gives X with
+    ``A X = B`` (odd and even n, a band wider than n), agrees with ``dpbtrs`` to rounding and
+    leaves B (here a slice of a wider basis) as it was."""
+    rng = np.random.default_rng(n + kd)
+    A = np.zeros((n, n))
+    for k in range(1, min(kd, n - 1) + 1):
+        v = rng.uniform(-1.0, 1.0, n - k) / kd
+        A += np.diag(v, k) + np.diag(v, -k)
+    A += np.diag(2.0 + rng.uniform(0.0, 1.0, n))  # diagonally dominant: SPD
+    band = min(kd, n - 1) if n > 1 else 1
+    ab = np.zeros((band + 1, n), order="F")
+    for k in range(band + 1):
+        ab[band - k, k:] = np.diag(A, k)
+    U, info = sla.lapack.dpbtrf(ab, lower=0)
+    assert info == 0
+    W = np.asfortranarray(rng.standard_normal((n, 12)))
+    B = W[:, 4:8]
+    kept = B.copy()
+    X = banded.solve4(U, B)
+    np.testing.assert_array_equal(B, kept)
+    np.testing.assert_allclose(A @ X, B, atol=1e-12 * np.abs(B).max())
+    np.testing.assert_allclose(X, sla.lapack.dpbtrs(U, B, lower=0)[0], rtol=0, atol=1e-13)
 
 
 def test_the_compiled_block_qr_is_a_qr_also_of_a_dependent_block():

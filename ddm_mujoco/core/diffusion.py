@@ -31,7 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ddm_mujoco.core import lanczos
+from ddm_mujoco.core import banded, lanczos
 from ddm_mujoco.core.kernel import (
     KERNEL_CUTOFF,
     check_points,
@@ -317,6 +317,11 @@ class _ShiftedSolver:
         return self, d_out
 
     @property
+    def band(self) -> np.ndarray | None:
+        """The banded Cholesky factor (``dpbtrf``'s upper band storage); None for the sparse LU."""
+        return self._band
+
+    @property
     def order(self) -> np.ndarray | None:
         """The order of the rows the solver works in: the banded factor's; None for the sparse
         LU (its own order stays inside the solve)."""
@@ -325,10 +330,11 @@ class _ShiftedSolver:
     def __call__(self, B: np.ndarray, ordered: bool = False) -> np.ndarray:
         """X with ``(shift I - P') X = B``; ``ordered``: B's rows (and X's) in :attr:`order`."""
         if self._band is not None:
-            if ordered:
-                return sla.lapack.dpbtrs(self._band, B, lower=0)[0]
-            x, _ = sla.lapack.dpbtrs(self._band, B[self._perm], lower=0)
-            return x[self._inv]
+            if not ordered:
+                return self(B[self._perm], ordered=True)[self._inv]
+            if B.shape[1] == 4 and self._band.shape[0] > 1:
+                return banded.solve4(self._band, B)  # the four columns in one pass
+            return sla.lapack.dpbtrs(self._band, B, lower=0)[0]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
 
 
@@ -387,6 +393,31 @@ def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) ->
     return m + b * max(1, int(np.ceil(need / b)))
 
 
+def _step(solve, W, m, b, band, dropped, dropped_sq, rng):
+    """One block Lanczos step from a basis of ``m`` columns (see :func:`_krylov_eigenpairs`):
+    the block's image ``solve(W[:, m : m + b])``, orthogonalised twice against the basis; a column
+    with nothing left of it (a direction already in the basis) continued with a fresh one from
+    ``rng`` (made on first need from a fixed seed: results must not depend on any caller state);
+    appended by :func:`lanczos.advance`. Returns (m + b, the step's B, ``dropped_sq`` with its
+    coefficients above the band, rng)."""
+    n = W.shape[0]
+    X = np.asfortranarray(solve(W[:, m : m + b], ordered=True))
+    scale = lanczos.column_norms(X)
+    k = m + b
+    Wk = W[:, :k]
+    C = lanczos.orthogonalize(Wk, X)
+    rest = lanczos.column_norms(X)
+    dead = rest <= 1e-8 * scale
+    if dead.any():  # an invariant direction: continue with a fresh one instead
+        dropped[m:k][dead] = rest[dead]
+        if rng is None:
+            rng = np.random.default_rng(12345)
+        X[:, dead] = rng.standard_normal((n, int(dead.sum())))
+        lanczos.orthogonalize(Wk, X)
+    Bn, more = lanczos.advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, SMALL_REST)
+    return k, Bn, dropped_sq + more, rng
+
+
 def _krylov_eigenpairs(
     pts: np.ndarray,
     sigma: float,
@@ -442,23 +473,14 @@ def _krylov_eigenpairs(
     check_at = min(max_dim, RR_FROM * b)  # too small to hold the answer before
     last = None
     dropped = np.zeros(max_dim + b)  # per column of W: the norm its image left out of the relation
+    fast = solve.band is not None and b == 4 and solve.band.shape[0] > 1
     while True:
-        X = np.asfortranarray(solve(W[:, m : m + b], ordered=True))
-        scale = lanczos.column_norms(X)
-        k = m + b
-        Wk = W[:, :k]
-        C = lanczos.orthogonalize(Wk, X)
-        rest = lanczos.column_norms(X)
-        dead = rest <= 1e-8 * scale
-        if dead.any():  # an invariant direction: continue with a fresh one instead
-            dropped[m:k][dead] = rest[dead]
-            if rng is None:
-                rng = np.random.default_rng(12345)
-            X[:, dead] = rng.standard_normal((n, int(dead.sum())))
-            lanczos.orthogonalize(Wk, X)
-        Bn, more = lanczos.advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, SMALL_REST)
-        dropped_sq += more
-        m = k
+        if fast and m < check_at:  # the steps in one compiled call, until the check or a stall
+            m, Bn, dropped_sq = lanczos.grow(
+                solve.band, W, m, check_at, band, dropped_sq, SMALL_REST
+            )
+        if m < check_at:  # a step here: the sparse LU's, or a block with an invariant direction
+            m, Bn, dropped_sq, rng = _step(solve, W, m, b, band, dropped, dropped_sq, rng)
         if m < check_at:
             continue
         # Rayleigh-Ritz on the block tridiagonal part of W^T M W (a banded eigensolver); what

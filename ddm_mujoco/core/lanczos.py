@@ -7,8 +7,10 @@ Ritz values' residual bounds from the eigenvectors of ``T``. As numpy calls each
 more in call overhead than in arithmetic (a few microseconds against one for a 300 x 4 block), so
 they are compiled once per machine (``numba.njit(cache=True)``): the products with the basis are
 numba's ``np.dot`` (the BLAS that SciPy ships, dgemm), the QR of a block Householder reflections
-written out (a 300 x 4 block is too small for LAPACK's blocking to pay). The shifted
-solves and the banded eigensolver of ``T`` stay one LAPACK call each, from
+written out (a 300 x 4 block is too small for LAPACK's blocking to pay). With the banded
+factor the steps between two Rayleigh-Ritz tests run in one compiled call (:func:`grow`, the
+solves :func:`ddm_mujoco.core.banded.solve4`); the sparse LU's solves, a block with a direction
+already in the basis and the banded eigensolver of ``T`` (``dsbevd``) are called from
 :mod:`ddm_mujoco.core.diffusion`.
 """
 
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from ddm_mujoco.core import banded
 
 
 @njit(cache=True)
@@ -213,3 +217,39 @@ def ritz_residuals(
             e += dropped[i] * abs(Z[i, col])
         res[j] = shift * e / mu[col] * min(abs(theta[j] ** t) / max(ref, 1e-300), 1.0)
     return k, res
+
+
+@njit(cache=True)
+def grow(
+    ab: np.ndarray,
+    W: np.ndarray,
+    m: int,
+    stop: int,
+    band: np.ndarray,
+    dropped_sq: float,
+    small_rest: float,
+) -> tuple[int, np.ndarray, float]:
+    """Block Lanczos steps of four columns from a basis of ``m`` columns while ``m < stop``, the
+    solves with the banded factor ``ab`` (:func:`ddm_mujoco.core.banded.solve4`): each step the
+    solve, Gram-Schmidt twice (:func:`orthogonalize`) and :func:`advance`, as the step that
+    ``diffusion._krylov_eigenpairs`` writes out, without returning to Python between steps.
+    Stops early (``m < stop``) before a block with a direction already in the basis: its fresh
+    directions come from the caller's generator. Returns (m, the last step's B, ``dropped_sq``
+    with the steps' coefficients above the band added)."""
+    b = 4
+    Bn = np.zeros((b, b))
+    dead = np.zeros(b, dtype=np.bool_)
+    while m < stop:
+        X = banded.solve4(ab, W[:, m : m + b])
+        scale = column_norms(X)
+        k = m + b
+        Wk = W[:, :k]
+        C = orthogonalize(Wk, X)
+        rest = column_norms(X)
+        for c in range(b):
+            if rest[c] <= 1e-8 * scale[c]:
+                return m, Bn, dropped_sq
+        Bn, more = advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, small_rest)
+        dropped_sq += more
+        m = k
+    return m, Bn, dropped_sq
