@@ -1,4 +1,9 @@
-"""Solves with a banded Cholesky factor for blocks of four right-hand sides, compiled (numba).
+"""The shifted diffusion matrix in LAPACK's band storage, and solves with its banded Cholesky
+factor for blocks of four right-hand sides, compiled (numba).
+
+:func:`assemble` builds ``shift I - P'`` straight from the kernel's pairs of points ordered row by
+row (the sums of the degrees in the order numpy's ``bincount`` makes them, so the matrix is the
+same bit for bit).
 
 The shifted diffusion matrix ``A = U^T U`` is factored by LAPACK's ``dpbtrf`` in its upper band
 storage (``ab[kd + i - j, j] = U[i, j]``, ``j - kd <= i <= j``); the block Lanczos iteration of
@@ -153,3 +158,44 @@ def solve4(ab: np.ndarray, B: np.ndarray) -> np.ndarray:
     _forward(ab, Y)
     _backward(ab, Y)
     return Y
+
+
+@njit(cache=True)
+def assemble(
+    lo: np.ndarray, hi: np.ndarray, w: np.ndarray, diag: np.ndarray, band: int, shift: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``shift I - P'`` in upper band storage (``ab[band + i - j, j]``, F-ordered ``band + 1 x
+    n``) from the kernel's pairs ``lo < hi`` (positions in the row-by-row order) with values w and
+    the kernel's diagonal ``diag``; with the degrees ``d = diag + the pairs' sums`` (in that
+    order). ``P' = D^-1/2 K D^-1/2``."""
+    n = diag.size
+    s_lo = np.zeros(n)
+    s_hi = np.zeros(n)
+    for p in range(lo.size):
+        s_lo[lo[p]] += w[p]
+    for p in range(hi.size):
+        s_hi[hi[p]] += w[p]
+    d = np.empty(n)
+    isd = np.empty(n)
+    for i in range(n):
+        d[i] = diag[i] + s_lo[i] + s_hi[i]
+        isd[i] = 1.0 / np.sqrt(d[i])
+    ab = np.zeros((n, band + 1)).T  # F-ordered
+    for p in range(lo.size):
+        ab[band + lo[p] - hi[p], hi[p]] = -(w[p] * isd[lo[p]] * isd[hi[p]])
+    for i in range(n):
+        ab[band, i] = shift - diag[i] * isd[i] * isd[i]
+    return ab, d
+
+
+@njit(cache=True)
+def band_bound(u: np.ndarray, width: float) -> int:
+    """An upper bound of the band of points ordered by the coordinate ``u`` under a kernel of
+    reach ``width``: the most points that follow one within ``width`` in u, without finding the
+    pairs."""
+    y = np.sort(u)
+    ends = np.searchsorted(y, y + width, side="right")
+    most = 0
+    for i in range(y.size):
+        most = max(most, ends[i] - (i + 1))
+    return most

@@ -281,7 +281,11 @@ class _ShiftedSolver:
         the kernel's pairs (no sparse matrix is built). Otherwise a sparse LU."""
         n = pts.shape[0]
         width = np.sqrt(KERNEL_CUTOFF * sigma)
-        bounds = (_band_bound(pts[:, ::-1], width), _band_bound(pts, width))  # by x, by y
+        # by x, by y: the most points that follow one within the kernel's reach
+        bounds = (
+            banded.band_bound(pts[:, 0].copy(), width),
+            banded.band_bound(pts[:, 1].copy(), width),
+        )
         axis = int(bounds[1] <= bounds[0])
         wide = bounds[axis] > BAND_FRACTION * n and n > DENSE_LIMIT
         kp = kernel_pairs(pts, sigma, axis=axis)
@@ -292,12 +296,12 @@ class _ShiftedSolver:
             q = (1.0 + np.bincount(lo, w, n) + np.bincount(hi, w, n)) ** -alpha
             w = w * q[lo] * q[hi]
             diag = q * q
-        d = diag + np.bincount(lo, w, n) + np.bincount(hi, w, n)  # degrees, row by row
-        isd = 1.0 / np.sqrt(d)
-        off = w * isd[lo] * isd[hi]  # P' off the diagonal
         d_out = np.empty(n)
-        d_out[kp.order] = d
         if wide:
+            d = diag + np.bincount(lo, w, n) + np.bincount(hi, w, n)  # degrees, row by row
+            isd = 1.0 / np.sqrt(d)
+            off = w * isd[lo] * isd[hi]  # P' off the diagonal
+            d_out[kp.order] = d
             i, j = kp.order[lo], kp.order[hi]
             Pp = sp.csr_matrix(
                 (
@@ -310,9 +314,8 @@ class _ShiftedSolver:
         self = cls.__new__(cls)
         self._lu = None
         self._order(kp.order)
-        ab = np.zeros((band + 1, n), order="F")
-        ab.reshape(-1, order="F")[band + lo - hi + (band + 1) * hi] = -off  # A[lo, hi]
-        ab[band] = shift - diag * isd * isd
+        ab, d = banded.assemble(lo, hi, w, diag, band, shift)
+        d_out[kp.order] = d
         self._band = _checked(*sla.lapack.dpbtrf(ab, lower=0, overwrite_ab=1))
         return self, d_out
 
@@ -336,14 +339,6 @@ class _ShiftedSolver:
                 return banded.solve4(self._band, B)  # the four columns in one pass
             return sla.lapack.dpbtrs(self._band, B, lower=0)[0]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
-
-
-def _band_bound(pts: np.ndarray, width: float) -> int:
-    """An upper bound of the band of the points ordered row by row under a kernel of reach
-    ``width``: the most points that follow one within ``width`` in y (within 20 % of the band on
-    lattices), without finding the pairs. Of ``pts[:, ::-1]``: column by column."""
-    y = np.sort(pts[:, 1])
-    return int((np.searchsorted(y, y + width, side="right") - np.arange(1, y.size + 1)).max())
 
 
 def _checked(factor: np.ndarray, info: int) -> np.ndarray:
