@@ -552,6 +552,27 @@ def test_a_sidestep_passes_behind_a_crosser_the_path_would_wait_for():
     assert walled.speed == pytest.approx(0.0, abs=1e-9)
 
 
+def test_a_forward_sidestep_is_never_one_that_only_moves_away_from_the_paths_end():
+    """A person walking head-on down a 2 m path, 2.5 m ahead: no speed along the path is clear
+    (standing, the robot is met at about 1.5 s). A sidestep of 60 degrees passes the person
+    clear but ends farther from the path's end than the robot stands now; taken without
+    ``sidestep_forward``, with it the robot does not sidestep (it evades or slows instead, and
+    whatever it does keeps its distance-to-go from growing through a sidestep)."""
+    path = np.array([[0.0, 0.0], [2.0, 0.0]])
+    walker = _track((2.5, 0.0), (-1.0, 0.0), r=0.3)
+    c = PredictionConfig(sidesteps=6, speed_horizon=3.0)
+    times = np.arange(1, round(c.speed_horizon / c.dt) + 1) * c.dt
+    along_path = follow(path, (0.0, 0.0, 0.0), np.asarray(c.speeds), times)
+    assert (dynamic_clearance(along_path, times, [walker], c).min(axis=1) < 0.25 + c.margin).all()
+    free = choose_speed(path, 1.0, [walker], 0.25, np.zeros((0, 2)), c)
+    assert free.sidestep
+    end = steer((0.0, 0.0, 0.0), [free.heading], [free.speed], times)[0, -1]
+    assert np.hypot(*(end - path[-1])) > 2.0  # it ends farther from the path's end than now
+    fwd = PredictionConfig(sidesteps=6, speed_horizon=3.0, sidestep_forward=True)
+    held = choose_speed(path, 1.0, [walker], 0.25, np.zeros((0, 2)), fwd)
+    assert not held.sidestep
+
+
 def test_a_movers_hits_keep_the_grid_off_only_where_it_will_be_with_movers_in_time():
     """Grid & Goal with a tracked person's hits: as a standing obstacle they clear the margin around
     them; as a mover's own hits only the bare ``own_inflation`` (the prediction does the rest)."""

@@ -52,6 +52,10 @@ class PredictionConfig:
     # directions either side of the path's (SIDESTEP_STEP apart) at full speed, and take whichever
     # clear candidate gets closest to the path's end (0: slow down along the path or stop)
     sidesteps: int = 0
+    # A sidestep must also end nearer the path's end than the robot is now: where no path speed
+    # is clear, a sidestep that only moves away from the people is not taken (the slow-down or
+    # the evasion decides instead)
+    sidestep_forward: bool = False
 
     def __post_init__(self):
         for k in ("horizon", "speed_horizon", "dt", "backoff"):
@@ -316,7 +320,8 @@ def _sidestep(
     """A heading ``c.sidesteps`` steps either side of the path's direction (or within two of the
     robot's own) driven at ``speed``, clear of every prediction and of the static hits, that ends
     closer to the path's end than any clear speed along the path (``trajs``, ``clear``: those
-    roll-outs) would; None when there is none (the caller's slow-down then decides)."""
+    roll-outs) would, and with ``c.sidestep_forward`` closer than the robot is now; None when
+    there is none (the caller's slow-down then decides)."""
     o = np.asarray(pose[:2], dtype=float)
     aim = along(path, np.array([SIDESTEP_AHEAD]))[0] - o
     base = float(np.arctan2(aim[1], aim[0])) if np.hypot(*aim) > 1e-6 else float(pose[2])
@@ -335,7 +340,10 @@ def _sidestep(
     goal = path[-1]
     gap_path = np.where(ok_path, np.hypot(*(trajs[:, -1] - goal).T), np.inf)
     gap_side = np.where(ok_side, np.hypot(*(side[:, -1] - goal).T), np.inf)
-    if not np.isfinite(gap_side).any() or gap_side.min() >= gap_path.min():
+    best_path = gap_path.min()
+    if c.sidestep_forward:
+        best_path = min(best_path, float(np.hypot(*(o - goal))))
+    if not np.isfinite(gap_side).any() or gap_side.min() >= best_path:
         return None
     j = int(np.argmin(gap_side))
     return SpeedChoice(

@@ -104,6 +104,10 @@ class DDMConfig:
     # try sidesteps of 15 degrees up to this many either side of it at full speed and take the
     # clear one that gets closest to the path's end (0: slow down along the path, the paper's V)
     sidesteps: int = 0
+    # With sidesteps: a sidestep must also end nearer the path's end than the robot is now, so that
+    # where no speed along the path is clear the robot slows or evades instead of driving off
+    # beside people who walk the way it steps (paper: no sidesteps)
+    sidestep_forward: bool = False
     # The Path Finder's walk pulled taut within the grid (nav/taut.py): each vertex joined straight
     # to the farthest later one the segment to which stays inside the grid and the robot radius +
     # ``min_margin`` (of the level) from every standing hit (paper: the walk from lattice point to
@@ -212,6 +216,7 @@ class DDMPlanner:
             margin=config.predict_margin,
             turn=config.predict_turn,
             sidesteps=config.sidesteps,
+            sidestep_forward=config.sidestep_forward,
             speed_horizon=config.predict_speed_horizon,
             reach=config.predict_reach,
         )
