@@ -321,8 +321,10 @@ class _ShiftedSolver:
 
     @property
     def band(self) -> np.ndarray | None:
-        """The banded Cholesky factor (``dpbtrf``'s upper band storage); None for the sparse LU."""
-        return self._band
+        """The banded Cholesky factor (``dpbtrf``'s upper band storage) where blocks of four
+        columns are solved with it by :func:`banded.solve4` (a band of at least one diagonal off
+        the main one); None otherwise (the sparse LU, a diagonal matrix)."""
+        return self._band if self._band is not None and self._band.shape[0] > 1 else None
 
     @property
     def order(self) -> np.ndarray | None:
@@ -335,7 +337,7 @@ class _ShiftedSolver:
         if self._band is not None:
             if not ordered:
                 return self(B[self._perm], ordered=True)[self._inv]
-            if B.shape[1] == 4 and self._band.shape[0] > 1:
+            if B.shape[1] == 4 and self.band is not None:
                 return banded.solve4(self._band, B)  # the four columns in one pass
             return sla.lapack.dpbtrs(self._band, B, lower=0)[0]
         return self._lu.solve(np.ascontiguousarray(B[self._perm]))[self._inv]
@@ -397,11 +399,9 @@ def _step(solve, W, m, b, band, dropped, dropped_sq, rng):
     coefficients above the band, rng)."""
     n = W.shape[0]
     X = np.asfortranarray(solve(W[:, m : m + b], ordered=True))
-    scale = lanczos.column_norms(X)
     k = m + b
     Wk = W[:, :k]
-    C = lanczos.orthogonalize(Wk, X)
-    rest = lanczos.column_norms(X)
+    scale, C, rest = lanczos.project(Wk, X)
     dead = rest <= 1e-8 * scale
     if dead.any():  # an invariant direction: continue with a fresh one instead
         dropped[m:k][dead] = rest[dead]
@@ -468,7 +468,7 @@ def _krylov_eigenpairs(
     check_at = min(max_dim, RR_FROM * b)  # too small to hold the answer before
     last = None
     dropped = np.zeros(max_dim + b)  # per column of W: the norm its image left out of the relation
-    fast = solve.band is not None and b == 4 and solve.band.shape[0] > 1
+    fast = solve.band is not None and b == 4
     while True:
         if fast and m < check_at:  # the steps in one compiled call, until the check or a stall
             m, Bn, dropped_sq = lanczos.grow(

@@ -46,6 +46,15 @@ def orthogonalize(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def project(Wk: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A new block X (``n x b``, in place) taken off the basis ``Wk`` by :func:`orthogonalize`:
+    (X's column norms before, the coefficients, the norms of what is left)."""
+    scale = column_norms(X)
+    C = orthogonalize(Wk, X)
+    return scale, C, column_norms(X)
+
+
+@njit(cache=True)
 def _reflect(V: np.ndarray, j: int, tau: float, A: np.ndarray, c: int) -> None:
     """Apply the reflector ``I - tau v v^T`` (``v = V[j:, j]``) to ``A[j:, c]``."""
     s = 0.0
@@ -241,11 +250,9 @@ def grow(
     dead = np.zeros(b, dtype=np.bool_)
     while m < stop:
         X = banded.solve4(ab, W[:, m : m + b])
-        scale = column_norms(X)
         k = m + b
         Wk = W[:, :k]
-        C = orthogonalize(Wk, X)
-        rest = column_norms(X)
+        scale, C, rest = project(Wk, X)
         for c in range(b):
             if rest[c] <= 1e-8 * scale[c]:
                 return m, Bn, dropped_sq
