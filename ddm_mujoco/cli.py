@@ -660,8 +660,8 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--planner",
         default=None,
-        help="ddm, ddm-paper, astar, dwa, mppi, straight, an installed plug-in (list --planners), "
-        "module:Class or path/to/file.py:Class",
+        help="ddm, ddm-paper, astar, dwa, mppi, orca, straight, an installed plug-in "
+        "(list --planners), module:Class or path/to/file.py:Class",
     )
     p.add_argument(
         "--set",

@@ -27,6 +27,7 @@ def planner_parameters_page() -> str:
     from ddm_mujoco.nav.planners.ddm import DDMConfig
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
+    from ddm_mujoco.nav.planners.orca import OrcaConfig
     from ddm_mujoco.nav.planners.straight import StraightConfig
     from ddm_mujoco.schema import config_keys, format_value
 
@@ -54,6 +55,7 @@ def planner_parameters_page() -> str:
         ),
         ("`dwa`: `DWAConfig`", DWAConfig, ""),
         ("`mppi`: `MPPIConfig`", MPPIConfig, ""),
+        ("`orca`: `OrcaConfig`", OrcaConfig, ""),
         ("`straight`: `StraightConfig`", StraightConfig, ""),
     ]
     for title, cls, note in sections:

@@ -7,7 +7,7 @@ from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import cKDTree
 
 from ddm_mujoco.nav.localgrid import RouteTrack
-from ddm_mujoco.nav.planners import Observation, PlanMode, make_planner
+from ddm_mujoco.nav.planners import Observation, PlanMode, heading_to_unicycle, make_planner
 from ddm_mujoco.nav.planners.astar import grid_astar
 from ddm_mujoco.world.build import WorldSpec, build_world
 from ddm_mujoco.world.maps import parse_map
@@ -268,3 +268,92 @@ def test_dwa_turn_recovery_keeps_to_one_side_and_backs_up_where_it_cannot_go_on(
     assert abs(yaw) < np.radians(40)  # it never turned into the post
     k = max(i for i, c in enumerate(cmds) if c is not None and c[0] == 0.0 and c[1] != 0.0)
     assert cmds[k + 1] is not None and cmds[k + 1][0] < 0  # then it backs up
+
+
+def test_orca_in_the_open_drives_at_its_preferred_velocity_toward_the_route():
+    """With nothing in sight ORCA's velocity is the preferred one: V toward the route point
+    ``pursuit`` m ahead; within 1 m of the destination it slows with the distance."""
+    from helpers import scan_of_points
+
+    orca = make_planner("orca", {}, 0.3, 1.0)
+    route = RouteTrack.of(np.array([[0.0, 0.0], [3.0, 4.0], [10.0, 4.0]]))
+    scan = scan_of_points(np.zeros((0, 2)), 360.0, 0.0)
+    obs = Observation(scan, (0.0, 0.0, 0.0), route, 0.0, (10.0, 4.0), 0.0)
+    u = orca.velocity(obs)
+    assert np.allclose(u, [0.6, 0.8], atol=1e-6)  # toward (1.2, 1.6), 2 m along the first leg
+    p = orca.plan(obs)
+    assert p.mode is PlanMode.FOLLOWING and abs(p.speed - 1.0) < 1e-6
+    assert abs(p.heading - np.arctan2(0.8, 0.6)) < 1e-6
+    near = Observation(scan, (9.5, 4.0, 0.0), route, route.length - 0.5, (10.0, 4.0), 0.0)
+    assert np.allclose(orca.velocity(near), [0.5, 0.0], atol=1e-6)
+
+
+def test_orca_stops_short_of_a_wall_across_its_route_without_touching_it():
+    """The route runs through a wall: ORCA's obstacle constraints (the scan's hits as squares, none
+    to be reached within ``time_horizon_obst``) slow the robot as it nears the wall, so that it
+    comes to rest in front of it and never touches it."""
+    model, info = build_world(WorldSpec(map=parse_map(ROOM), start=(4.0, 0.0, 0.0)))
+    ph = Physics(model, info, np.random.default_rng(0))
+    orca = make_planner("orca", {}, info.robot_radius, 1.0)
+    route = RouteTrack.of(np.array([[4.0, 0.0], [30.0, 0.0]]))
+    steps = round(0.25 / model.opt.timestep)
+    xs = []
+    for _ in range(100):  # 25 s
+        fwd, _, w = ph.body_velocity()
+        x = ph.pose()[0]
+        obs = Observation(ph.scan(), ph.pose(), route, x - 4.0, (30.0, 0.0), ph.time, (fwd, w))
+        p = orca.plan(obs)
+        v, om = heading_to_unicycle(p.heading, ph.pose()[2], p.speed)
+        ph.set_unicycle(v, om)
+        ph.step(steps)
+        xs.append(ph.pose()[0])
+    assert ph.monitor.count == 0
+    assert max(xs) < 9.0 - info.robot_radius  # the wall's face is at x = 9
+    assert max(xs) > 8.0  # it drove up to it
+    assert abs(xs[-1] - xs[-5]) < 0.05  # and (nearly) stands there
+
+
+@pytest.mark.parametrize("visible", [True, False])
+def test_orca_passes_people_who_see_it_and_grazes_people_who_do_not(visible):
+    """CrowdNav's circle crossing, seed 0: ORCA shares every avoidance with the other agents, so
+    among people who see the robot it crosses without contact; people who do not see it take no
+    share of the avoidance and touch it (as CrowdNav reports for its ORCA policy)."""
+    from ddm_mujoco.bench.families import generate
+    from ddm_mujoco.simulation import run_episode
+
+    fam = "crowdnav-circle-visible" if visible else "crowdnav-circle"
+    m = run_episode(generate(fam, 0), seed=0, planner="orca").metrics
+    if visible:
+        assert m["outcome"] == "success" and m["collisions"] == 0
+        assert m["min_mover_clearance"] > 0.0
+    else:
+        assert m["collisions"] > 0 and m["min_mover_clearance"] < 0.0
+
+
+def test_orca_sees_the_scans_hits_as_walls_within_their_tolerance():
+    """Consecutive hits become a chain of segments that passes within SIMPLIFY_TOL of each of
+    them (a straight wall one segment, a ring of hits one chain of chords), a lone hit a small
+    counter-clockwise square."""
+    from ddm_mujoco.nav.planners.orca import HIT_HALF, SIMPLIFY_TOL, hit_obstacles
+
+    def dist_to(seg, p):
+        a, b = seg
+        t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return float(np.hypot(*(a + t * (b - a) - p)))
+
+    wall = np.column_stack([np.full(50, 2.0), np.linspace(-1.0, 1.0, 50)])
+    obs = hit_obstacles(np.vstack([wall, [[5.0, 5.0]]]))
+    assert len(obs) == 2 and np.allclose(obs[0], [[2.0, -1.0], [2.0, 1.0]])
+    sq = obs[1]
+    assert np.allclose(sq.mean(axis=0), [5.0, 5.0])
+    assert np.allclose(np.ptp(sq, axis=0), 2 * HIT_HALF)
+    area = 0.5 * np.sum(sq[:, 0] * np.roll(sq[:, 1], -1) - np.roll(sq[:, 0], -1) * sq[:, 1])
+    assert area > 0  # counter-clockwise
+    a = np.linspace(0.0, 2 * np.pi, 360, endpoint=False)
+    ring = 3.0 * np.column_stack([np.cos(a), np.sin(a)])
+    chain = hit_obstacles(ring, ring=True)
+    assert all(len(s) == 2 for s in chain) and len(chain) < 40
+    assert max(min(dist_to(s, p) for s in chain) for p in ring) <= SIMPLIFY_TOL + 1e-9
+    # one chain, opened at one gap between two beams' hits (0.05 m here: no way through)
+    ends = {tuple(np.round(v, 9)) for s in chain for v in s}
+    assert len(ends) == len(chain) + 1

@@ -26,6 +26,7 @@ def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
     from ddm_mujoco.nav.planners.ddm import DDMConfig
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
+    from ddm_mujoco.nav.planners.orca import OrcaConfig
     from ddm_mujoco.nav.tracking import TrackerConfig
     from ddm_mujoco.scenario import ScenarioError, parse_scenario
     from ddm_mujoco.world.crowd import CrowdConfig
@@ -39,6 +40,7 @@ def test_every_scenario_key_the_loader_takes_is_on_the_reference_page():
         ("planner", DDMConfig),
         ("planner", DWAConfig),
         ("planner", MPPIConfig),
+        ("planner", OrcaConfig),
         ("tracking", TrackerConfig),
         ("faults", FaultConfig),
         ("crowd", CrowdConfig),
@@ -67,10 +69,11 @@ def test_the_planner_and_cli_pages_list_every_field_command_and_option():
     from ddm_mujoco.nav.planners.ddm import DDMConfig
     from ddm_mujoco.nav.planners.dwa import DWAConfig
     from ddm_mujoco.nav.planners.mppi import MPPIConfig
+    from ddm_mujoco.nav.planners.orca import OrcaConfig
 
     hooks = _hooks()
     page = hooks.planner_parameters_page()
-    for cls in (DDMConfig, DWAConfig, MPPIConfig):
+    for cls in (DDMConfig, DWAConfig, MPPIConfig, OrcaConfig):
         for f in fields(cls):
             assert f.name == "speed" or f"| `{f.name}` |" in page, (cls.__name__, f.name)
     cli = hooks.cli_page()

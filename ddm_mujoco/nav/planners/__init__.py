@@ -6,8 +6,9 @@ configuration values it presets. ``ddm-paper``: the paper to the letter (T = 1 s
 t = n/2, r = 0.1 n, R = 2 m, a margin of 0.25 m around hits). ``ddm``: the product (``DDM_PRODUCT``
 says what it changes). ``astar``: ``ddm``'s grid, goal and fallbacks with A* in place of the
 diffusion maps. ``dwa``: ROS's Dynamic Window Approach. ``mppi``: Model Predictive Path Integral
-control with Nav2-style critics. ``straight``: follows the global path blindly. Any other name is a
-plug-in (:mod:`ddm_mujoco.nav.planners.plugins`: ``module:Class``, ``file.py:Class`` or an
+control with Nav2-style critics. ``orca``: the robot as an ORCA agent (RVO2) among the tracked
+movers, CrowdNav's baseline policy. ``straight``: follows the global path blindly. Any other name
+is a plug-in (:mod:`ddm_mujoco.nav.planners.plugins`: ``module:Class``, ``file.py:Class`` or an
 installed entry point).
 """
 
@@ -24,6 +25,7 @@ from ddm_mujoco.nav.planners.ddm import DDMConfig, DDMPlanner
 from ddm_mujoco.nav.planners.dwa import DWAConfig, DWAPlanner
 from ddm_mujoco.nav.planners.guard import Footprint
 from ddm_mujoco.nav.planners.mppi import MPPIConfig, MPPIPlanner
+from ddm_mujoco.nav.planners.orca import OrcaConfig, OrcaPlanner
 from ddm_mujoco.nav.planners.plugins import (
     PLUGIN_PERIOD,
     LocalPlanner,
@@ -100,6 +102,10 @@ def _mppi(context: PlannerContext, config: MPPIConfig):
     return MPPIPlanner(config, context.robot_radius, rng, footprint=context.footprint)
 
 
+def _orca(context: PlannerContext, config: OrcaConfig):
+    return OrcaPlanner(config, context.robot_radius)
+
+
 def _straight(context: PlannerContext, config: StraightConfig):
     return StraightPlanner(config)
 
@@ -113,6 +119,7 @@ BUILT_IN = {
         PlannerEntry("astar", DDMConfig, _diffusion(AStarPlanner), 0.25, DDM_PRODUCT, evades=True),
         PlannerEntry("dwa", DWAConfig, _dwa, 0.25, {"period": 0.25}),
         PlannerEntry("mppi", MPPIConfig, _mppi, 0.25, {"period": 0.25}),
+        PlannerEntry("orca", OrcaConfig, _orca, 0.25, {"period": 0.25}),
         PlannerEntry("straight", StraightConfig, _straight, 0.25),
     )
 }
