@@ -251,7 +251,9 @@ def grow(
     while m < stop:
         X = banded.solve4(ab, W[:, m : m + b])
         k = m + b
-        Wk = W[:, :k]
+        # W[:, :k] is contiguous (W is column-major) but typed as any layout here: said so, np.dot
+        # takes it as it is (the same products, bit for bit) instead of copying it at each one
+        Wk = np.asfortranarray(W[:, :k])
         scale, C, rest = project(Wk, X)
         for c in range(b):
             if rest[c] <= 1e-8 * scale[c]:
