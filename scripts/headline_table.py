@@ -25,7 +25,7 @@ DYNAMIC = (
     "dynabarn-medium",
     "dynabarn-hard",
 )
-ORDER = ("ddm", "ddm-paper", "astar", "dwa", "mppi")
+ORDER = ("ddm", "ddm-paper", "astar", "dwa", "mppi", "orca")
 
 
 def _rows(folders: list[str]) -> list[dict]:
