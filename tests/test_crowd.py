@@ -206,9 +206,11 @@ def test_crowdnav_families_draw_as_crowdnav_does(family):
             # crosses from one side to the other
             assert np.all(np.sign(p[:, 0]) != np.sign(g[:, 0]))
             assert np.all(np.abs(np.concatenate([p, g])) <= CROWDNAV_SQUARE / 2)
-    assert FAMILIES[family + "-visible" if family != "crowdnav-circle-20" else family].visible == (
-        family != "crowdnav-circle-20"
-    )
+    # CrowdNav's two settings of every crowd: people who do not see the robot, and "-visible"
+    seen = FAMILIES[family + "-visible"]
+    assert not f.visible and seen.visible
+    assert (seen.count, seen.radius, seen.speed) == (f.count, f.radius, f.speed)
+    assert seen.motion == f.motion
 
 
 @pytest.mark.parametrize(

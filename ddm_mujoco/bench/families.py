@@ -196,7 +196,9 @@ FAMILIES = {
                 ("square", 5, False),
                 ("square", 5, True),
                 ("circle", 10, False),
+                ("circle", 10, True),
                 ("circle", 20, False),
+                ("circle", 20, True),
             )
         ],
         Family(
