@@ -129,6 +129,23 @@ def test_a_person_walking_at_the_robot_from_the_start_is_moving_within_half_a_se
     assert late == [False, False, False, True]
 
 
+def test_early_evidence_confirms_a_near_person_at_the_second_scan_with_early_confirm():
+    """A disc whose surface is 0.4 m away at the start walking at the robot at 1 m/s (contact at
+    0.4 s): with ``early_confirm`` the second scan's early evidence confirms its track at once, so
+    it is moving at 0.25 s with about its velocity; without, not before the third scan (0.5 s, too
+    late to get out of its way). A far one is not changed: early evidence is only for near ones."""
+    ob = ObstacleSpec("p", (0.7, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
+    assert _moving_per_scan(ob, 0.5, TrackerConfig(early_confirm=True)) == [False, True]
+    assert _moving_per_scan(ob, 0.5) == [False, False]
+    far = ObstacleSpec("p", (4.0, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
+    assert _moving_per_scan(far, 1.0, TrackerConfig(early_confirm=True)) == [
+        False,
+        False,
+        False,
+        True,
+    ]
+
+
 def test_a_far_person_at_the_start_waits_for_a_full_motion_window():
     """The same walk from 4 m (surface 3.7 m from the lidar, beyond ``early_reach``): no early
     evidence, the track moves from a full motion window on (0.75 s), as it does without it."""

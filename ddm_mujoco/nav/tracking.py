@@ -13,7 +13,8 @@ Every scan:
    they were, and surfaces that newly come into view were hidden before, so neither gives evidence.
    At the start of an episode, before any scan is that old, a segment whose surface is within
    ``early_reach`` of the lidar is tested against the first scan from half a ``motion_window`` on
-   (a person starting a metre away walks into the robot within a second; farther ones wait).
+   (a person starting a metre away walks into the robot within a second; farther ones wait);
+   with ``early_confirm`` that early evidence confirms the track as moving at once.
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
@@ -59,6 +60,10 @@ class TrackerConfig:
     # m: at the start of an episode, segments whose surface is this close to the lidar get motion
     # evidence against the first scan from half a motion window on; 0: none before a full window
     early_reach: float = 2.0
+    # whether that early evidence confirms a track as moving at once (instead of counting as one
+    # of ``evidence_cycles`` scans): a person drawn 0.2 m from the robot walks into it within
+    # half a second
+    early_confirm: bool = False
     motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
     motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
@@ -165,6 +170,7 @@ class Segment:
     centre: np.ndarray  # (2,) disc centre
     radius: float  # m
     moving_evidence: bool
+    early: bool = False  # the evidence came from an early scan (``early_reach``)
 
 
 def segments(scan: Scan, config: TrackerConfig) -> list[np.ndarray]:
@@ -340,16 +346,21 @@ class Tracker:
         if not kept:
             return []
         ev = np.zeros(len(kept), dtype=bool)
+        early = False
         if before is not None:  # one motion test for the points of all discs
             new = newly_occupied(np.vstack([p for p, _ in kept]), before, c.motion_tol)
             n = np.array([len(p) for p, _ in kept])
             starts = np.concatenate([[0], np.cumsum(n)[:-1]])
             ev = np.add.reduceat(new.astype(int), starts) / n >= c.motion_fraction
-            if scan.time - before.time < self._history.window:  # an early scan: the near ones
+            early = scan.time - before.time < self._history.window
+            if early:  # an early scan: the near ones
                 x, y, _ = scan.origin
                 gap = np.array([np.hypot(d[0][0] - x, d[0][1] - y) - d[1] for _, d in kept])
                 ev &= gap < c.early_reach
-        return [Segment(p, d[0], d[1], bool(e)) for (p, d), e in zip(kept, ev, strict=True)]
+        return [
+            Segment(p, d[0], d[1], bool(e), early=bool(e) and early)
+            for (p, d), e in zip(kept, ev, strict=True)
+        ]
 
     def update(self, scan: Scan) -> tuple[Track, ...]:
         """Associate this scan's segments with the tracks, update their filters, start and drop
@@ -390,7 +401,7 @@ class Tracker:
             self._radius[j] = 0.7 * self._radius[j] + 0.3 * d.radius
             self._seen[j] = t
             self._hits[j] += 1
-            self._evidence[j] += int(d.moving_evidence)
+            self._evidence[j] += self._evidence_of(d)
             if np.hypot(*self._x[j, 2:]) > c.max_speed:  # a wrong match: start over from here
                 self._x[j] = [*d.centre, 0.0, 0.0]
                 self._P[j] = self._initial_P(d.radius)
@@ -421,7 +432,7 @@ class Tracker:
             self._seen = np.concatenate([self._seen, np.full(len(new), t)])
             self._hits = np.concatenate([self._hits, np.ones(len(new), dtype=int)])
             self._evidence = np.concatenate(
-                [self._evidence, [int(dets[i].moving_evidence) for i in new]]
+                [self._evidence, [self._evidence_of(dets[i]) for i in new]]
             )
             self._heading = np.concatenate([self._heading, np.full(len(new), np.nan)])
             self._omega = np.concatenate([self._omega, np.zeros(len(new))])
@@ -446,6 +457,14 @@ class Tracker:
             setattr(self, name, getattr(self, name)[alive])
         self.tracks = self._report(t)
         return self.tracks
+
+    def _evidence_of(self, d: Segment) -> int:
+        """The scans of motion evidence a matched segment counts for: one, or with
+        ``early_confirm`` all ``evidence_cycles`` for early evidence (a near segment in the
+        episode's first scans)."""
+        if d.early and self.config.early_confirm:
+            return self.config.evidence_cycles
+        return int(d.moving_evidence)
 
     def _turn(self, j: np.ndarray, t: float) -> None:
         """Update the turn-rate estimates of the tracks ``j`` (matched at ``t``) from how far each
