@@ -37,6 +37,7 @@ PLANNER_CASES = (
     ("open-random", 1, "astar"),
     ("open-random", 1, "dwa"),
     ("open-random", 1, "mppi"),
+    ("crowdnav-circle", 0, "orca"),
     ("crossing", 2, "straight"),
     ("open-static", 0, PLUGIN),
 )
@@ -142,10 +143,13 @@ def main(argv=None) -> int:
         args.out.write_text(json.dumps(got, indent=1) + "\n")
     if args.check:
         missing = sorted(set(want) - set(got)) if not args.only else []
+        new = [name for name in got if name not in want]  # nothing to compare them with
+        compared = len(got) - len(new)
         print(
-            f"{len(got) - len(differ)} of {len(got)} identical"
+            f"{compared - len(differ)} of {compared} identical"
             + (f"; differ: {differ}" if differ else "")
             + (f"; not run: {missing}" if missing else "")
+            + (f"; new (no fingerprint in {args.check.name}): {new}" if new else "")
         )
         return 1 if differ or missing else 0
     return 0
