@@ -121,37 +121,39 @@ def _moving_per_scan(ob, seconds, config=None):
 def test_a_person_walking_at_the_robot_from_the_start_is_moving_within_half_a_second():
     """A disc whose surface is 2 m away at the start, walking at the robot at 1 m/s (contact within
     1.5 s): it is within ``early_reach`` when the second scan tests it against the first, so its
-    track moves from the third scan (0.5 s) with about its velocity; with ``early_reach = 0`` it
-    waits for a full motion window (0.75 s)."""
+    track moves from the second scan (0.25 s) with about its velocity; with that evidence counted
+    as one scan of ``evidence_cycles`` (``early_confirm = false``) from the third (0.5 s); with
+    ``early_reach = 0`` it waits for a full motion window (0.75 s)."""
     ob = ObstacleSpec("p", (2.3, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
-    assert _moving_per_scan(ob, 1.0) == [False, False, True, True]
+    assert _moving_per_scan(ob, 1.0) == [False, True, True, True]
+    counted = _moving_per_scan(ob, 1.0, TrackerConfig(early_confirm=False))
+    assert counted == [False, False, True, True]
     late = _moving_per_scan(ob, 1.0, TrackerConfig(early_reach=0.0))
     assert late == [False, False, False, True]
 
 
-def test_early_evidence_confirms_a_near_person_at_the_second_scan_with_early_confirm():
+def test_early_evidence_confirms_a_near_person_at_the_second_scan():
     """A disc whose surface is 0.4 m away at the start walking at the robot at 1 m/s (contact at
-    0.4 s): with ``early_confirm`` the second scan's early evidence confirms its track at once, so
-    it is moving at 0.25 s with about its velocity; without, not before the third scan (0.5 s, too
-    late to get out of its way). A far one is not changed: early evidence is only for near ones."""
+    0.4 s): the second scan's early evidence confirms its track at once, so it is moving at 0.25 s
+    with about its velocity; with ``early_confirm = false`` not before the third scan (0.5 s, too
+    late to get out of its way)."""
     ob = ObstacleSpec("p", (0.7, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
-    assert _moving_per_scan(ob, 0.5, TrackerConfig(early_confirm=True)) == [False, True]
-    assert _moving_per_scan(ob, 0.5) == [False, False]
-    far = ObstacleSpec("p", (4.0, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
-    assert _moving_per_scan(far, 1.0, TrackerConfig(early_confirm=True)) == [
-        False,
-        False,
-        False,
-        True,
-    ]
+    assert _moving_per_scan(ob, 0.5) == [False, True]
+    assert _moving_per_scan(ob, 0.5, TrackerConfig(early_confirm=False)) == [False, False]
 
 
 def test_a_far_person_at_the_start_waits_for_a_full_motion_window():
     """The same walk from 4 m (surface 3.7 m from the lidar, beyond ``early_reach``): no early
-    evidence, the track moves from a full motion window on (0.75 s), as it does without it."""
+    evidence, the track moves from a full motion window on (0.75 s), with ``early_confirm`` or
+    without; with ``early_reach = 5`` it is a near one (moving at 0.25 s, or at 0.5 s with
+    ``early_confirm = false``)."""
     ob = ObstacleSpec("p", (4.0, 0.0), radius=0.3, motion="linear", speed=1.0, heading=np.pi)
     assert _moving_per_scan(ob, 1.0) == [False, False, False, True]
-    assert _moving_per_scan(ob, 1.0, TrackerConfig(early_reach=5.0)) == [False, False, True, True]
+    counted = TrackerConfig(early_confirm=False)
+    assert _moving_per_scan(ob, 1.0, counted) == [False, False, False, True]
+    assert _moving_per_scan(ob, 1.0, TrackerConfig(early_reach=5.0)) == [False, True, True, True]
+    near = TrackerConfig(early_reach=5.0, early_confirm=False)
+    assert _moving_per_scan(ob, 1.0, near) == [False, False, True, True]
 
 
 def test_turn_rate_of_a_disc_circling_the_robot_and_its_turning_prediction():

@@ -14,7 +14,7 @@ Every scan:
    At the start of an episode, before any scan is that old, a segment whose surface is within
    ``early_reach`` of the lidar is tested against the first scan from half a ``motion_window`` on
    (a person starting a metre away walks into the robot within a second; farther ones wait);
-   with ``early_confirm`` that early evidence confirms the track as moving at once.
+   that early evidence confirms the track as moving at once (``early_confirm``).
 4. **Association**: discs and predicted tracks are matched by ``linear_sum_assignment`` on centre
    distance, within a gate that grows with the track's uncertainty and radius.
 5. **Filter**: a constant-velocity Kalman filter per track (white-acceleration process noise);
@@ -63,7 +63,7 @@ class TrackerConfig:
     # whether that early evidence confirms a track as moving at once (instead of counting as one
     # of ``evidence_cycles`` scans): a person drawn 0.2 m from the robot walks into it within
     # half a second
-    early_confirm: bool = False
+    early_confirm: bool = True
     motion_tol: float = 0.15  # m: a hit counts as newly occupied this far inside seen-free space
     motion_fraction: float = 0.25  # share of a segment's hits newly occupied for evidence
     evidence_cycles: int = 2  # scans with motion evidence before a track counts as moving
