@@ -41,8 +41,9 @@ BENCH = [
     ("bench_people", "dynabarn-medium", 11),
     ("bench_people", "dynabarn-hard", 3),
     ("bench_people", "indoor", 14),  # its route planned again from another room
-    ("crowdnav", "crowdnav-square", 33),
+    ("crowdnav", "crowdnav-square", 33),  # a person drawn beside the robot, confirmed early
     ("crowdnav", "crowdnav-circle", 99),
+    ("crowdnav", "crowdnav-circle-20", 63),  # a collision in the jam
 ]
 
 
