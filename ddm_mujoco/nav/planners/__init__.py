@@ -53,6 +53,7 @@ DDM_PRODUCT = {
     "alpha": 1.0,
     "movers_in_time": True,
     "sidesteps": 6,
+    "sidestep_forward": True,
     "predict_speed_horizon": 3.0,
     "predict_reach": 3.0,
     "taut": True,
