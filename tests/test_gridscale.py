@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from helpers import door_map
 
-from ddm_mujoco.nav.gridscale import ladder, path_clear
+from ddm_mujoco.nav.gridscale import drive_share, ladder, path_clear
 from ddm_mujoco.nav.localgrid import RouteTrack
 from ddm_mujoco.nav.planners import Observation, make_planner
 from ddm_mujoco.nav.route import RouteError, plan_fitted_route, plan_route
@@ -139,3 +139,37 @@ def test_a_gap_narrower_than_the_footprint_is_still_refused_with_the_reason():
     assert "about 0.40 m wide" in msg and "bare footprint" in msg
     with pytest.raises(RouteError, match="at all"):
         plan_fitted_route(door_map(0), (2.0, 3.0), (8.0, 3.0), RADIUS, 0.25)
+
+
+def test_a_finer_level_drives_at_v_where_nothing_near_needs_its_caution():
+    """The finer level's speed share is a caution for what it may not show in time: a standing hit
+    near the robot's circle, a mover whose prediction does not hold over the speed horizon. With
+    neither (a person at 1 m/s: 3 m in 3 s, within the reach) the share is 1; 0.5 m from a post it
+    is half of V, never below the level's own; a disc at 1.5 m/s (4.5 m in 3 s, beyond a 3 m
+    reach) keeps the level's share; so does ``full_at`` 0."""
+    assert drive_share(0.4, 5.0, [1.0], 3.0, 3.0, 1.0) == 1.0
+    assert drive_share(0.4, 0.5, [], 3.0, 3.0, 1.0) == pytest.approx(0.5)
+    assert drive_share(0.7, 0.5, [], 3.0, 3.0, 1.0) == pytest.approx(0.7)
+    assert drive_share(0.4, 5.0, [1.0, 1.5], 3.0, 3.0, 1.0) == pytest.approx(0.4)
+    assert drive_share(0.4, 5.0, [1.5], 3.0, 0.0, 1.0) == 1.0  # no reach: every prediction holds
+    assert drive_share(0.4, 5.0, [], 3.0, 3.0, 0.0) == pytest.approx(0.4)
+
+
+@pytest.mark.parametrize("x", [1.5, 2.6])
+def test_through_a_gap_on_a_finer_level_the_plan_drives_faster_with_share_clearance(x):
+    """The 0.9 m gap of the wall at x = 3.5 takes the robot to a finer level, which drives at its
+    speed share of V; with ``share_clearance = 1`` the plan's speed is V where the wall is more than
+    1 m from the robot's circle (x = 1.5: the gap's edges 2.05 m from its centre) and the share the
+    clearance gives nearer it (x = 2.6: the edges at 1.01 m, 0.76 of V), never below the level's."""
+    pose = (x, 0.5, 0.0)
+    scan = _wall_scan(pose, 0.9, wall_x=3.5)
+    plain = make_planner("ddm", {}, RADIUS, 1.0)
+    p0 = plain.plan(_obs(scan, pose))
+    share = plain.level.speed_share
+    assert plain.level.resolution < 1.0 and share < 1.0
+    assert p0.speed == pytest.approx(share)
+    fast = make_planner("ddm", {"share_clearance": 1.0}, RADIUS, 1.0)
+    p1 = fast.plan(_obs(scan, pose))
+    assert fast.level == plain.level
+    clearance = np.hypot(3.5 - x, 0.45) - RADIUS  # to the gap's edges (the beams end on them)
+    assert p1.speed == pytest.approx(max(share, min(1.0, clearance)), abs=0.01)

@@ -103,6 +103,29 @@ def ladder(
     return tuple(out)
 
 
+def drive_share(
+    share: float,
+    clearance: float,
+    mover_speeds,
+    horizon: float,
+    reach: float,
+    full_at: float,
+) -> float:
+    """The share of V to drive at on a level whose ``speed_share`` is ``share``. A finer level is
+    slower because it sees less far: the caution is for what it may not show in time, a post or a
+    corner near the robot and a mover whose prediction does not hold. So where the nearest
+    standing hit is ``clearance`` m from the robot's circle and every moving track
+    (``mover_speeds``, m/s) travels at most ``reach`` m in the speed control's ``horizon`` s (its
+    prediction holds over it; ``reach`` 0: every prediction counts to the horizon), the share
+    rises with the clearance to 1 at ``full_at`` m; otherwise, and with ``full_at`` 0, it is
+    ``share``."""
+    if full_at <= 0 or share >= 1.0:
+        return share
+    if reach > 0 and any(v * horizon > reach for v in mover_speeds):
+        return share
+    return max(share, min(1.0, clearance / full_at))
+
+
 def lead(grid, origin: float, level: GridLevel) -> float:
     """m the grid's goal leads beyond the robot, in the goal's score (route progress less distance
     from the route): ``origin`` is the robot's own score (inf: the goal is the destination; -inf:

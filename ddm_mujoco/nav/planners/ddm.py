@@ -9,7 +9,14 @@ from threadpoolctl import ThreadpoolController
 
 from ddm_mujoco.core.diffusion import DEFAULT_MAX_POINTS, diffusion_coordinates
 from ddm_mujoco.core.pathfinder import find_path
-from ddm_mujoco.nav.gridscale import FINEST_PER_RADIUS, GridLevel, choose, ladder, path_clear
+from ddm_mujoco.nav.gridscale import (
+    FINEST_PER_RADIUS,
+    GridLevel,
+    choose,
+    drive_share,
+    ladder,
+    path_clear,
+)
 from ddm_mujoco.nav.localgrid import (
     GOAL_ROUTE_WEIGHT,
     RouteTrack,
@@ -131,6 +138,11 @@ class DDMConfig:
     finest: float = 0.0
     # m, the least reach of a finer level (never beyond the lidar's range)
     min_perception: float = 3.0
+    # m: on a finer level the robot drives at V instead of the level's ``speed_share`` where no
+    # standing hit is within this distance of its circle and every moving track's prediction holds
+    # over the speed horizon (nav/gridscale.drive_share); nearer a standing hit the share rises
+    # with the clearance (0: always the level's share, as on one fixed lattice)
+    share_clearance: float = 0.0
 
     def __post_init__(self):
         for k in (
@@ -158,6 +170,7 @@ class DDMConfig:
             "evade_speed",
             "finest",
             "min_perception",
+            "share_clearance",
         ):
             if getattr(self, k) < 0:
                 raise ValueError(f"planner.{k} must be >= 0, got {getattr(self, k)!r}")
@@ -224,6 +237,7 @@ class DDMPlanner:
         self._evasion = None
         # s: time the guard started refusing every command (None: it is not)
         self._refused_since = None
+        self._share_here = 0.0  # the share of V a finer level may take this cycle (_open_share)
         self._backing_until = -np.inf  # s: backing up until then
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
         self._ladders: dict[float, tuple[GridLevel, ...]] = {}  # by the lidar's range
@@ -271,8 +285,27 @@ class DDMPlanner:
 
     @property
     def cruise(self) -> float:
-        """m/s the robot drives at on the last cycle's lattice (V on the coarsest)."""
-        return self.config.speed * self.level.speed_share
+        """m/s the robot drives at on the last cycle's lattice (V on the coarsest; on a finer one
+        its speed share, or more where :func:`drive_share` allows)."""
+        return self.config.speed * max(self.level.speed_share, self._share_here)
+
+    def _open_share(self, obs: Observation) -> float:
+        """The share of V a finer level may drive at in this cycle's surroundings
+        (:func:`drive_share` with a share of 0; 0 without ``share_clearance``)."""
+        c = self.config
+        if c.share_clearance <= 0:
+            return 0.0
+        st = obs.standing
+        near = np.hypot(st[:, 0] - obs.pose[0], st[:, 1] - obs.pose[1]).min() if len(st) else np.inf
+        speeds = [float(np.hypot(*tr.velocity)) for tr in obs.movers]
+        return drive_share(
+            0.0,
+            max(0.0, float(near) - self.robot_radius),
+            speeds,
+            c.predict_speed_horizon,
+            c.predict_reach,
+            c.share_clearance,
+        )
 
     def candidate_levels(self, obs: Observation) -> tuple[GridLevel, ...]:
         """The lattices this cycle may take: the ladder from one level coarser than the last
@@ -423,6 +456,7 @@ class DDMPlanner:
         return rev, started and rev is not None
 
     def _plan(self, obs: Observation) -> Plan:
+        self._share_here = self._open_share(obs)
         levels = self.candidate_levels(obs)
         before = self._history.push(obs.scan) if self.config.moving_margin > 0 else None
         built: dict[GridLevel, object] = {}
