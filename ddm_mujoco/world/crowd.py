@@ -33,6 +33,38 @@ DISC_SIDES = 12  # a static disc is this polygon in RVO2 (circumscribed)
 SLOW_NEAR_GOAL = 1.0  # m: within this of its last goal a person slows down (CrowdNav's ORCA policy)
 
 
+def rvo_simulator(c, radius: float, max_speed: float):
+    """A fresh RVO2 simulation (``pyrvo``) stepping ``c.period`` s, with ``c``'s ORCA settings
+    (``neighbor_dist``, ``max_neighbors``, ``time_horizon``, ``time_horizon_obst``) and ``radius``
+    m, ``max_speed`` m/s as its agents' defaults."""
+    import pyrvo  # imported where it is used
+
+    return pyrvo.RVOSimulator(
+        c.period,
+        c.neighbor_dist,
+        int(c.max_neighbors),
+        c.time_horizon,
+        c.time_horizon_obst,
+        radius,
+        max_speed,
+    )
+
+
+def add_rvo_agent(sim, c, position, radius: float, max_speed: float, velocity) -> int:
+    """Add an agent at ``position`` (m) moving at ``velocity`` (m/s) to ``sim`` with ``c``'s ORCA
+    settings, ``radius`` m and ``max_speed`` m/s; its id."""
+    return sim.add_agent(
+        tuple(map(float, position)),
+        c.neighbor_dist,
+        int(c.max_neighbors),
+        c.time_horizon,
+        c.time_horizon_obst,
+        float(radius),
+        float(max_speed),
+        tuple(map(float, velocity)),
+    )
+
+
 @dataclass(frozen=True)
 class CrowdConfig:
     """How people react (the scenario's ``[crowd]`` table)."""
@@ -159,18 +191,8 @@ class Crowd:
         self._rvo = self._build_rvo() if self._orca.any() else None
 
     def _build_rvo(self):
-        import pyrvo
-
         c = self.config
-        sim = pyrvo.RVOSimulator(
-            c.period,
-            c.neighbor_dist,
-            int(c.max_neighbors),
-            c.time_horizon,
-            c.time_horizon_obst,
-            PERSON_RADIUS + ORCA_RADIUS_PAD,
-            1.0,
-        )
+        sim = rvo_simulator(c, PERSON_RADIUS + ORCA_RADIUS_PAD, 1.0)
         for bx, by, hx, hy in self.wall_boxes:  # counter-clockwise
             sim.add_obstacle(
                 [(bx - hx, by - hy), (bx + hx, by - hy), (bx + hx, by + hy), (bx - hx, by + hy)]
@@ -182,28 +204,12 @@ class Crowd:
         sim.process_obstacles()
         for i in np.flatnonzero(self._orca):
             s = self.specs[i]
-            self._agent[int(i)] = sim.add_agent(
-                tuple(map(float, s.position)),
-                c.neighbor_dist,
-                int(c.max_neighbors),
-                c.time_horizon,
-                c.time_horizon_obst,
-                float(s.radius) + ORCA_RADIUS_PAD,
-                float(s.v_pref),
-                (0.0, 0.0),
+            self._agent[int(i)] = add_rvo_agent(
+                sim, c, s.position, float(s.radius) + ORCA_RADIUS_PAD, s.v_pref, (0.0, 0.0)
             )
         # the robot as one more agent (its own velocity; RVO2's answer for it is unused)
         if c.visible:
-            self._robot_agent = sim.add_agent(
-                (1e6, 1e6),
-                c.neighbor_dist,
-                int(c.max_neighbors),
-                c.time_horizon,
-                c.time_horizon_obst,
-                PERSON_RADIUS,
-                10.0,
-                (0.0, 0.0),
-            )
+            self._robot_agent = add_rvo_agent(sim, c, (1e6, 1e6), PERSON_RADIUS, 10.0, (0.0, 0.0))
         return sim
 
     def preferred(self, pos: np.ndarray) -> np.ndarray:

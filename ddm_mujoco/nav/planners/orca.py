@@ -22,12 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddm_mujoco.nav.planners.base import Observation, Plan, PlanMode
+from ddm_mujoco.world.crowd import ORCA_RADIUS_PAD, add_rvo_agent, rvo_simulator
 
 SLOW_WITHIN = 1.0  # m: within this of the destination the preferred speed falls with the distance
 SEGMENT_GAP = 0.3  # m: two consecutive hits at most this far apart are one wall segment
 HIT_HALF = 0.05  # m: half the side of the square obstacle a lone hit becomes
 SIMPLIFY_TOL = 0.03  # m: a wall segment passes this close to every hit it stands for
-RADIUS_PAD = 0.01  # m added to every agent's radius (as CrowdNav does)
 
 
 @dataclass(frozen=True)
@@ -123,37 +123,30 @@ class OrcaPlanner:
     name = "orca"
 
     def __init__(self, config: OrcaConfig, robot_radius: float):
-        import pyrvo  # a dependency of the crowds too; imported where it is used
-
-        self._rvo = pyrvo
         self.config = config
         self.robot_radius = float(robot_radius)
 
-    def preferred(self, obs: Observation) -> np.ndarray:
-        """(2,) m/s: toward the route point ``pursuit`` m past the robot's progress at V, slowing
-        within ``SLOW_WITHIN`` of the destination."""
+    def target(self, obs: Observation) -> np.ndarray:
+        """(2,) m: the route point ``pursuit`` m past the robot's progress."""
+        return obs.route.point_at(min(obs.s_robot + self.config.pursuit, obs.route.length))
+
+    def preferred(self, obs: Observation, target: np.ndarray | None = None) -> np.ndarray:
+        """(2,) m/s: toward ``target`` (default :meth:`target`) at V, slowing within
+        ``SLOW_WITHIN`` of the destination."""
         c = self.config
         xy = np.array(obs.pose[:2], dtype=float)
-        target = obs.route.point_at(min(obs.s_robot + c.pursuit, obs.route.length))
-        d = target - xy
+        d = (self.target(obs) if target is None else target) - xy
         n = float(np.hypot(*d))
         if n < 1e-9:
             return np.zeros(2)
         left = float(np.hypot(*(np.asarray(obs.destination, dtype=float) - xy)))
         return d / n * c.speed * min(1.0, left / SLOW_WITHIN)
 
-    def velocity(self, obs: Observation) -> np.ndarray:
-        """(2,) m/s: ORCA's new velocity for the robot."""
+    def velocity(self, obs: Observation, pref: np.ndarray | None = None) -> np.ndarray:
+        """(2,) m/s: ORCA's new velocity for the robot preferring ``pref`` (default
+        :meth:`preferred`)."""
         c = self.config
-        sim = self._rvo.RVOSimulator(
-            c.period,
-            c.neighbor_dist,
-            int(c.max_neighbors),
-            c.time_horizon,
-            c.time_horizon_obst,
-            self.robot_radius + RADIUS_PAD,
-            c.speed,
-        )
+        sim = rvo_simulator(c, self.robot_radius + ORCA_RADIUS_PAD, c.speed)
         xy = np.array(obs.pose[:2], dtype=float)
         hits = obs.standing
         if len(hits):
@@ -166,40 +159,38 @@ class OrcaPlanner:
         # the measured speed, within the top speed (RVO2's constraints assume no agent is faster)
         v_fwd = float(np.clip(obs.velocity[0], -c.speed, c.speed))
         yaw = float(obs.pose[2])
-        me = sim.add_agent(
-            (float(xy[0]), float(xy[1])),
-            c.neighbor_dist,
-            int(c.max_neighbors),
-            c.time_horizon,
-            c.time_horizon_obst,
-            self.robot_radius + c.safety_space + RADIUS_PAD,
+        me = add_rvo_agent(
+            sim,
+            c,
+            xy,
+            self.robot_radius + c.safety_space + ORCA_RADIUS_PAD,
             c.speed,
             (v_fwd * np.cos(yaw), v_fwd * np.sin(yaw)),
         )
         for tr in obs.movers:
             v = (float(tr.velocity[0]), float(tr.velocity[1]))
-            a = sim.add_agent(
-                (float(tr.position[0]), float(tr.position[1])),
-                c.neighbor_dist,
-                int(c.max_neighbors),
-                c.time_horizon,
-                c.time_horizon_obst,
-                float(tr.radius) + RADIUS_PAD,
+            a = add_rvo_agent(
+                sim,
+                c,
+                tr.position,
+                float(tr.radius) + ORCA_RADIUS_PAD,
                 max(float(np.hypot(*v)), 1e-3),
                 v,
             )
             sim.set_agent_pref_velocity(a, v)
-        sim.set_agent_pref_velocity(me, tuple(map(float, self.preferred(obs))))
+        if pref is None:
+            pref = self.preferred(obs)
+        sim.set_agent_pref_velocity(me, tuple(map(float, pref)))
         sim.do_step()
         return np.array(sim.get_agent_velocity(me).to_tuple(), dtype=float)
 
     def plan(self, obs: Observation) -> Plan:
         """Head where ORCA's velocity points at its speed (stop and turn toward the route when it
         is nil)."""
-        u = self.velocity(obs)
-        pref = self.preferred(obs)
+        goal = self.target(obs)
+        pref = self.preferred(obs, goal)
+        u = self.velocity(obs, pref)
         speed = float(np.hypot(*u))
-        goal = obs.route.point_at(min(obs.s_robot + self.config.pursuit, obs.route.length))
         yielded = speed < float(np.hypot(*pref)) - 1e-6 or float(u @ pref) < speed**2 - 1e-6
         mode = PlanMode.EVADING if yielded else PlanMode.FOLLOWING
         if speed < 1e-6:
