@@ -57,6 +57,7 @@ DDM_PRODUCT = {
     "predict_speed_horizon": 3.0,
     "predict_reach": 3.0,
     "taut": True,
+    "share_clearance": 1.0,
 }
 # The paper's grid and kernel stay ddm-paper's whatever a scenario sets: its one uniform lattice and
 # alpha = 0 (a scenario's refined or fitted lattice, or density-normalised kernel, applies to ddm

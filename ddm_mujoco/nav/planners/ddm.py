@@ -141,7 +141,7 @@ class DDMConfig:
     # m: on a finer level the robot drives at V instead of the level's ``speed_share`` where no
     # standing hit is within this distance of its circle and every moving track's prediction holds
     # over the speed horizon (nav/gridscale.drive_share); nearer a standing hit the share rises
-    # with the clearance (0: always the level's share, as on one fixed lattice)
+    # with the clearance (0: always the level's share, as on one fixed lattice; ``ddm``: 1 m)
     share_clearance: float = 0.0
 
     def __post_init__(self):
