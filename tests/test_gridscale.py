@@ -158,17 +158,19 @@ def test_a_finer_level_drives_at_v_where_nothing_near_needs_its_caution():
 @pytest.mark.parametrize("x", [1.5, 2.6])
 def test_through_a_gap_on_a_finer_level_the_plan_drives_faster_with_share_clearance(x):
     """The 0.9 m gap of the wall at x = 3.5 takes the robot to a finer level, which drives at its
-    speed share of V; with ``share_clearance = 1`` the plan's speed is V where the wall is more than
-    1 m from the robot's circle (x = 1.5: the gap's edges 2.05 m from its centre) and the share the
-    clearance gives nearer it (x = 2.6: the edges at 1.01 m, 0.76 of V), never below the level's."""
+    speed share of V with ``share_clearance = 0``; with ``share_clearance = 1`` (``ddm``'s) the
+    plan's speed is V where the wall is more than 1 m from the robot's circle (x = 1.5: the gap's
+    edges 2.05 m from its centre) and the share the clearance gives nearer it (x = 2.6: the edges
+    at 1.01 m, 0.76 of V), never below the level's."""
     pose = (x, 0.5, 0.0)
     scan = _wall_scan(pose, 0.9, wall_x=3.5)
-    plain = make_planner("ddm", {}, RADIUS, 1.0)
+    plain = make_planner("ddm", {"share_clearance": 0.0}, RADIUS, 1.0)
     p0 = plain.plan(_obs(scan, pose))
     share = plain.level.speed_share
     assert plain.level.resolution < 1.0 and share < 1.0
     assert p0.speed == pytest.approx(share)
-    fast = make_planner("ddm", {"share_clearance": 1.0}, RADIUS, 1.0)
+    fast = make_planner("ddm", {}, RADIUS, 1.0)
+    assert fast.config.share_clearance == 1.0
     p1 = fast.plan(_obs(scan, pose))
     assert fast.level == plain.level
     clearance = np.hypot(3.5 - x, 0.45) - RADIUS  # to the gap's edges (the beams end on them)
