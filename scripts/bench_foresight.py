@@ -1,0 +1,213 @@
+"""What better predictions could buy `ddm` among movers that do not react to the robot: an oracle
+study (the planner's predictions replaced, never the product's behaviour).
+
+Every episode is run with the planner's predictions of the moving obstacles taken from:
+
+* ``tracker``: the tracker's tracks from the scans (the product);
+* ``oracle``: the movers' true positions and velocities now (``tracking.oracle``), extrapolated at
+  constant velocity as the product extrapolates a track;
+* ``future``: the movers' true future: each track's prediction at ``t + tau`` is where the mover
+  nearest it really is then (recorded in a first run of the same episode: a mover that does not
+  react to the robot moves the same whatever the robot does, which the replay checks);
+
+each with the uncertainty margin as the product grows it (one prediction std, from the track's
+filter covariance) and with no std at all (``-nostd``: the margin ``predict_margin`` alone). The
+oracles are patched into :mod:`ddm_mujoco.nav.prediction` (the grid's :func:`blocked_in_time`,
+the speed control's :func:`predicted_discs`) for the run only. Families whose people see the
+robot are refused (their future depends on it).
+
+    python scripts/bench_foresight.py --family crowdnav-circle --seeds 0-99 [--jobs 2]
+
+Prints a table (success, collision, mean time of the successes per family and mode) and writes
+JSON (default ``benchmarks/results/bench_foresight.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import multiprocessing
+import os
+import sys
+from collections import Counter
+from pathlib import Path
+from unittest import mock
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import ddm_mujoco.nav.planners.ddm as ddm_module
+import ddm_mujoco.nav.prediction as prediction
+from ddm_mujoco import __version__
+from ddm_mujoco.bench.cases import parse_seeds
+from ddm_mujoco.bench.families import generate_case
+from ddm_mujoco.bench.timing import machine
+from ddm_mujoco.nav.tracking import Track
+from ddm_mujoco.scenario import with_settings
+from ddm_mujoco.simulation import run_episode
+
+MODES = ("tracker", "oracle", "future", "tracker-nostd", "oracle-nostd", "future-nostd")
+STEP = 0.05  # s between the samples of the future the grid's test looks at
+
+
+class Foresight:
+    """The movers' recorded trajectories, looked up by a track's position and the planner's time:
+    the prediction functions of :mod:`ddm_mujoco.nav.prediction` with the true future."""
+
+    def __init__(self, times: np.ndarray, centres: np.ndarray):
+        self.times = times  # (N,) s
+        self.centres = centres  # (N, K, 2) m: each mover's centre at those times
+        self.now = 0.0  # s: the cycle being planned (set by the planner's patched plan)
+
+    def ahead(self, position, taus) -> np.ndarray:
+        """(T, 2): where the mover nearest ``position`` now is ``taus`` (T,) s from now."""
+        i = min(int(np.searchsorted(self.times, self.now)), len(self.times) - 1)
+        k = int(np.argmin(np.hypot(*(self.centres[i] - np.asarray(position)).T)))
+        t = np.clip(self.now + np.asarray(taus, dtype=float), self.times[0], self.times[-1])
+        return np.column_stack(
+            [
+                np.interp(t, self.times, self.centres[:, k, 0]),
+                np.interp(t, self.times, self.centres[:, k, 1]),
+            ]
+        )
+
+    def predicted_discs(self, tracks, times, turn=True):
+        """:func:`prediction.predicted_discs` with the true future."""
+        r = np.array([t.radius for t in tracks], dtype=float)
+        return np.stack([self.ahead(t.position, times) for t in tracks], axis=1), r
+
+    def blocked_in_time(self, points, reach_time, tracks, robot_radius, c):
+        """:func:`prediction.blocked_in_time` with the true future, sampled every STEP s."""
+        out = np.zeros(len(points), dtype=bool)
+        use = np.isfinite(reach_time) & (reach_time <= c.horizon)
+        if not tracks or not use.any():
+            return out
+        x, t_reach = points[use], reach_time[use]
+        taus = np.arange(0.0, c.horizon + 1e-9, STEP)
+        ta = np.clip(t_reach - c.window_before, 0.0, c.horizon)[:, None] - 1e-9
+        tb = np.clip(t_reach + c.window_after, 0.0, c.horizon)[:, None] + 1e-9
+        window = (taus[None, :] >= ta) & (taus[None, :] <= tb)
+        hit = np.zeros(len(x), dtype=bool)
+        for tr in tracks:
+            f = self.ahead(tr.position, taus)
+            d = np.hypot(x[:, None, 0] - f[None, :, 0], x[:, None, 1] - f[None, :, 1])
+            reach = robot_radius + tr.radius + c.margin + c.sigmas * tr.sigma(taus, c.accel)
+            hit |= np.any(window & (d < reach[None, :]), axis=1)
+        out[use] = hit
+        return out
+
+
+def _no_std(self, tau, q: float = 0.0) -> np.ndarray:
+    return np.zeros(np.atleast_1d(np.asarray(tau, dtype=float)).shape)
+
+
+def episode(family: str, seed: int, mode: str) -> dict:
+    sc, _ = generate_case(family, seed, "ddm")
+    if sc.crowd.visible:
+        raise SystemExit(f"{family}: its people see the robot; their future depends on it")
+    kind, _, std = mode.partition("-")
+    if kind != "tracker":
+        sc = with_settings(sc, {"tracking.oracle": True})
+    with contextlib.ExitStack() as stack:
+        if std == "nostd":
+            stack.enter_context(mock.patch.object(Track, "sigma", _no_std))
+        sight = None
+        if kind == "future":
+            first = run_episode(sc)
+            sight = Foresight(first.trajectory[:, 0], first.obstacle_tracks)
+            plan = ddm_module.DDMPlanner.plan
+
+            def timed_plan(self, obs):
+                sight.now = obs.time
+                return plan(self, obs)
+
+            stack.enter_context(mock.patch.object(ddm_module.DDMPlanner, "plan", timed_plan))
+            stack.enter_context(
+                mock.patch.object(prediction, "predicted_discs", sight.predicted_discs)
+            )
+            stack.enter_context(
+                mock.patch.object(prediction, "blocked_in_time", sight.blocked_in_time)
+            )
+            stack.enter_context(
+                mock.patch.object(ddm_module, "blocked_in_time", sight.blocked_in_time)
+            )
+        ep = run_episode(sc)
+    m = ep.metrics
+    row = {
+        "family": family,
+        "seed": seed,
+        "mode": mode,
+        "outcome": m["outcome"],
+        "time": m["time_to_goal"],
+    }
+    if sight is not None:  # the replay's movers against the recording: 0 when they did not react
+        n = min(len(ep.obstacle_tracks), len(sight.centres))
+        row["replay_deviation_m"] = float(np.abs(ep.obstacle_tracks[:n] - sight.centres[:n]).max())
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--family", action="append", default=None, help="(repeatable)")
+    ap.add_argument("--seeds", default="0-99")
+    ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--out", default="benchmarks/results/bench_foresight.json")
+    a = ap.parse_args()
+    families = a.family or ["crowdnav-circle"]
+    modes = a.modes.split(",")
+    for m in modes:
+        if m not in MODES:
+            raise SystemExit(f"--modes: unknown mode {m!r}; valid: {', '.join(MODES)}")
+    cases = [(f, s, m) for f in families for m in modes for s in parse_seeds(a.seeds)]
+    if a.jobs > 1:
+        with multiprocessing.get_context("fork").Pool(a.jobs) as pool:
+            rows = pool.starmap(episode, cases, chunksize=1)
+    else:
+        rows = [episode(*c) for c in cases]
+    table = []
+    print(f"{'family':24s} {'mode':16s} {'n':>4s} {'success':>8s} {'collision':>9s} {'time s':>7s}")
+    for fam in families:
+        for mode in modes:
+            rs = [r for r in rows if r["family"] == fam and r["mode"] == mode]
+            c = Counter(r["outcome"] for r in rs)
+            times = [r["time"] for r in rs if r["outcome"] == "success"]
+            line = {
+                "family": fam,
+                "mode": mode,
+                "n": len(rs),
+                "success": c["success"] / len(rs),
+                "collision": c["collision"] / len(rs),
+                "time": float(np.mean(times)) if times else None,
+                "replay_deviation_m": max(
+                    (r.get("replay_deviation_m", 0.0) for r in rs), default=0.0
+                ),
+            }
+            table.append(line)
+            t = f"{line['time']:.1f}" if times else "-"
+            print(
+                f"{fam:24s} {mode:16s} {len(rs):4d} {line['success']:8.2f} "
+                f"{line['collision']:9.2f} {t:>7s}"
+            )
+    out = {
+        "command": "python scripts/bench_foresight.py "
+        + " ".join(f"--family {f}" for f in families)
+        + f" --seeds {a.seeds}"
+        + (f" --modes {a.modes}" if modes != list(MODES) else "")
+        + (f" --jobs {a.jobs}" if a.jobs > 1 else ""),
+        "version": __version__,
+        "machine": machine(),
+        "table": table,
+        "rows": rows,
+    }
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(out, indent=1))
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
