@@ -12,8 +12,8 @@ Every episode is run with the planner's predictions of the moving obstacles take
 
 each with the uncertainty margin as the product grows it (one prediction std, from the track's
 filter covariance) and with no std at all (``-nostd``: the margin ``predict_margin`` alone). The
-oracles are patched into :mod:`ddm_mujoco.nav.prediction` (the grid's :func:`blocked_in_time`,
-the speed control's :func:`predicted_discs`) for the run only. Families whose people see the
+true future is :class:`ddm_mujoco.bench.foresight.Foresight`, put in the place of the planner's
+predictions for the run only. Families whose people see the
 robot are refused (their future depends on it).
 
     python scripts/bench_foresight.py --family crowdnav-circle --seeds 0-99 [--jobs 2]
@@ -40,72 +40,25 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import ddm_mujoco.nav.planners.ddm as ddm_module
-import ddm_mujoco.nav.prediction as prediction
 from ddm_mujoco import __version__
 from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.bench.families import generate_case
+from ddm_mujoco.bench.foresight import Foresight
 from ddm_mujoco.bench.timing import machine
 from ddm_mujoco.nav.tracking import Track
 from ddm_mujoco.scenario import with_settings
 from ddm_mujoco.simulation import run_episode
 
 MODES = ("tracker", "oracle", "future", "tracker-nostd", "oracle-nostd", "future-nostd")
-STEP = 0.05  # s between the samples of the future the grid's test looks at
-
-
-class Foresight:
-    """The movers' recorded trajectories, looked up by a track's position and the planner's time:
-    the prediction functions of :mod:`ddm_mujoco.nav.prediction` with the true future."""
-
-    def __init__(self, times: np.ndarray, centres: np.ndarray):
-        self.times = times  # (N,) s
-        self.centres = centres  # (N, K, 2) m: each mover's centre at those times
-        self.now = 0.0  # s: the cycle being planned (set by the planner's patched plan)
-
-    def ahead(self, position, taus) -> np.ndarray:
-        """(T, 2): where the mover nearest ``position`` now is ``taus`` (T,) s from now."""
-        i = min(int(np.searchsorted(self.times, self.now)), len(self.times) - 1)
-        k = int(np.argmin(np.hypot(*(self.centres[i] - np.asarray(position)).T)))
-        t = np.clip(self.now + np.asarray(taus, dtype=float), self.times[0], self.times[-1])
-        return np.column_stack(
-            [
-                np.interp(t, self.times, self.centres[:, k, 0]),
-                np.interp(t, self.times, self.centres[:, k, 1]),
-            ]
-        )
-
-    def predicted_discs(self, tracks, times, turn=True):
-        """:func:`prediction.predicted_discs` with the true future."""
-        r = np.array([t.radius for t in tracks], dtype=float)
-        return np.stack([self.ahead(t.position, times) for t in tracks], axis=1), r
-
-    def blocked_in_time(self, points, reach_time, tracks, robot_radius, c):
-        """:func:`prediction.blocked_in_time` with the true future, sampled every STEP s."""
-        out = np.zeros(len(points), dtype=bool)
-        use = np.isfinite(reach_time) & (reach_time <= c.horizon)
-        if not tracks or not use.any():
-            return out
-        x, t_reach = points[use], reach_time[use]
-        taus = np.arange(0.0, c.horizon + 1e-9, STEP)
-        ta = np.clip(t_reach - c.window_before, 0.0, c.horizon)[:, None] - 1e-9
-        tb = np.clip(t_reach + c.window_after, 0.0, c.horizon)[:, None] + 1e-9
-        window = (taus[None, :] >= ta) & (taus[None, :] <= tb)
-        hit = np.zeros(len(x), dtype=bool)
-        for tr in tracks:
-            f = self.ahead(tr.position, taus)
-            d = np.hypot(x[:, None, 0] - f[None, :, 0], x[:, None, 1] - f[None, :, 1])
-            reach = robot_radius + tr.radius + c.margin + c.sigmas * tr.sigma(taus, c.accel)
-            hit |= np.any(window & (d < reach[None, :]), axis=1)
-        out[use] = hit
-        return out
 
 
 def _no_std(self, tau, q: float = 0.0) -> np.ndarray:
+    """``Track.sigma`` of a prediction with no uncertainty (the ``-nostd`` modes)."""
     return np.zeros(np.atleast_1d(np.asarray(tau, dtype=float)).shape)
 
 
 def episode(family: str, seed: int, mode: str) -> dict:
+    """One episode of ``family`` with the predictions of ``mode`` (one of MODES)."""
     sc, _ = generate_case(family, seed, "ddm")
     if sc.crowd.visible:
         raise SystemExit(f"{family}: its people see the robot; their future depends on it")
@@ -118,22 +71,8 @@ def episode(family: str, seed: int, mode: str) -> dict:
         sight = None
         if kind == "future":
             first = run_episode(sc)
-            sight = Foresight(first.trajectory[:, 0], first.obstacle_tracks)
-            plan = ddm_module.DDMPlanner.plan
-
-            def timed_plan(self, obs):
-                sight.now = obs.time
-                return plan(self, obs)
-
-            stack.enter_context(mock.patch.object(ddm_module.DDMPlanner, "plan", timed_plan))
-            stack.enter_context(
-                mock.patch.object(prediction, "predicted_discs", sight.predicted_discs)
-            )
-            stack.enter_context(
-                mock.patch.object(prediction, "blocked_in_time", sight.blocked_in_time)
-            )
-            stack.enter_context(
-                mock.patch.object(ddm_module, "blocked_in_time", sight.blocked_in_time)
+            sight = stack.enter_context(
+                Foresight(first.trajectory[:, 0], first.obstacle_tracks).installed()
             )
         ep = run_episode(sc)
     m = ep.metrics
