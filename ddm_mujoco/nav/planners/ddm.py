@@ -237,7 +237,10 @@ class DDMPlanner:
         self._evasion = None
         # s: time the guard started refusing every command (None: it is not)
         self._refused_since = None
-        self._share_here = 0.0  # the share of V a finer level may take this cycle (_open_share)
+        # the observation _open_share last judged and its share (computed once a cycle, and only
+        # on a finer level)
+        self._share_for: Observation | None = None
+        self._share_here = 0.0
         self._backing_until = -np.inf  # s: backing up until then
         self._blas = ThreadpoolController()  # the diffusion maps run BLAS on one thread through it
         self._ladders: dict[float, tuple[GridLevel, ...]] = {}  # by the lidar's range
@@ -283,11 +286,16 @@ class DDMPlanner:
         margin; the mapping route uses it too)."""
         return self.robot_radius + self.levels(self.config.perception)[-1].margin
 
-    @property
-    def cruise(self) -> float:
-        """m/s the robot drives at on the last cycle's lattice (V on the coarsest; on a finer one
-        its speed share, or more where :func:`drive_share` allows)."""
-        return self.config.speed * max(self.level.speed_share, self._share_here)
+    def cruise(self, obs: Observation) -> float:
+        """m/s the robot drives at on the last cycle's lattice among ``obs``' surroundings (V on
+        the coarsest; on a finer one its speed share, or more where :func:`drive_share`
+        allows)."""
+        share = self.level.speed_share
+        if share < 1.0 and self.config.share_clearance > 0:
+            if self._share_for is not obs:
+                self._share_for, self._share_here = obs, self._open_share(obs)
+            share = max(share, self._share_here)
+        return self.config.speed * share
 
     def _open_share(self, obs: Observation) -> float:
         """The share of V a finer level may drive at in this cycle's surroundings
@@ -297,7 +305,7 @@ class DDMPlanner:
             return 0.0
         st = obs.standing
         near = np.hypot(st[:, 0] - obs.pose[0], st[:, 1] - obs.pose[1]).min() if len(st) else np.inf
-        speeds = [float(np.hypot(*tr.velocity)) for tr in obs.movers]
+        speeds = [tr.speed for tr in obs.movers]
         return drive_share(
             0.0,
             max(0.0, float(near) - self.robot_radius),
@@ -456,7 +464,6 @@ class DDMPlanner:
         return rev, started and rev is not None
 
     def _plan(self, obs: Observation) -> Plan:
-        self._share_here = self._open_share(obs)
         levels = self.candidate_levels(obs)
         before = self._history.push(obs.scan) if self.config.moving_margin > 0 else None
         built: dict[GridLevel, object] = {}
@@ -499,7 +506,7 @@ class DDMPlanner:
         d = q - path[0]
         plan = Plan(
             heading=float(np.arctan2(d[1], d[0])),
-            speed=self.cruise,
+            speed=self.cruise(obs),
             grid=pts,
             goal=goal,
             path=path,
@@ -525,7 +532,7 @@ class DDMPlanner:
         path = plan.path if len(plan.path) else np.array([obs.pose[:2]], dtype=float)
         ch = choose_speed(
             path,
-            self.cruise,
+            self.cruise(obs),
             obs.movers,
             self.robot_radius,
             obs.standing,
@@ -560,7 +567,7 @@ class DDMPlanner:
         if ch.factor < 1.0:
             return replace(
                 plan,
-                speed=ch.factor * self.cruise,
+                speed=ch.factor * self.cruise(obs),
                 mode=PlanMode.YIELDING,
                 note=plan.note + sep + f"yielding at {ch.factor:.2f} V",
             )

@@ -174,7 +174,7 @@ class OrcaPlanner:
                 c,
                 tr.position,
                 float(tr.radius) + ORCA_RADIUS_PAD,
-                max(float(np.hypot(*v)), 1e-3),
+                max(tr.speed, 1e-3),
                 v,
             )
             sim.set_agent_pref_velocity(a, v)
