@@ -10,7 +10,7 @@ use, so importing the package does not import MuJoCo (the CLI chooses the OpenGL
 
 from importlib import import_module
 
-__version__ = "0.14.0"
+__version__ = "0.14.1"
 
 _API = {  # public name -> module that defines it
     "Simulation": "simulation",

@@ -166,6 +166,52 @@ def test_a_grid_with_a_tiny_island_exhausts_its_krylov_space_and_stays_exact():
     assert Df[-3:, :-3].min() > 10 * Df[:-3, :-3].max()
 
 
+def test_the_compiled_steps_and_the_python_step_find_the_same_eigenpairs(monkeypatch):
+    """The Lanczos steps compiled in one call (``lanczos.grow``, the four-column band solve, the
+    start block's invariant direction continued inside it) and the step written out in Python
+    (``_step``, as the sparse LU takes it, solves by ``dpbtrs``) find the same eigenpairs: the
+    eigenvalues to rounding, the eigenvectors to the tolerance by their weight ``lambda^t /
+    lambda_2^t``, also on a grid with an island that exhausts its part of the Krylov space."""
+    island = [[40.0, 0.0], [41.0, 0.0], [40.0, 1.0]]
+    for pts in (disc_with_obstacle(radius=9.0), np.vstack([disc_with_obstacle(8.0), island])):
+        n = len(pts)
+        lam, S, d = diffusion._krylov_eigenpairs(pts, 1.0, n // 2, n // 10)
+        monkeypatch.setattr(diffusion._ShiftedSolver, "band", property(lambda self: None))
+        lam2, S2, d2 = diffusion._krylov_eigenpairs(pts, 1.0, n // 2, n // 10)
+        monkeypatch.undo()
+        np.testing.assert_array_equal(d, d2)
+        np.testing.assert_allclose(lam2, lam, rtol=0, atol=1e-13)
+        weight = np.minimum(np.abs(lam) ** (n // 2) / lam[1] ** (n // 2), 1.0)
+        signs = np.sign(np.sum(S * S2, axis=0))
+        np.testing.assert_allclose(S2 * signs * weight, S * weight, rtol=0, atol=1e-9)
+
+
+def test_fresh_directions_are_fixed_and_spread_evenly():
+    """The directions that continue an invariant one are the same on every call for a column,
+    differ between columns and fill [-1, 1) evenly (mean ~0, variance ~1/3)."""
+    a, b = lanczos.fresh(20_000, 3), lanczos.fresh(20_000, 4)
+    np.testing.assert_array_equal(a, lanczos.fresh(20_000, 3))
+    assert a.min() >= -1.0 and a.max() < 1.0
+    assert abs(a.mean()) < 0.02 and abs(a.var() - 1.0 / 3.0) < 0.01
+    assert abs(np.corrcoef(a, b)[0, 1]) < 0.03
+    assert np.histogram(a, bins=10, range=(-1, 1))[0].min() > 1800
+
+
+def test_the_next_check_goes_where_the_residuals_meet_the_tolerance():
+    """Residuals that fall geometrically with the basis size: the next Rayleigh-Ritz check is
+    placed (in whole blocks) where the rate between the last two checks, after the first check
+    the rate guessed, brings the largest residual to the tolerance."""
+    tol, b = diffusion.RESIDUAL_TOL, 4
+    # after the first check at 32 columns: 1e-5 falls by RATE_GUESS per column
+    need = np.log(tol / 1e-5) / diffusion.RATE_GUESS
+    assert diffusion._next_check(32, 1e-5, None, b) == 32 + b * int(np.ceil(need / b))
+    # a decade per 4 columns measured between 32 and 36: from 1e-6 at 36, four more decades
+    assert diffusion._next_check(36, 1e-6, (32, 1e-5), b) == 36 + 16
+    # residuals that did not fall, or already below the tolerance: one block on
+    assert diffusion._next_check(36, 1e-5, (32, 1e-5), b) == 40
+    assert diffusion._next_check(36, tol / 2, (32, 1e-5), b) == 40
+
+
 def test_disconnected_grid_keeps_components_apart():
     a = lattice(0, 4, 0, 4)
     b = lattice(20, 24, 0, 4)

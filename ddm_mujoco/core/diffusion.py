@@ -52,6 +52,10 @@ RESIDUAL_TOL = 1e-10  # Ritz residual ||P' u - theta u||, weighted by |theta|^t 
 DEFAULT_MAX_POINTS = 250_000  # larger grids are refused instead of running out of memory
 BLOCK = 4  # block size of the Krylov iteration
 RR_FROM = 8  # first Rayleigh-Ritz check once the basis has RR_FROM blocks
+# Ritz residuals fall about this much (natural log) per basis vector: the first check's residual
+# and this rate place the second check (measured on the grids of the planner in paper-dynamic, an
+# office and a crowd: -0.48 to -0.67 between checks, median -0.5 to -0.57)
+RATE_GUESS = -0.5
 MAX_BLOCKS = 20  # the basis holds at most max(MAX_BLOCKS blocks, 2 r + 1 block) vectors
 SMALL_REST = 1e-3  # a new column this small against its image is orthogonalised a third time
 METHODS = ("fast", "dense")
@@ -120,7 +124,31 @@ def one_blas_thread(controller=None):
     Building a controller inspects the loaded libraries (~0.2 ms); pass one to reuse it."""
     from threadpoolctl import ThreadpoolController
 
-    return (controller or ThreadpoolController()).limit(limits=1, user_api="blas")
+    return _OneBlasThread(controller or ThreadpoolController())
+
+
+class _OneBlasThread:
+    """The BLAS libraries of a ``threadpoolctl`` controller on one thread inside the context, each
+    set back to its own number on leaving. Only the thread counts are read and set (a few
+    microseconds), where threadpoolctl's own ``limit`` reads every library's full information on
+    entering (~20 us a call, measured)."""
+
+    def __init__(self, controller):
+        self._libs = controller.select(user_api="blas").lib_controllers
+        self._changed: list = []
+
+    def __enter__(self):
+        for lib in self._libs:
+            n = lib.get_num_threads()
+            if n is not None and n != 1:
+                lib.set_num_threads(1)
+                self._changed.append((lib, n))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        while self._changed:
+            lib, n = self._changed.pop()
+            lib.set_num_threads(n)
 
 
 def diffusion_map(
@@ -381,36 +409,35 @@ def _next_check(m: int, worst: float, last: tuple[int, float] | None, b: int) ->
     """Basis size of the next Rayleigh-Ritz check after one at ``m`` whose largest weighted residual
     was ``worst`` (``last``: the check before, (size, worst)). Ritz residuals fall about
     geometrically with the basis size: the next check goes where the rate between the last two
-    checks meets the tolerance (at least one block on), so a call makes ~3 checks instead of one per
-    block. Only when the check is made changes, not what it tests."""
-    if last is None or not 0.0 < worst < last[1]:
+    checks (after the first check, ``RATE_GUESS``) meets the tolerance, at least one block on, so
+    a call makes ~2 checks instead of one per block. Only when the check is made changes, not what
+    it tests."""
+    if last is None:
+        rate = RATE_GUESS
+    elif 0.0 < worst < last[1]:
+        rate = np.log(worst / last[1]) / (m - last[0])  # per basis vector, < 0
+    else:
         return m + b
-    rate = np.log(worst / last[1]) / (m - last[0])  # per basis vector, < 0
+    if not worst > RESIDUAL_TOL:
+        return m + b
     need = np.log(RESIDUAL_TOL / worst) / rate
     return m + b * max(1, int(np.ceil(need / b)))
 
 
-def _step(solve, W, m, b, band, dropped, dropped_sq, rng):
+def _step(solve, W, m, b, band, dropped, dropped_sq):
     """One block Lanczos step from a basis of ``m`` columns (see :func:`_krylov_eigenpairs`):
     the block's image ``solve(W[:, m : m + b])``, orthogonalised twice against the basis; a column
-    with nothing left of it (a direction already in the basis) continued with a fresh one from
-    ``rng`` (made on first need from a fixed seed: results must not depend on any caller state);
-    appended by :func:`lanczos.advance`. Returns (m + b, the step's B, ``dropped_sq`` with its
-    coefficients above the band, rng)."""
-    n = W.shape[0]
+    with nothing left of it (a direction already in the basis) continued with a fresh one
+    (:func:`lanczos.fresh`: fixed, so that results depend on no caller state), as
+    :func:`lanczos.grow` does; appended by :func:`lanczos.advance`. Returns (m + b, the step's B,
+    ``dropped_sq`` with its coefficients above the band)."""
     X = np.asfortranarray(solve(W[:, m : m + b], ordered=True))
     k = m + b
     Wk = W[:, :k]
     scale, C, rest = lanczos.project(Wk, X)
-    dead = rest <= 1e-8 * scale
-    if dead.any():  # an invariant direction: continue with a fresh one instead
-        dropped[m:k][dead] = rest[dead]
-        if rng is None:
-            rng = np.random.default_rng(12345)
-        X[:, dead] = rng.standard_normal((n, int(dead.sum())))
-        lanczos.orthogonalize(Wk, X)
+    dead = lanczos.renew(Wk, X, scale, rest, dropped, m)
     Bn, more = lanczos.advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, SMALL_REST)
-    return k, Bn, dropped_sq + more, rng
+    return k, Bn, dropped_sq + more
 
 
 def _krylov_eigenpairs(
@@ -448,9 +475,6 @@ def _krylov_eigenpairs(
     max_dim = b * (min(n - b, max(MAX_BLOCKS * b, 2 * r + b)) // b)
     if max_dim < 2 * b:
         return _dense_kept(pts, sigma, t, r, alpha)
-    # Fresh directions for a block with an invariant one, from a fixed seed (results must not
-    # depend on any caller state), made only when needed.
-    rng = None
     # The iteration runs in the solver's order of the points (no gathers per solve). The basis W
     # (column-major: W[:, :m] is contiguous) and the block tridiagonal part of T = W^T M W in
     # LAPACK's upper band storage (``band[b + i - j, j] = T[i, j]``, ``j - b <= i <= j``),
@@ -470,12 +494,12 @@ def _krylov_eigenpairs(
     dropped = np.zeros(max_dim + b)  # per column of W: the norm its image left out of the relation
     fast = solve.band is not None and b == 4
     while True:
-        if fast and m < check_at:  # the steps in one compiled call, until the check or a stall
+        if fast and m < check_at:  # the steps up to the check in one compiled call
             m, Bn, dropped_sq = lanczos.grow(
-                solve.band, W, m, check_at, band, dropped_sq, SMALL_REST
+                solve.band, W, m, check_at, band, dropped, dropped_sq, SMALL_REST
             )
-        if m < check_at:  # a step here: the sparse LU's, or a block with an invariant direction
-            m, Bn, dropped_sq, rng = _step(solve, W, m, b, band, dropped, dropped_sq, rng)
+        elif m < check_at:  # a step of the sparse LU's (or a diagonal matrix's) from here
+            m, Bn, dropped_sq = _step(solve, W, m, b, band, dropped, dropped_sq)
         if m < check_at:
             continue
         # Rayleigh-Ritz on the block tridiagonal part of W^T M W (a banded eigensolver); what

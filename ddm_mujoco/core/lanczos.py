@@ -9,9 +9,9 @@ they are compiled once per machine (``numba.njit(cache=True)``): the products wi
 numba's ``np.dot`` (the BLAS that SciPy ships, dgemm), the QR of a block Householder reflections
 written out (a 300 x 4 block is too small for LAPACK's blocking to pay). With the banded
 factor the steps between two Rayleigh-Ritz tests run in one compiled call (:func:`grow`, the
-solves :func:`ddm_mujoco.core.banded.solve4`); the sparse LU's solves, a block with a direction
-already in the basis and the banded eigensolver of ``T`` (``dsbevd``) are called from
-:mod:`ddm_mujoco.core.diffusion`.
+solves :func:`ddm_mujoco.core.banded.solve4`, a direction already in the basis continued with a
+fixed pseudo-random one, :func:`fresh`); the sparse LU's solves and the banded eigensolver of
+``T`` (``dsbevd``) are called from :mod:`ddm_mujoco.core.diffusion`.
 """
 
 from __future__ import annotations
@@ -34,15 +34,60 @@ def column_norms(X: np.ndarray) -> np.ndarray:
     return out
 
 
+# Up to this many entries of the basis (8 bytes each: 1 MiB, within a core's cache here) a block of
+# four columns is orthogonalised by the fused loops of ``_project4``, beyond by BLAS (dgemm):
+# measured, at n = 221 and 40 columns 10 against 20 us, at 1,147 and 56 70 against 136 us, at
+# 4,595 and 60 386 against 343 us.
+FUSED_ENTRIES = 1 << 17
+
+
 @njit(cache=True)
 def orthogonalize(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Remove from the ``n x b`` block X (in place) its components in the orthonormal columns of
     ``Wk`` (Gram-Schmidt twice); returns the coefficients, summed (``k x b``)."""
+    if X.shape[1] == 4 and Wk.shape[0] * Wk.shape[1] <= FUSED_ENTRIES:
+        C = _project4(Wk, X)
+        C2 = _project4(Wk, X)
+        return C + C2
     C = np.dot(Wk.T, X)
     X -= np.dot(Wk, C)
     C2 = np.dot(Wk.T, X)
     X -= np.dot(Wk, C2)
     return C + C2
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _project4(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """One Gram-Schmidt pass of a block of four columns (in place) against the basis ``Wk``:
+    ``C = Wk^T X``, ``X -= Wk C``, each column of the basis read once per product for the four
+    columns together (small blocks: BLAS's call and blocking cost more than the arithmetic).
+    Returns C."""
+    n, k = Wk.shape
+    C = np.empty((k, 4))
+    for j in range(k):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        for i in range(n):
+            w = Wk[i, j]
+            s0 += w * X[i, 0]
+            s1 += w * X[i, 1]
+            s2 += w * X[i, 2]
+            s3 += w * X[i, 3]
+        C[j, 0] = s0
+        C[j, 1] = s1
+        C[j, 2] = s2
+        C[j, 3] = s3
+    for j in range(k):
+        a0, a1, a2, a3 = C[j, 0], C[j, 1], C[j, 2], C[j, 3]
+        for i in range(n):
+            w = Wk[i, j]
+            X[i, 0] -= w * a0
+            X[i, 1] -= w * a1
+            X[i, 2] -= w * a2
+            X[i, 3] -= w * a3
+    return C
 
 
 @njit(cache=True)
@@ -71,8 +116,10 @@ def qr(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     orthonormal columns, R upper triangular (``b x b``). A column with nothing left gets a zero
     on R's diagonal and a unit column of Q orthogonal to the others."""
     n, b = X.shape
-    A = X.copy()
-    V = np.zeros((n, b))
+    # work arrays column-major, as the loops run down the columns
+    A = np.empty((b, n)).T
+    A[:, :] = X
+    V = np.zeros((b, n)).T
     tau = np.zeros(b)
     for j in range(b):
         norm = 0.0
@@ -229,25 +276,68 @@ def ritz_residuals(
 
 
 @njit(cache=True)
+def fresh(n: int, col: int) -> np.ndarray:
+    """A fixed pseudo-random direction (uniform in [-1, 1)) for column ``col`` of the basis: the
+    splitmix64 sequence from a seed that is the column's index, so the same on every machine and
+    call, whatever state a caller's generators are in."""
+    out = np.empty(n)
+    golden = np.uint64(0x9E3779B97F4A7C15)
+    z = golden * np.uint64(col + 1)
+    for i in range(n):
+        z += golden
+        x = z
+        x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        x = x ^ (x >> np.uint64(31))
+        out[i] = float(x >> np.uint64(11)) * (2.0 / 9007199254740992.0) - 1.0
+    return out
+
+
+@njit(cache=True)
+def renew(
+    Wk: np.ndarray,
+    X: np.ndarray,
+    scale: np.ndarray,
+    rest: np.ndarray,
+    dropped: np.ndarray,
+    m: int,
+) -> np.ndarray:
+    """The columns of a new block X (projected off the basis ``Wk`` by :func:`project`) with
+    nothing left of them (``rest <= 1e-8 scale``: a direction already in the basis, as the start
+    block's ``sqrt(d)``, P''s top eigenvector) replaced by :func:`fresh` directions, the block
+    orthogonalised once more (in place); what was left of such a column goes into ``dropped[m +
+    c]``. Returns which columns were replaced."""
+    b = X.shape[1]
+    dead = np.zeros(b, dtype=np.bool_)
+    for c in range(b):
+        if rest[c] <= 1e-8 * scale[c]:
+            dead[c] = True
+            dropped[m + c] = rest[c]
+            X[:, c] = fresh(X.shape[0], m + c)
+    if dead.any():
+        orthogonalize(Wk, X)
+    return dead
+
+
+@njit(cache=True)
 def grow(
     ab: np.ndarray,
     W: np.ndarray,
     m: int,
     stop: int,
     band: np.ndarray,
+    dropped: np.ndarray,
     dropped_sq: float,
     small_rest: float,
 ) -> tuple[int, np.ndarray, float]:
     """Block Lanczos steps of four columns from a basis of ``m`` columns while ``m < stop``, the
     solves with the banded factor ``ab`` (:func:`ddm_mujoco.core.banded.solve4`): each step the
-    solve, Gram-Schmidt twice (:func:`orthogonalize`) and :func:`advance`, as the step that
-    ``diffusion._krylov_eigenpairs`` writes out, without returning to Python between steps.
-    Stops early (``m < stop``) before a block with a direction already in the basis: its fresh
-    directions come from the caller's generator. Returns (m, the last step's B, ``dropped_sq``
-    with the steps' coefficients above the band added)."""
+    solve, Gram-Schmidt twice (:func:`project`), fresh directions for the columns already in the
+    basis (:func:`renew`) and :func:`advance`, as the step that ``diffusion._step`` writes out,
+    without returning to Python between steps. Returns (m, the last step's B, ``dropped_sq`` with
+    the steps' coefficients above the band added)."""
     b = 4
     Bn = np.zeros((b, b))
-    dead = np.zeros(b, dtype=np.bool_)
     while m < stop:
         X = banded.solve4(ab, W[:, m : m + b])
         k = m + b
@@ -255,9 +345,7 @@ def grow(
         # takes it as it is (the same products, bit for bit) instead of copying it at each one
         Wk = np.asfortranarray(W[:, :k])
         scale, C, rest = project(Wk, X)
-        for c in range(b):
-            if rest[c] <= 1e-8 * scale[c]:
-                return m, Bn, dropped_sq
+        dead = renew(Wk, X, scale, rest, dropped, m)
         Bn, more = advance(Wk, W[:, k : k + b], m, X, C, scale, dead, band, small_rest)
         dropped_sq += more
         m = k
