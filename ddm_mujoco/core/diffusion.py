@@ -56,8 +56,8 @@ DEFAULT_MAX_POINTS = 250_000  # larger grids are refused instead of running out 
 BLOCK = 4  # block size of the Krylov iteration
 RR_FROM = 8  # first Rayleigh-Ritz check once the basis has RR_FROM blocks
 # Ritz residuals fall about this much (natural log) per basis vector: the first check's residual
-# and this rate place the second check (measured on the grids of the planner in paper-dynamic, an
-# office and a crowd: -0.48 to -0.67 between checks, median -0.5 to -0.57)
+# and this rate place the second check (measured between consecutive checks on the planner's grids
+# in paper-dynamic, an office and a crowd: medians -0.48 to -0.67)
 RATE_GUESS = -0.5
 MAX_BLOCKS = 20  # the basis holds at most max(MAX_BLOCKS blocks, 2 r + 1 block) vectors
 SMALL_REST = 1e-3  # a new column this small against its image is orthogonalised a third time
