@@ -21,16 +21,14 @@ from threadpoolctl import ThreadpoolController
 
 from ddm_mujoco.bench.timing import alternating, machine
 from ddm_mujoco.core import diffusion
+from ddm_mujoco.demo import disc_grid
 
 
 def disc(n: int) -> np.ndarray:
-    """About ``n`` points of a 1 m lattice in a disc with a disc-shaped hole, and a point off the
-    lattice (the robot's)."""
+    """About ``n`` points of a 1 m lattice in a disc with a disc-shaped hole (``demo.disc_grid``),
+    and a point off the lattice (the robot's)."""
     radius = np.sqrt(n / (np.pi * 15 / 16))
-    g = np.arange(-np.ceil(radius), np.ceil(radius) + 1.0)
-    x, y = (a.ravel() for a in np.meshgrid(g, g))
-    keep = (np.hypot(x, y) <= radius) & (np.hypot(x - radius / 2, y) > radius / 4)
-    return np.vstack([[0.13, 0.07], np.column_stack([x[keep], y[keep]])])
+    return np.vstack([[0.13, 0.07], disc_grid(radius, 1.0, [((radius / 2, 0.0), radius / 4)])])
 
 
 def corridor(n: int) -> np.ndarray:

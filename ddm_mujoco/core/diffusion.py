@@ -48,8 +48,8 @@ COORD_REL = 1e-6  # keep eigenpairs with |lambda|^t >= COORD_REL * lambda_2^t
 BAND_FRACTION = 0.4
 DENSE_LIMIT = 500
 # Up to this many points the fast method is a full dense eigh, faster there: on discs, corridors
-# and random sets the iteration is faster from 81-91 points on, 1.3x at 100, 1.7-2.2x at 140
-# (scripts/bench_small_limit.py, benchmarks/results/bench_small_limit.json)
+# and random sets the iteration is faster from 81-90 points on, 1.2-1.4x at 100, 1.7-2.2x at
+# 140 (scripts/bench_small_limit.py, benchmarks/results/bench_small_limit.json)
 SMALL_LIMIT = 96
 RESIDUAL_TOL = 1e-10  # Ritz residual ||P' u - theta u||, weighted by |theta|^t / theta_2^t
 DEFAULT_MAX_POINTS = 250_000  # larger grids are refused instead of running out of memory

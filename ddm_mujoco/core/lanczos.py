@@ -45,15 +45,19 @@ FUSED_ENTRIES = 1 << 17
 def orthogonalize(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Remove from the ``n x b`` block X (in place) its components in the orthonormal columns of
     ``Wk`` (Gram-Schmidt twice); returns the coefficients, summed (``k x b``)."""
+    C = _pass(Wk, X)
+    return C + _pass(Wk, X)
+
+
+@njit(cache=True)
+def _pass(Wk: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """One Gram-Schmidt pass (in place): ``C = Wk^T X``, ``X -= Wk C``; returns C. Four columns
+    against a basis of at most ``FUSED_ENTRIES`` entries by :func:`_project4`, else by BLAS."""
     if X.shape[1] == 4 and Wk.shape[0] * Wk.shape[1] <= FUSED_ENTRIES:
-        C = _project4(Wk, X)
-        C2 = _project4(Wk, X)
-        return C + C2
+        return _project4(Wk, X)
     C = np.dot(Wk.T, X)
     X -= np.dot(Wk, C)
-    C2 = np.dot(Wk.T, X)
-    X -= np.dot(Wk, C2)
-    return C + C2
+    return C
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
