@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import multiprocessing
 import os
 import sys
@@ -40,11 +39,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ddm_mujoco import __version__
 from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.bench.families import generate_case
 from ddm_mujoco.bench.foresight import Foresight
-from ddm_mujoco.bench.timing import machine
+from ddm_mujoco.bench.timing import write_study
 from ddm_mujoco.nav.tracking import Track
 from ddm_mujoco.scenario import with_settings
 from ddm_mujoco.simulation import run_episode
@@ -132,20 +130,14 @@ def main() -> None:
                 f"{fam:24s} {mode:16s} {len(rs):4d} {line['success']:8.2f} "
                 f"{line['collision']:9.2f} {t:>7s}"
             )
-    out = {
-        "command": "python scripts/bench_foresight.py "
+    command = (
+        "python scripts/bench_foresight.py "
         + " ".join(f"--family {f}" for f in families)
         + f" --seeds {a.seeds}"
         + (f" --modes {a.modes}" if modes != list(MODES) else "")
-        + (f" --jobs {a.jobs}" if a.jobs > 1 else ""),
-        "version": __version__,
-        "machine": machine(),
-        "table": table,
-        "rows": rows,
-    }
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1))
-    print(f"wrote {a.out}")
+        + (f" --jobs {a.jobs}" if a.jobs > 1 else "")
+    )
+    print(f"wrote {write_study(a.out, command, table=table, rows=rows)}")
 
 
 if __name__ == "__main__":

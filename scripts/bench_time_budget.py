@@ -20,7 +20,6 @@ per episode by mode and by third; writes JSON (default
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import os
 import sys
@@ -33,10 +32,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ddm_mujoco import __version__
 from ddm_mujoco.bench.cases import parse_seeds
 from ddm_mujoco.bench.families import generate_case
-from ddm_mujoco.bench.timing import machine
+from ddm_mujoco.bench.timing import write_study
 from ddm_mujoco.nav.localgrid import RouteTrack
 from ddm_mujoco.nav.planners.base import PlanMode
 from ddm_mujoco.simulation import run_episode
@@ -149,20 +147,14 @@ def main() -> None:
             print(f"  {k:28s} {v['seconds']:11.2f} {v['lost']:7.2f} {v['progress_m_per_s']:12.2f}")
         thirds = ", ".join(f"{k} {v:.2f}" for k, v in line["lost_by_third"].items())
         print(f"  lost s by the route's thirds: {thirds}")
-    out = {
-        "command": "python scripts/bench_time_budget.py "
+    command = (
+        "python scripts/bench_time_budget.py "
         + " ".join(f"--family {f}" for f in families)
         + f" --seeds {a.seeds}"
         + (f" --planner {a.planner}" if a.planner != "ddm" else "")
-        + (f" --jobs {a.jobs}" if a.jobs > 1 else ""),
-        "version": __version__,
-        "machine": machine(),
-        "table": table,
-        "rows": rows,
-    }
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1))
-    print(f"wrote {a.out}")
+        + (f" --jobs {a.jobs}" if a.jobs > 1 else "")
+    )
+    print(f"wrote {write_study(a.out, command, table=table, rows=rows)}")
 
 
 if __name__ == "__main__":

@@ -228,3 +228,18 @@ def test_alternating_timing_takes_turns_and_reports_each_ways_rounds():
         assert timed[k].median == pytest.approx(float(np.median(timed[k].times)))
     with pytest.raises(ValueError, match="rounds"):
         alternating(ways, rounds=0)
+
+
+def test_a_study_file_names_its_command_version_and_machine(tmp_path):
+    """``write_study`` makes the folder and writes the command, the package's version and the
+    machine first, then the study's own fields as given."""
+    import json
+
+    from ddm_mujoco import __version__
+    from ddm_mujoco.bench.timing import write_study
+
+    path = write_study(tmp_path / "a" / "b.json", "python x.py --seeds 0-1", table=[1], rows=[])
+    out = json.loads(path.read_text())
+    assert list(out) == ["command", "version", "machine", "table", "rows"]
+    assert out["command"] == "python x.py --seeds 0-1" and out["version"] == __version__
+    assert out["machine"]["cpus"] >= 1 and out["table"] == [1] and out["rows"] == []

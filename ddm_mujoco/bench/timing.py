@@ -4,17 +4,20 @@ Timings on a shared or virtual machine drift by tens of per cent within a minute
 doing one job timed one after the other compare the machine's moods as much as the ways, so
 :func:`alternating` runs them in turns, one call of each per round (the order rotating from
 round to round), and reports each one's median and minimum over the rounds: a drift slows
-every way alike. :func:`machine` records what the numbers were measured on.
+every way alike. :func:`machine` records what the numbers were measured on, and
+:func:`write_study` writes a study's JSON with it.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 import numpy as np
 
@@ -92,3 +95,15 @@ def machine() -> dict:
         if lib.get("user_api") == "blas"
     ]
     return {**versions(), "processor": _processor(), "cpus": os.cpu_count(), "blas": blas}
+
+
+def write_study(path: str | Path, command: str, **fields) -> Path:
+    """Write a study's JSON to ``path`` (its folder made): the ``command`` that made it, the
+    package's version, :func:`machine`, then ``fields`` (its table, its rows) as given."""
+    from ddm_mujoco import __version__
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = {"command": command, "version": __version__, "machine": machine(), **fields}
+    path.write_text(json.dumps(out, indent=1))
+    return path
