@@ -732,6 +732,22 @@ def _choose_gl(args: argparse.Namespace) -> None:
         os.environ["MUJOCO_GL"] = "disable"
 
 
+def _stdout_gone() -> bool:
+    """Whether standard output's reader has gone (a broken pipe there, not in a pipe of our
+    own such as a video encoder's): the pipe's write end then polls as an error."""
+    import select
+
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # replaced by an object without a descriptor
+        return False
+    if not hasattr(select, "poll"):
+        return False
+    poll = select.poll()
+    poll.register(fd, select.POLLOUT)
+    return any(events & select.POLLERR for _, events in poll.poll(0))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: ``sys.argv[1:]``); the exit status (2: bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -739,7 +755,18 @@ def main(argv: list[str] | None = None) -> int:
     args.argv = argv
     _choose_gl(args)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a reader that went away is met here, not at the interpreter's exit
+        return status
+    except BrokenPipeError:
+        if not _stdout_gone():
+            raise
+        # ``ddm-mujoco list | head``: stop quietly, as a Unix tool does (128 + SIGPIPE); what is
+        # left in the buffer goes to the null device, so that the exit's own flush succeeds
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+        return 141
     except UsageError as e:
         if getattr(args, "debug", False) and e.__cause__ is not None:
             raise e.__cause__ from None

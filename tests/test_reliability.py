@@ -207,6 +207,28 @@ def test_ctrl_c_on_the_command_line_keeps_the_files(tmp_path):
     assert (out / "trajectory.csv").stat().st_size > 0 and (out / "trajectory.png").exists()
 
 
+def test_a_reader_that_stops_reading_ends_the_command_quietly():
+    """``ddm-mujoco list | head -1``: standard output's reader goes away (here before the command
+    writes a line); the command stops with 141 (128 + SIGPIPE) as a Unix tool does, without a
+    traceback."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the first line
+    p = subprocess.run(
+        [sys.executable, "-m", "ddm_mujoco.cli", "list"],
+        stdout=w,
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=120,
+    )
+    os.close(w)
+    assert p.returncode == 141, p.stderr
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr
+
+
 def test_ctrl_c_while_the_outputs_are_written_keeps_metrics_and_trajectory(tmp_path, monkeypatch):
     """A Ctrl-C that lands after the run, while its plot is drawn: exit 130, and metrics.json and
     trajectory.csv are there, whole."""
