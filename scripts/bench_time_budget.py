@@ -20,7 +20,6 @@ per episode by mode and by third; writes JSON (default
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import sys
 from collections import defaultdict
@@ -32,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ddm_mujoco.bench.cases import parse_seeds
+from ddm_mujoco.bench.cases import parallel_map, parse_seeds
 from ddm_mujoco.bench.families import generate_case
 from ddm_mujoco.bench.timing import write_study
 from ddm_mujoco.nav.localgrid import RouteTrack
@@ -74,11 +73,11 @@ def budget(family: str, seed: int, planner: str) -> dict:
         b = min(b, len(t) - 1)
         ds = float(s[b] - s[a])
         k = _mode(plan, V)
+        loss = (t1 - tp) - ds / V
         spent[k] += t1 - tp
         progress[k] += ds
-        lost[k] += (t1 - tp) - ds / V
-        third = THIRDS[min(2, int(3 * s[a] / max(route.length, 1e-9)))]
-        by_third[third] += (t1 - tp) - ds / V
+        lost[k] += loss
+        by_third[THIRDS[min(2, int(3 * s[a] / max(route.length, 1e-9)))]] += loss
     row.update(
         route_time=route.length / V,
         spent=dict(spent),
@@ -128,11 +127,13 @@ def main() -> None:
     a = ap.parse_args()
     families = a.family or ["crowdnav-circle"]
     cases = [(f, s, a.planner) for f in families for s in parse_seeds(a.seeds)]
-    if a.jobs > 1:
-        with multiprocessing.get_context("fork").Pool(a.jobs) as pool:
-            rows = pool.starmap(budget, cases, chunksize=1)
-    else:
-        rows = [budget(*c) for c in cases]
+    rows = parallel_map(
+        budget,
+        cases,
+        jobs=a.jobs,
+        progress=False,
+        on_error=lambda c, e: {"family": c[0], "seed": c[1], "outcome": "error", "error": e},
+    )
     table = [summarise(f, [r for r in rows if r["family"] == f]) for f in families]
     for line in table:
         if not line["successes"]:
